@@ -1,0 +1,169 @@
+//! The contract between generated models and the solvers.
+//!
+//! flexdyn's generator classifies every Lagrange equation as
+//!
+//! ```text
+//! M(t, q) q̈ + K0 q + K(t) q + N a_p + C = F
+//! ```
+//!
+//! (mass, constant stiffness, parametric stiffness from the prescribed motion, coupling to the
+//! prescribed accelerations `a_p`, Coriolis and centrifugal terms, everything else). A generated
+//! model implements [`Dynamics`]; when its equations have the special form that the perturbation
+//! solver needs it also implements [`LinearParametric`]. Solvers are written against these
+//! traits only, so another tool drives any generated model the same way.
+
+use nalgebra::{SMatrix, SVector};
+
+/// Values of the `P` prescribed coordinates (known functions of time, the rheonomic drives)
+/// and of their first two time derivatives, at one instant, in the model's declaration order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prescribed<const P: usize> {
+    /// The prescribed coordinates themselves.
+    pub value: SVector<f64, P>,
+    /// Their first time derivatives.
+    pub rate: SVector<f64, P>,
+    /// Their second time derivatives, `a_p`.
+    pub accel: SVector<f64, P>,
+}
+
+impl<const P: usize> Prescribed<P> {
+    /// Every prescribed coordinate held at zero: the motion of a model with nothing prescribed.
+    pub fn zero() -> Self {
+        Self {
+            value: SVector::zeros(),
+            rate: SVector::zeros(),
+            accel: SVector::zeros(),
+        }
+    }
+}
+
+impl<const P: usize> Default for Prescribed<P> {
+    fn default() -> Self {
+        Self::zero()
+    }
+}
+
+/// A known motion of the prescribed coordinates.
+///
+/// For the 3-RPR stage this is the inverse kinematics of the platform trajectory; any closure
+/// `Fn(f64) -> Prescribed<P>` is one too.
+pub trait Prescription<const P: usize> {
+    /// The prescribed values and derivatives at time `t` (seconds).
+    fn at(&self, t: f64) -> Prescribed<P>;
+}
+
+impl<const P: usize, F: Fn(f64) -> Prescribed<P>> Prescription<P> for F {
+    fn at(&self, t: f64) -> Prescribed<P> {
+        self(t)
+    }
+}
+
+/// Mode shapes that a model's modal integrals are evaluated with.
+///
+/// A model declares its basis families (for example `phi` and `psi`) in order; `family` is the
+/// position in that order. `mode` counts from 1, as the model's mode index does.
+pub trait ModeShapes {
+    /// The `deriv`-th derivative in `x` of shape `mode` of family `family`, at `x`.
+    fn shape(&self, family: usize, mode: usize, deriv: u8, x: f64) -> f64;
+
+    /// Number of modes available in each family; evaluating `mode > modes()` is a caller error.
+    fn modes(&self) -> usize;
+
+    /// Number of families this set of shapes provides.
+    fn families(&self) -> usize;
+}
+
+/// Why a model's equations could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DynamicsError {
+    /// The mass matrix has no Cholesky factor.
+    #[error(
+        "the mass matrix is not symmetric positive definite at t = {t} s; check the kinetic \
+         energy and the parameter values (densities and lengths must be positive)"
+    )]
+    SingularMass {
+        /// Time of the evaluation, in seconds.
+        t: f64,
+    },
+    /// A state, prescribed value or result is NaN or infinite.
+    #[error("{what} is not finite at t = {t} s")]
+    NonFinite {
+        /// Time of the evaluation, in seconds.
+        t: f64,
+        /// What was found not finite, for example `q[delta_1_2]`.
+        what: String,
+    },
+}
+
+/// A mechanical system of `N` generalized coordinates driven by `P` prescribed coordinates.
+pub trait Dynamics<const N: usize, const P: usize> {
+    /// Names of the generalized coordinates, in the order of `q`.
+    const COORDINATES: [&'static str; N];
+    /// Names of the prescribed coordinates, in the order of [`Prescribed`].
+    const PRESCRIBED: [&'static str; P];
+
+    /// The mass matrix `M(t, q)`, symmetric.
+    fn mass(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>) -> SMatrix<f64, N, N>;
+
+    /// Everything but the mass term, on the right: `F − K0 q − K(t) q − N a_p − C`, so that
+    /// `M q̈ = rhs`.
+    fn rhs(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        p: &Prescribed<P>,
+    ) -> SVector<f64, N>;
+
+    /// The accelerations `q̈ = M⁻¹ rhs`.
+    fn accelerations(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        p: &Prescribed<P>,
+    ) -> Result<SVector<f64, N>, DynamicsError> {
+        let m = self.mass(t, q, p);
+        let f = self.rhs(t, q, qd, p);
+        let chol = m.cholesky().ok_or(DynamicsError::SingularMass { t })?;
+        Ok(chol.solve(&f))
+    }
+
+    /// Kinetic and potential energy `(T, V)` at one state, in joules.
+    fn energy(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        p: &Prescribed<P>,
+    ) -> (f64, f64);
+
+    /// The model viewed as `M q̈ + K0 q + K(t) q = f(t)`, or the reason it is not of that form.
+    fn linear_parametric(&self) -> Result<&dyn LinearParametric<N, P>, NotLinearParametric> {
+        Err(NotLinearParametric {
+            reason: "this model does not provide a linear parametric form".into(),
+        })
+    }
+}
+
+/// The reason a model is not of the form the perturbation solver needs.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the model is not of the form M q̈ + K0 q + K(t) q = f(t): {reason}")]
+pub struct NotLinearParametric {
+    /// Which term breaks the form, in words.
+    pub reason: String,
+}
+
+/// Models whose equations read `M q̈ + K0 q + K(t) q = f(t)`: constant mass and stiffness, a
+/// parametric stiffness and a forcing that depend only on time (through the prescribed motion),
+/// nothing that depends on `q̇` and nothing nonlinear in `q`.
+pub trait LinearParametric<const N: usize, const P: usize> {
+    /// The constant mass matrix `M`.
+    fn mass_matrix(&self) -> SMatrix<f64, N, N>;
+    /// The constant stiffness `K0`.
+    fn stiffness(&self) -> SMatrix<f64, N, N>;
+    /// The parametric stiffness `K(t)`.
+    fn parametric_stiffness(&self, t: f64, p: &Prescribed<P>) -> SMatrix<f64, N, N>;
+    /// The forcing `f(t) = F − N a_p − C`, evaluated at `q = q̇ = 0`.
+    fn forcing(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N>;
+}

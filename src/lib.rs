@@ -1,0 +1,11 @@
+//! flexdyn: energy descriptions of flexible mechanisms compiled to specialised Rust dynamics.
+//!
+//! Each `models/<name>.lag` becomes the module [`models`]`::<name>` at build time.
+#![warn(missing_docs)]
+
+pub use flexdyn_runtime as runtime;
+
+/// The generated models, one module per `models/*.lag` file.
+pub mod models {
+    include!(concat!(env!("OUT_DIR"), "/models/index.rs"));
+}
