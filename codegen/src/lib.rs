@@ -11,4 +11,11 @@
 #![warn(missing_docs)]
 
 pub mod check;
+pub mod classify;
+pub mod diagnostics;
+pub mod emit;
+pub mod interp;
+pub mod lagrange;
+pub mod lower;
+pub mod sym;
 pub mod syntax;
