@@ -1,0 +1,5 @@
+//! Text and LaTeX printers.
+
+use super::Ctx;
+
+impl Ctx {}
