@@ -16,10 +16,14 @@
 //! so that, exactly and symbolically,
 //! `residual ≡ Σ_k mass_k q̈_k + Σ_k (k0_k + kt_k) q_k + Σ_m coupling_m p̈_m + coriolis − forcing`.
 
+use num_rational::BigRational;
+use num_traits::One;
+
 use crate::check::Checked;
+use crate::lagrange::Equations;
 use crate::syntax::ast::Span;
 
-use crate::sym::{Ctx, ExprId};
+use crate::sym::{Atom, Ctx, ExprId, Node, TermMap};
 pub use crate::sym::{Factor, ModalIntegral, Options};
 
 /// One entry of a model table (parameter, coordinate, prescribed coordinate, basis family).
@@ -116,12 +120,202 @@ pub struct DeriveError {
 
 /// Derives and classifies the equations of motion of a checked model.
 pub fn derive(checked: &Checked, opts: &Options) -> Result<Derived, Vec<DeriveError>> {
-    let _ = (checked, opts);
-    Err(vec![DeriveError {
-        code: "E0300",
-        message: "derivation is under construction".to_string(),
-        span: Span::default(),
-        label: String::new(),
-        help: None,
-    }])
+    let lowered = crate::lower::lower(checked, opts)?;
+    let eqs = crate::lagrange::lagrange(lowered)?;
+    classify(eqs)
+}
+
+/// Classifies the residuals of [`crate::lagrange::lagrange`] (see the module docs).
+pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
+    let Equations {
+        lowered,
+        kinetic,
+        potential,
+        forces,
+        residuals,
+        integrals,
+    } = eqs;
+    let mut ctx = lowered.ctx;
+    let n = lowered.coords.len();
+    let np = lowered.prescribed.len();
+    let mut equations = Vec::with_capacity(n);
+    let m1 = -BigRational::one();
+    let one = BigRational::one();
+    for (k, &residual) in residuals.iter().enumerate() {
+        let mut mass: Vec<TermMap> = (0..n).map(|_| TermMap::default()).collect();
+        let mut k0: Vec<TermMap> = (0..n).map(|_| TermMap::default()).collect();
+        let mut kt: Vec<TermMap> = (0..n).map(|_| TermMap::default()).collect();
+        let mut coupling: Vec<TermMap> = (0..np).map(|_| TermMap::default()).collect();
+        let mut coriolis = TermMap::default();
+        let mut forcing = TermMap::default();
+        for t in ctx.terms(residual) {
+            let atoms = ctx.atoms(t);
+            let accel: Vec<Atom> = atoms
+                .iter()
+                .copied()
+                .filter(|a| matches!(a, Atom::Coord { order, .. } if *order >= 2))
+                .collect();
+            if !accel.is_empty() {
+                let split = if accel.len() == 1 {
+                    ctx.degree_in(t, accel[0])
+                } else {
+                    None
+                };
+                match (accel[0], split) {
+                    (Atom::Coord { index, order: 2 }, Some((1, rest))) => {
+                        mass[index as usize].push(&mut ctx, rest, &one);
+                    }
+                    _ => {
+                        return Err(vec![DeriveError {
+                            code: "E0307",
+                            message: format!(
+                                "the kinetic energy must be quadratic in the velocities: the equation of `{}` contains `{}`, which is not linear in the accelerations",
+                                lowered.coords[k].name,
+                                ctx.text(t)
+                            ),
+                            span: lowered.kinetic_span,
+                            label: "not quadratic in the velocities".to_string(),
+                            help: Some(
+                                "write T as a quadratic form in der(q), with coefficients that may depend on q and t".to_string(),
+                            ),
+                        }]);
+                    }
+                }
+                continue;
+            }
+            let paccel: Vec<Atom> = atoms
+                .iter()
+                .copied()
+                .filter(|a| matches!(a, Atom::Prescribed { order, .. } if *order == 2))
+                .collect();
+            if paccel.len() == 1
+                && let Some((1, rest)) = ctx.degree_in(t, paccel[0])
+                && let Atom::Prescribed { index, .. } = paccel[0]
+            {
+                coupling[index as usize].push(&mut ctx, rest, &one);
+                continue;
+            }
+            let qs: Vec<Atom> = atoms
+                .iter()
+                .copied()
+                .filter(|a| matches!(a, Atom::Coord { order: 0, .. }))
+                .collect();
+            let has_qdot = atoms
+                .iter()
+                .any(|a| matches!(a, Atom::Coord { order: 1, .. }));
+            if qs.len() == 1
+                && !has_qdot
+                && let Some((1, rest)) = ctx.degree_in(t, qs[0])
+                && let Atom::Coord { index, .. } = qs[0]
+            {
+                let parametric = atoms
+                    .iter()
+                    .any(|a| matches!(a, Atom::Prescribed { .. } | Atom::Time));
+                let target = if parametric { &mut kt } else { &mut k0 };
+                target[index as usize].push(&mut ctx, rest, &one);
+                continue;
+            }
+            if velocity_degree(&ctx, t) >= 2 {
+                coriolis.push(&mut ctx, t, &one);
+            } else {
+                forcing.push(&mut ctx, t, &m1);
+            }
+        }
+        let build = |v: Vec<TermMap>, ctx: &mut Ctx| {
+            v.into_iter().map(|m| m.build(ctx)).collect::<Vec<_>>()
+        };
+        let mass = build(mass, &mut ctx);
+        let k0 = build(k0, &mut ctx);
+        let kt = build(kt, &mut ctx);
+        let coupling = build(coupling, &mut ctx);
+        let coriolis = coriolis.build(&mut ctx);
+        let forcing = forcing.build(&mut ctx);
+        equations.push(Equation {
+            coord: k,
+            residual,
+            mass,
+            k0,
+            kt,
+            coupling,
+            coriolis,
+            forcing,
+        });
+    }
+    let (mass_constant, linear_parametric, form_reason) =
+        model_form(&mut ctx, &equations, &lowered.coords);
+    Ok(Derived {
+        ctx,
+        name: lowered.name,
+        description: lowered.description,
+        params: lowered.params,
+        coords: lowered.coords,
+        prescribed: lowered.prescribed,
+        bases: lowered.bases,
+        integrals,
+        kinetic,
+        potential,
+        forces,
+        equations,
+        mass_constant,
+        linear_parametric,
+        form_reason,
+    })
+}
+
+/// The total degree of a term in velocities (q̇ and ṗ) appearing as direct factors.
+fn velocity_degree(ctx: &Ctx, t: ExprId) -> i64 {
+    let mut d = 0;
+    for f in ctx.factors(t) {
+        let (b, e) = match ctx.node(f) {
+            Node::Pow(b, e) => (*b, *e),
+            _ => (f, 1),
+        };
+        if let Some(Atom::Coord { order: 1, .. } | Atom::Prescribed { order: 1, .. }) =
+            ctx.as_atom(b)
+            && e > 0
+        {
+            d += e;
+        }
+    }
+    d
+}
+
+fn model_form(ctx: &mut Ctx, eqs: &[Equation], coords: &[Item]) -> (bool, bool, String) {
+    let mut mass_issue = None;
+    let mut rhs_issue = None;
+    for eq in eqs {
+        for (j, &m) in eq.mass.iter().enumerate() {
+            if mass_issue.is_none()
+                && ctx.depends_on_any(m, |a| {
+                    matches!(a, Atom::Coord { .. } | Atom::Prescribed { .. } | Atom::Time)
+                })
+            {
+                mass_issue = Some(format!(
+                    "the mass coefficient of {} in the equation of {} is `{}`, which is not constant",
+                    coords[j].name,
+                    coords[eq.coord].name,
+                    ctx.text(m)
+                ));
+            }
+        }
+        for (what, e) in [("Coriolis", eq.coriolis), ("forcing", eq.forcing)] {
+            if rhs_issue.is_none()
+                && ctx.depends_on_any(e, |a| matches!(a, Atom::Coord { order: 0 | 1, .. }))
+            {
+                rhs_issue = Some(format!(
+                    "the {what} term of the equation of {} depends on the coordinates or their velocities",
+                    coords[eq.coord].name
+                ));
+            }
+        }
+    }
+    let mass_constant = mass_issue.is_none();
+    let linear = mass_constant && rhs_issue.is_none();
+    let reason = match (&mass_issue, &rhs_issue) {
+        (None, None) => "the mass matrix is constant and the Coriolis and forcing terms are free of the coordinates and velocities, so the model has the form M q̈ + (K0 + K(t)) q = F(t) − C(t)".to_string(),
+        (Some(m), None) => format!("not linear-parametric: {m}"),
+        (None, Some(r)) => format!("the mass matrix is constant, but the model is not linear-parametric: {r}"),
+        (Some(m), Some(r)) => format!("not linear-parametric: {m}; and {r}"),
+    };
+    (mass_constant, linear, reason)
 }

@@ -1,1 +1,126 @@
-//! (under construction)
+//! Lagrange's equations: `residual_k = d/dt ∂L/∂q̇_k − ∂L/∂q_k − Q_k` with `L = T − V`.
+//!
+//! The integrals of T and V are linearised first, so that T is a polynomial in the
+//! velocities with modal-integral coefficients; the derivatives then touch only the terms
+//! that contain the coordinate (an index from coordinate to terms keeps the cost
+//! proportional to the number of distinct terms).
+
+use std::collections::HashMap;
+
+use num_rational::BigRational;
+use num_traits::One;
+
+use crate::classify::DeriveError;
+use crate::lower::{Lowered, sym_error};
+use crate::sym::{Atom, ExprId, Linearizer, ModalIntegral, TermMap};
+
+/// The model after Lagrange's equations, before classification.
+#[derive(Clone, Debug)]
+pub struct Equations {
+    /// The lowered model (its arena now also holds the equations).
+    pub lowered: Lowered,
+    /// The kinetic energy, linearised.
+    pub kinetic: ExprId,
+    /// The potential energy, linearised.
+    pub potential: ExprId,
+    /// The generalized forces, linearised.
+    pub forces: Vec<ExprId>,
+    /// One expanded residual per coordinate.
+    pub residuals: Vec<ExprId>,
+    /// The modal-integral table.
+    pub integrals: Vec<ModalIntegral>,
+}
+
+/// Linearises the energies and forms one residual per coordinate.
+pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
+    let mut lin = Linearizer::default();
+    let ctx = &mut lowered.ctx;
+    let kinetic = lin
+        .linearize(ctx, lowered.kinetic)
+        .map_err(|e| vec![sym_error(e, lowered.kinetic_span)])?;
+    let potential = lin
+        .linearize(ctx, lowered.potential)
+        .map_err(|e| vec![sym_error(e, lowered.potential_span)])?;
+    let mut forces = Vec::with_capacity(lowered.forces.len());
+    for &f in &lowered.forces {
+        forces.push(
+            lin.linearize(ctx, f)
+                .map_err(|e| vec![sym_error(e, lowered.kinetic_span)])?,
+        );
+    }
+    for (e, span, what) in [
+        (kinetic, lowered.kinetic_span, "kinetic"),
+        (potential, lowered.potential_span, "potential"),
+    ] {
+        if ctx.depends_on_any(e, |a| matches!(a, Atom::Coord { order, .. } if order >= 2)) {
+            return Err(vec![DeriveError {
+                code: "E0307",
+                message: format!(
+                    "the {what} energy may depend on coordinates and their first derivatives only, not on accelerations"
+                ),
+                span,
+                label: "depends on an acceleration".to_string(),
+                help: Some(
+                    "remove `der(q, 2)` from the energy; Lagrange's equations need L(q, q̇, t)"
+                        .to_string(),
+                ),
+            }]);
+        }
+    }
+    let l = ctx.sub(kinetic, potential);
+    let l = ctx
+        .expand(l)
+        .map_err(|e| vec![sym_error(e, lowered.kinetic_span)])?;
+
+    // coordinate atom → the terms of L that contain it
+    let mut by_atom: HashMap<Atom, Vec<ExprId>> = HashMap::new();
+    for t in ctx.terms(l) {
+        for a in ctx.atoms(t).iter() {
+            if let Atom::Coord { order, .. } = a
+                && *order <= 1
+            {
+                by_atom.entry(*a).or_default().push(t);
+            }
+        }
+    }
+    let n = lowered.coords.len();
+    let mut residuals = Vec::with_capacity(n);
+    for k in 0..n {
+        let q = Atom::Coord {
+            index: k as u32,
+            order: 0,
+        };
+        let v = Atom::Coord {
+            index: k as u32,
+            order: 1,
+        };
+        let mut p = TermMap::default();
+        for &t in by_atom.get(&v).map(Vec::as_slice).unwrap_or(&[]) {
+            let d = ctx.diff(t, v);
+            p.push(ctx, d, &BigRational::one());
+        }
+        let p = p.build(ctx);
+        let dp = ctx.dt(p);
+        let mut r = TermMap::default();
+        r.push(ctx, dp, &BigRational::one());
+        let m1 = -BigRational::one();
+        for &t in by_atom.get(&q).map(Vec::as_slice).unwrap_or(&[]) {
+            let d = ctx.diff(t, q);
+            r.push(ctx, d, &m1);
+        }
+        r.push(ctx, forces[k], &m1);
+        let r = r.build(ctx);
+        let r = ctx
+            .expand(r)
+            .map_err(|e| vec![sym_error(e, lowered.kinetic_span)])?;
+        residuals.push(r);
+    }
+    Ok(Equations {
+        lowered,
+        kinetic,
+        potential,
+        forces,
+        residuals,
+        integrals: lin.integrals,
+    })
+}

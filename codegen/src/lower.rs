@@ -1,1 +1,795 @@
-//! (under construction)
+//! Lowering: the checked model becomes symbolic expressions — the kinetic energy T, the
+//! potential energy V and the generalized forces Q — over numbered parameters, coordinates,
+//! prescribed functions, basis functions and integrals.
+//!
+//! `sum` is unrolled, indices instantiated, fields substituted (with their arguments),
+//! `der` becomes the total time derivative, `diff`/`dx` the partial derivative, constants
+//! exact rationals. Parameters, coordinates and prescribed coordinates are numbered in
+//! declaration order, indexed ones row-major (`delta[1,1], delta[1,2], …, delta[2,1]`), with
+//! flat, Rust-safe names (`delta_1_2`).
+
+use std::collections::BTreeMap;
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{ToPrimitive, Zero};
+
+use crate::check::{Checked, IndexRange, SymbolKind};
+use crate::classify::{DeriveError, Item};
+use crate::sym::{Atom, Ctx, ExprId, Func, Name, Node, Options, SymError};
+use crate::syntax::ast::{self, BinOp, Expr, ExprKind, Span};
+
+/// The model as expressions, before Lagrange's equations.
+#[derive(Clone, Debug)]
+pub struct Lowered {
+    /// The arena (its `names` are filled for printing).
+    pub ctx: Ctx,
+    /// Model name.
+    pub name: String,
+    /// Model description.
+    pub description: Option<String>,
+    /// Parameters, numbered as `Atom::Param`.
+    pub params: Vec<Item>,
+    /// Coordinates, numbered as `Atom::Coord`.
+    pub coords: Vec<Item>,
+    /// Prescribed coordinates, numbered as `Atom::Prescribed`.
+    pub prescribed: Vec<Item>,
+    /// Basis families, by family number.
+    pub bases: Vec<Item>,
+    /// The kinetic energy as written (integrals not yet linearised).
+    pub kinetic: ExprId,
+    /// The potential energy as written (0 if the model has none).
+    pub potential: ExprId,
+    /// The generalized force on each coordinate (0 if none).
+    pub forces: Vec<ExprId>,
+    /// Where the kinetic energy is defined, for diagnostics.
+    pub kinetic_span: Span,
+    /// Where the potential energy is defined.
+    pub potential_span: Span,
+}
+
+/// Which table a declared name lives in, with its first atom number and index ranges.
+#[derive(Clone, Debug)]
+struct Table {
+    kind: TableKind,
+    first: u32,
+    dims: Vec<(String, IndexRange)>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum TableKind {
+    Param,
+    Coord,
+    Prescribed,
+}
+
+/// Bindings in scope while lowering an expression.
+#[derive(Clone, Debug, Default)]
+struct Env {
+    /// Index names bound to values (by `sum`, by a force target, by a field's indices).
+    idx: BTreeMap<String, i64>,
+    /// Names bound to expressions (integration variables, field arguments).
+    vars: BTreeMap<String, ExprId>,
+}
+
+fn err(code: &'static str, message: String, span: Span, label: &str) -> DeriveError {
+    DeriveError {
+        code,
+        message,
+        span,
+        label: label.to_string(),
+        help: None,
+    }
+}
+
+/// Turns an engine error into a diagnostic at `span`.
+pub fn sym_error(e: SymError, span: Span) -> DeriveError {
+    let (code, label, help) = match &e {
+        SymError::TooLarge { .. } => (
+            "E0306",
+            "expanding this expression exceeds the size limit",
+            Some("raise the limit with `--max-terms N` (or `Options::max_terms`), or reduce the number of modes".to_string()),
+        ),
+        SymError::NotIntegrable { .. } => (
+            "E0305",
+            "this integral cannot be linearised",
+            Some("write the integrand as a polynomial in the basis functions and powers of the variable; move other x-dependence into a basis".to_string()),
+        ),
+        SymError::BoundNotConstant { .. } => (
+            "E0310",
+            "integral bound is not constant",
+            Some("integrals must run over a fixed interval given by numbers and parameters".to_string()),
+        ),
+        SymError::DivisionByZero => ("E0304", "division by zero", None),
+    };
+    DeriveError {
+        code,
+        message: e.to_string(),
+        span,
+        label: label.to_string(),
+        help,
+    }
+}
+
+struct Lowerer<'a> {
+    checked: &'a Checked,
+    ctx: Ctx,
+    tables: BTreeMap<String, Table>,
+    vars: BTreeMap<String, u32>,
+    families: BTreeMap<String, u32>,
+    depth: usize,
+}
+
+fn product(dims: &[(String, IndexRange)]) -> Vec<Vec<i64>> {
+    let mut out: Vec<Vec<i64>> = vec![Vec::new()];
+    for (_, r) in dims {
+        let mut next = Vec::new();
+        for p in &out {
+            for v in r.lo..=r.hi {
+                let mut q = p.clone();
+                q.push(v);
+                next.push(q);
+            }
+        }
+        out = next;
+    }
+    out
+}
+
+/// Lowers a checked model to T, V and Q.
+pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveError>> {
+    let mut lw = Lowerer {
+        checked,
+        ctx: Ctx::with_options(opts),
+        tables: BTreeMap::new(),
+        vars: BTreeMap::new(),
+        families: BTreeMap::new(),
+        depth: 0,
+    };
+    let mut errors = Vec::new();
+    let (mut params, mut coords, mut prescribed, mut bases) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for item in &checked.ast.items {
+        let (decls, kind, list) = match item {
+            ast::Item::Param(d) => (d, TableKind::Param, &mut params),
+            ast::Item::Coord(d) => (d, TableKind::Coord, &mut coords),
+            ast::Item::Prescribed(d) => (d, TableKind::Prescribed, &mut prescribed),
+            ast::Item::Basis { decls, var, .. } => {
+                let next = lw.vars.len() as u32;
+                let v = *lw.vars.entry(var.name.clone()).or_insert(next);
+                if v == next {
+                    lw.ctx.names.vars.push(var.name.clone());
+                }
+                for d in decls {
+                    let fam = bases.len() as u32;
+                    lw.families.insert(d.name.name.clone(), fam);
+                    lw.ctx.names.bases.push(d.name.name.clone());
+                    bases.push(Item {
+                        name: d.name.name.clone(),
+                        base: d.name.name.clone(),
+                        indices: Vec::new(),
+                        unit: d.unit.as_ref().map(|u| u.text.clone()),
+                        doc: d.doc.clone(),
+                    });
+                }
+                continue;
+            }
+            _ => continue,
+        };
+        for d in decls {
+            let mut dims = Vec::new();
+            for i in &d.indices {
+                match checked.indices.get(&i.name) {
+                    Some(r) => dims.push((i.name.clone(), *r)),
+                    None => errors.push(err(
+                        "E0301",
+                        format!("`{}` is not a declared index", i.name),
+                        i.span,
+                        "unknown index",
+                    )),
+                }
+            }
+            let first = list.len() as u32;
+            for ix in product(&dims) {
+                let name = Name::new(&d.name.name, &ix);
+                list.push(Item {
+                    name: name.flat.clone(),
+                    base: d.name.name.clone(),
+                    indices: ix,
+                    unit: d.unit.as_ref().map(|u| u.text.clone()),
+                    doc: d.doc.clone(),
+                });
+                let names = &mut lw.ctx.names;
+                match kind {
+                    TableKind::Param => names.params.push(name),
+                    TableKind::Coord => names.coords.push(name),
+                    TableKind::Prescribed => names.prescribed.push(name),
+                }
+            }
+            lw.tables
+                .insert(d.name.name.clone(), Table { kind, first, dims });
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    let mut kinetic = None;
+    let mut potential = None;
+    let mut forces = vec![lw.ctx.zero(); coords.len()];
+    let env = Env::default();
+    for item in &checked.ast.items {
+        match item {
+            ast::Item::Kinetic { value, span } => match lw.expr(value, &env) {
+                Ok(t) => kinetic = Some((t, *span)),
+                Err(e) => errors.push(e),
+            },
+            ast::Item::Potential { value, span } => match lw.expr(value, &env) {
+                Ok(v) => potential = Some((v, *span)),
+                Err(e) => errors.push(e),
+            },
+            ast::Item::Force {
+                target,
+                value,
+                span,
+            } => {
+                if let Err(e) = lw.force(target, value, *span, &mut forces) {
+                    errors.push(e);
+                }
+            }
+            _ => {}
+        }
+    }
+    let Some((kinetic, kinetic_span)) = kinetic else {
+        if errors.is_empty() {
+            errors.push(DeriveError {
+                code: "E0309",
+                message: "the model has no kinetic energy".to_string(),
+                span: checked.ast.name.span,
+                label: "this model".to_string(),
+                help: Some("add a statement `kinetic = …`".to_string()),
+            });
+        }
+        return Err(errors);
+    };
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    let (potential, potential_span) = potential.unwrap_or((lw.ctx.zero(), kinetic_span));
+    Ok(Lowered {
+        ctx: lw.ctx,
+        name: checked.ast.name.name.clone(),
+        description: checked.ast.description.clone(),
+        params,
+        coords,
+        prescribed,
+        bases,
+        kinetic,
+        potential,
+        forces,
+        kinetic_span,
+        potential_span,
+    })
+}
+
+impl Lowerer<'_> {
+    fn force(
+        &mut self,
+        target: &Expr,
+        value: &Expr,
+        span: Span,
+        forces: &mut [ExprId],
+    ) -> Result<(), DeriveError> {
+        let (name, indices) = match &target.kind {
+            ExprKind::Name { name, indices } => (name, indices),
+            _ => {
+                return Err(err(
+                    "E0311",
+                    "the target of `force` must be a coordinate, like `q` or `delta[i, j]`".into(),
+                    target.span,
+                    "not a coordinate",
+                ));
+            }
+        };
+        let table = match self.tables.get(&name.name) {
+            Some(t) if t.kind == TableKind::Coord => t.clone(),
+            _ => {
+                return Err(err(
+                    "E0311",
+                    format!("`{}` is not a generalized coordinate", name.name),
+                    name.span,
+                    "a force acts on a coordinate",
+                ));
+            }
+        };
+        // Free index names in the target range over their declared ranges.
+        let mut free: Vec<(String, IndexRange)> = Vec::new();
+        for ix in indices {
+            if let ExprKind::Name { name, indices } = &ix.kind
+                && indices.is_empty()
+                && let Some(r) = self.checked.indices.get(&name.name)
+                && !free.iter().any(|(n, _)| n == &name.name)
+            {
+                free.push((name.name.clone(), *r));
+            }
+        }
+        for vals in product(&free) {
+            let mut env = Env::default();
+            for ((n, _), v) in free.iter().zip(vals) {
+                env.idx.insert(n.clone(), v);
+            }
+            let k = self.table_index(&table, &name.name, indices, &env, target.span)?;
+            let f = self.expr(value, &env)?;
+            forces[k as usize] = self.ctx.add2(forces[k as usize], f);
+        }
+        let _ = span;
+        Ok(())
+    }
+
+    /// The atom number of `name[indices]` in its table.
+    fn table_index(
+        &mut self,
+        table: &Table,
+        name: &str,
+        indices: &[Expr],
+        env: &Env,
+        span: Span,
+    ) -> Result<u32, DeriveError> {
+        if indices.len() != table.dims.len() {
+            return Err(err(
+                "E0302",
+                format!(
+                    "`{name}` takes {} index(es), but {} were given",
+                    table.dims.len(),
+                    indices.len()
+                ),
+                span,
+                "wrong number of indices",
+            ));
+        }
+        let mut offset: i64 = 0;
+        for (ix, (iname, r)) in indices.iter().zip(&table.dims) {
+            let v = self.int_value(ix, env)?;
+            if v < r.lo || v > r.hi {
+                return Err(err(
+                    "E0302",
+                    format!(
+                        "index value {v} of `{name}` is outside the range {}..{} of `{iname}`",
+                        r.lo, r.hi
+                    ),
+                    ix.span,
+                    "out of range",
+                ));
+            }
+            offset = offset * (r.hi - r.lo + 1) + (v - r.lo);
+        }
+        Ok(table.first + offset as u32)
+    }
+
+    /// The integer value of an index expression (`j`, `2`, `j + 1`).
+    fn int_value(&mut self, e: &Expr, env: &Env) -> Result<i64, DeriveError> {
+        let x = self.expr(e, env)?;
+        match self.ctx.as_num(x) {
+            Some(r) if r.is_integer() => r
+                .to_integer()
+                .to_i64()
+                .ok_or_else(|| err("E0302", "index value too large".into(), e.span, "too large")),
+            _ => Err(err(
+                "E0302",
+                format!(
+                    "an index must be an integer, but `{}` is not",
+                    self.ctx.text(x)
+                ),
+                e.span,
+                "not an integer",
+            )),
+        }
+    }
+
+    fn number(&mut self, numer: &str, denom: &str, span: Span) -> Result<ExprId, DeriveError> {
+        let n: Option<BigInt> = numer.parse().ok();
+        let d: Option<BigInt> = denom.parse().ok();
+        match (n, d) {
+            (Some(n), Some(d)) if !d.is_zero() => Ok(self.ctx.num(BigRational::new(n, d))),
+            _ => Err(err(
+                "E0312",
+                format!("`{numer}/{denom}` is not a valid number"),
+                span,
+                "bad number",
+            )),
+        }
+    }
+
+    fn expr(&mut self, e: &Expr, env: &Env) -> Result<ExprId, DeriveError> {
+        match &e.kind {
+            ExprKind::Number { numer, denom } => self.number(numer, denom, e.span),
+            ExprKind::Name { name, indices } => self.name(name, indices, env, e.span),
+            ExprKind::Call {
+                func,
+                indices,
+                args,
+            } => self.call(func, indices, args, env, e.span),
+            ExprKind::Neg(a) => {
+                let x = self.expr(a, env)?;
+                Ok(self.ctx.neg(x))
+            }
+            ExprKind::Binary(op, a, b) => {
+                let x = self.expr(a, env)?;
+                let y = self.expr(b, env)?;
+                Ok(match op {
+                    BinOp::Add => self.ctx.add2(x, y),
+                    BinOp::Sub => self.ctx.sub(x, y),
+                    BinOp::Mul => self.ctx.mul2(x, y),
+                    BinOp::Div => {
+                        if self.ctx.is_zero(y) {
+                            return Err(err(
+                                "E0304",
+                                "division by zero".into(),
+                                b.span,
+                                "this is zero",
+                            ));
+                        }
+                        self.ctx.div(x, y)
+                    }
+                    BinOp::Pow => return self.power(x, y, b),
+                })
+            }
+        }
+    }
+
+    fn power(&mut self, x: ExprId, y: ExprId, b: &Expr) -> Result<ExprId, DeriveError> {
+        let Some(r) = self.ctx.as_num(y).cloned() else {
+            return Err(err(
+                "E0303",
+                format!(
+                    "exponents must be numbers, but `{}` is not",
+                    self.ctx.text(y)
+                ),
+                b.span,
+                "not a constant exponent",
+            ));
+        };
+        let two = BigInt::from(2);
+        let (base, n) = if r.is_integer() {
+            (x, r.to_integer())
+        } else if r.denom() == &two {
+            (self.ctx.func(Func::Sqrt, x), r.numer().clone())
+        } else {
+            return Err(err(
+                "E0303",
+                format!("only integer and half-integer exponents are supported, not {r}"),
+                b.span,
+                "unsupported exponent",
+            ));
+        };
+        let Some(n) = n.to_i64().filter(|n| n.abs() <= 1 << 20) else {
+            return Err(err(
+                "E0303",
+                format!("the exponent {r} is too large"),
+                b.span,
+                "too large",
+            ));
+        };
+        if n < 0 && self.ctx.is_zero(base) {
+            return Err(err(
+                "E0304",
+                "division by zero (0 to a negative power)".into(),
+                b.span,
+                "here",
+            ));
+        }
+        Ok(self.ctx.pow(base, n))
+    }
+
+    fn unknown(&self, name: &str, span: Span) -> DeriveError {
+        err(
+            "E0301",
+            format!("`{name}` is not defined here"),
+            span,
+            "unknown name",
+        )
+    }
+
+    fn name(
+        &mut self,
+        name: &ast::Ident,
+        indices: &[Expr],
+        env: &Env,
+        span: Span,
+    ) -> Result<ExprId, DeriveError> {
+        let n = name.name.as_str();
+        if indices.is_empty() {
+            if let Some(&x) = env.vars.get(n) {
+                return Ok(x);
+            }
+            if let Some(&v) = env.idx.get(n) {
+                return Ok(self.ctx.int(v));
+            }
+            if let Some(c) = self.checked.consts.get(n) {
+                return Ok(self.ctx.num(c.clone()));
+            }
+        }
+        if let Some(table) = self.tables.get(n).cloned() {
+            let k = self.table_index(&table, n, indices, env, span)?;
+            let a = match table.kind {
+                TableKind::Param => Atom::Param(k),
+                TableKind::Coord => Atom::Coord { index: k, order: 0 },
+                TableKind::Prescribed => Atom::Prescribed { index: k, order: 0 },
+            };
+            return Ok(self.ctx.atom(a));
+        }
+        if let Some(&v) = self.vars.get(n) {
+            return Ok(self.ctx.atom(Atom::Var(v)));
+        }
+        if let Some(sym) = self.checked.symbols.get(n)
+            && let SymbolKind::Field { value } = &sym.kind
+        {
+            let (di, da, v) = (sym.indices.clone(), sym.args.clone(), value.clone());
+            return self.field(n, &di, &da, &v, indices, &[], env, span);
+        }
+        if n == "t" && indices.is_empty() && !self.checked.symbols.contains_key("t") {
+            return Ok(self.ctx.atom(Atom::Time));
+        }
+        if self.index_name(n) && indices.is_empty() {
+            return Err(err(
+                "E0301",
+                format!("the index `{n}` is used outside a `sum` that binds it"),
+                span,
+                "unbound index",
+            ));
+        }
+        Err(self.unknown(n, span))
+    }
+
+    fn index_name(&self, n: &str) -> bool {
+        self.checked.indices.contains_key(n)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn field(
+        &mut self,
+        name: &str,
+        decl_indices: &[String],
+        decl_args: &[String],
+        value: &Expr,
+        indices: &[Expr],
+        args: &[Expr],
+        env: &Env,
+        span: Span,
+    ) -> Result<ExprId, DeriveError> {
+        if indices.len() != decl_indices.len() || args.len() != decl_args.len() {
+            return Err(err(
+                "E0308",
+                format!(
+                    "the field `{name}` takes {} index(es) and {} argument(s), but {} and {} were given",
+                    decl_indices.len(),
+                    decl_args.len(),
+                    indices.len(),
+                    args.len()
+                ),
+                span,
+                "wrong number of indices or arguments",
+            ));
+        }
+        if self.depth > 64 {
+            return Err(err(
+                "E0313",
+                format!("the field `{name}` is defined in terms of itself"),
+                span,
+                "recursive field",
+            ));
+        }
+        let mut inner = Env::default();
+        for (n, ix) in decl_indices.iter().zip(indices) {
+            let v = self.int_value(ix, env)?;
+            inner.idx.insert(n.clone(), v);
+        }
+        for (n, a) in decl_args.iter().zip(args) {
+            let x = self.expr(a, env)?;
+            inner.vars.insert(n.clone(), x);
+        }
+        self.depth += 1;
+        let r = self.expr(value, &inner);
+        self.depth -= 1;
+        r
+    }
+
+    fn arity(
+        &self,
+        func: &ast::Ident,
+        args: &[Expr],
+        n: &[usize],
+        span: Span,
+    ) -> Result<(), DeriveError> {
+        if n.contains(&args.len()) {
+            return Ok(());
+        }
+        let want: Vec<String> = n.iter().map(|k| k.to_string()).collect();
+        Err(err(
+            "E0308",
+            format!(
+                "`{}` takes {} argument(s), but {} were given",
+                func.name,
+                want.join(" or "),
+                args.len()
+            ),
+            span,
+            "wrong number of arguments",
+        ))
+    }
+
+    fn call(
+        &mut self,
+        func: &ast::Ident,
+        indices: &[Expr],
+        args: &[Expr],
+        env: &Env,
+        span: Span,
+    ) -> Result<ExprId, DeriveError> {
+        let f = func.name.as_str();
+        if let Some(&fam) = self.families.get(f) {
+            self.arity(func, args, &[1], span)?;
+            if indices.len() != 1 {
+                return Err(err(
+                    "E0302",
+                    format!(
+                        "the basis `{f}` takes one mode index, but {} were given",
+                        indices.len()
+                    ),
+                    span,
+                    "wrong number of indices",
+                ));
+            }
+            let mode = self.int_value(&indices[0], env)?;
+            let arg = self.expr(&args[0], env)?;
+            return Ok(self.ctx.basis(fam, mode, 0, arg));
+        }
+        if let Some(sym) = self.checked.symbols.get(f)
+            && let SymbolKind::Field { value } = &sym.kind
+        {
+            let (di, da, v) = (sym.indices.clone(), sym.args.clone(), value.clone());
+            return self.field(f, &di, &da, &v, indices, args, env, span);
+        }
+        match f {
+            "der" => {
+                self.arity(func, args, &[1, 2], span)?;
+                let mut x = self.expr(&args[0], env)?;
+                let n = if args.len() == 2 {
+                    self.int_value(&args[1], env)?
+                } else {
+                    1
+                };
+                if !(1..=8).contains(&n) {
+                    return Err(err(
+                        "E0308",
+                        format!("the derivative order must be between 1 and 8, not {n}"),
+                        args[1].span,
+                        "bad order",
+                    ));
+                }
+                for _ in 0..n {
+                    x = self.ctx.dt(x);
+                }
+                Ok(x)
+            }
+            "diff" => {
+                self.arity(func, args, &[2], span)?;
+                let x = self.expr(&args[0], env)?;
+                let v = self.expr(&args[1], env)?;
+                match self.ctx.as_atom(v) {
+                    Some(a) => Ok(self.ctx.diff(x, a)),
+                    None => Err(err(
+                        "E0308",
+                        "the second argument of `diff` must be a variable or coordinate".into(),
+                        args[1].span,
+                        "not a variable",
+                    )),
+                }
+            }
+            "integral" => {
+                self.arity(func, args, &[4], span)?;
+                let var = match &args[0].kind {
+                    ExprKind::Name { name, indices } if indices.is_empty() => name.name.clone(),
+                    _ => {
+                        return Err(err(
+                            "E0308",
+                            "the first argument of `integral` must be the variable name".into(),
+                            args[0].span,
+                            "not a variable",
+                        ));
+                    }
+                };
+                let v = match self.vars.get(&var) {
+                    Some(&v) => v,
+                    None => {
+                        let v = self.vars.len() as u32;
+                        self.vars.insert(var.clone(), v);
+                        self.ctx.names.vars.push(var.clone());
+                        v
+                    }
+                };
+                let lo = self.expr(&args[1], env)?;
+                let hi = self.expr(&args[2], env)?;
+                let mut inner = env.clone();
+                let xa = self.ctx.atom(Atom::Var(v));
+                inner.vars.insert(var, xa);
+                let body = self.expr(&args[3], &inner)?;
+                Ok(self.ctx.integral(v, lo, hi, body))
+            }
+            "sum" => {
+                self.arity(func, args, &[2], span)?;
+                let (iname, range) = match &args[0].kind {
+                    ExprKind::Name { name, indices } if indices.is_empty() => {
+                        match self.checked.indices.get(&name.name) {
+                            Some(r) => (name.name.clone(), *r),
+                            None => {
+                                return Err(err(
+                                    "E0301",
+                                    format!("`{}` is not a declared index", name.name),
+                                    args[0].span,
+                                    "not an index",
+                                ));
+                            }
+                        }
+                    }
+                    _ => {
+                        return Err(err(
+                            "E0308",
+                            "the first argument of `sum` must be an index name".into(),
+                            args[0].span,
+                            "not an index",
+                        ));
+                    }
+                };
+                let mut terms = Vec::new();
+                let mut inner = env.clone();
+                for v in range.lo..=range.hi {
+                    inner.idx.insert(iname.clone(), v);
+                    terms.push(self.expr(&args[1], &inner)?);
+                }
+                Ok(self.ctx.add(terms))
+            }
+            _ => {
+                if let Some(fun) = Func::from_name(f) {
+                    self.arity(func, args, &[1], span)?;
+                    let x = self.expr(&args[0], env)?;
+                    if fun == Func::Ln && self.ctx.is_zero(x) {
+                        return Err(err(
+                            "E0304",
+                            "the logarithm of zero".into(),
+                            args[0].span,
+                            "this is zero",
+                        ));
+                    }
+                    return Ok(self.ctx.func(fun, x));
+                }
+                // `dx(e)`: the derivative with respect to the variable `x`.
+                if let Some(var) = f.strip_prefix('d')
+                    && let Some(&v) = self.vars.get(var)
+                {
+                    self.arity(func, args, &[1], span)?;
+                    let x = self.expr(&args[0], env)?;
+                    return Ok(self.ctx.diff(x, Atom::Var(v)));
+                }
+                Err(err(
+                    "E0301",
+                    format!("`{f}` is not a function, basis or field"),
+                    func.span,
+                    "unknown function",
+                ))
+            }
+        }
+    }
+}
+
+/// Whether a lowered expression is free of integrals and bases (a helper for tests).
+pub fn is_linear_form(ctx: &Ctx, e: ExprId) -> bool {
+    let mut stack = vec![e];
+    while let Some(x) = stack.pop() {
+        match ctx.node(x) {
+            Node::Basis { .. } | Node::Integral { .. } => return false,
+            Node::Atom(Atom::Var(_)) => return false,
+            _ => stack.extend(ctx.children(x)),
+        }
+    }
+    true
+}

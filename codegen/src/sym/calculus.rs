@@ -1,5 +1,460 @@
-//! Calculus on canonical expressions: derivatives, expansion, substitution, evaluation.
+//! Calculus on canonical expressions: derivatives, expansion, substitution, evaluation,
+//! dependency queries and coefficient extraction.
 
-use super::Ctx;
+use std::collections::{BTreeMap, HashMap};
+use std::rc::Rc;
 
-impl Ctx {}
+use num_rational::BigRational;
+use num_traits::One;
+
+use super::{Atom, Ctx, ExprId, Func, Node, SymError, TermMap, rat_to_f64};
+
+/// What a derivative is taken with respect to.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Wrt {
+    /// A partial derivative with respect to one atom.
+    Atom(Atom),
+    /// The total time derivative.
+    Time,
+}
+
+impl Ctx {
+    // ----- dependency -----------------------------------------------------------------------
+
+    /// The atoms occurring in `e` (integration variables bound inside it included), sorted.
+    pub fn atoms(&mut self, e: ExprId) -> Rc<[Atom]> {
+        if let Some(a) = self.atoms.get(&e) {
+            return a.clone();
+        }
+        let out: Rc<[Atom]> = match self.node(e) {
+            Node::Num(_) => Rc::from(Vec::new()),
+            Node::Atom(a) => Rc::from(vec![*a]),
+            _ => {
+                let mut all: Vec<Atom> = Vec::new();
+                for c in self.children(e) {
+                    all.extend(self.atoms(c).iter().copied());
+                }
+                all.sort();
+                all.dedup();
+                Rc::from(all)
+            }
+        };
+        self.atoms.insert(e, out.clone());
+        out
+    }
+
+    /// Whether `e` contains the atom `a`.
+    pub fn depends_on(&mut self, e: ExprId, a: Atom) -> bool {
+        self.atoms(e).binary_search(&a).is_ok()
+    }
+
+    /// Whether `e` contains any atom satisfying `pred`.
+    pub fn depends_on_any(&mut self, e: ExprId, pred: impl Fn(Atom) -> bool) -> bool {
+        self.atoms(e).iter().any(|a| pred(*a))
+    }
+
+    // ----- derivatives ----------------------------------------------------------------------
+
+    /// The partial derivative `∂e/∂a`, treating every other atom as independent (so
+    /// `∂q̇/∂q = 0`). Integration variables bound by an integral are not affected.
+    pub fn diff(&mut self, e: ExprId, a: Atom) -> ExprId {
+        let mut memo = HashMap::new();
+        self.deriv(e, Wrt::Atom(a), &mut memo)
+    }
+
+    /// The total time derivative `de/dt`: coordinates and prescribed functions gain one
+    /// derivative order, `t` has derivative 1, parameters and integration variables 0;
+    /// integrals differentiate under the sign (Leibniz's rule if the bounds move).
+    pub fn dt(&mut self, e: ExprId) -> ExprId {
+        let mut memo = HashMap::new();
+        self.deriv(e, Wrt::Time, &mut memo)
+    }
+
+    fn skip(&mut self, e: ExprId, wrt: Wrt) -> bool {
+        match wrt {
+            Wrt::Atom(a) => !self.depends_on(e, a),
+            Wrt::Time => !self.depends_on_any(e, Atom::is_time_dependent),
+        }
+    }
+
+    fn deriv(&mut self, e: ExprId, wrt: Wrt, memo: &mut HashMap<ExprId, ExprId>) -> ExprId {
+        if let Some(&d) = memo.get(&e) {
+            return d;
+        }
+        if self.skip(e, wrt) {
+            return self.zero();
+        }
+        let node = self.node(e).clone();
+        let d = match node {
+            Node::Num(_) => self.zero(),
+            Node::Atom(a) => match wrt {
+                Wrt::Atom(b) => {
+                    if a == b {
+                        self.one()
+                    } else {
+                        self.zero()
+                    }
+                }
+                Wrt::Time => match a {
+                    Atom::Coord { index, order } => self.atom(Atom::Coord {
+                        index,
+                        order: order.saturating_add(1),
+                    }),
+                    Atom::Prescribed { index, order } => self.atom(Atom::Prescribed {
+                        index,
+                        order: order.saturating_add(1),
+                    }),
+                    Atom::Time => self.one(),
+                    _ => self.zero(),
+                },
+            },
+            Node::Add(ts) => {
+                let mut acc = TermMap::default();
+                for t in ts {
+                    let dt = self.deriv(t, wrt, memo);
+                    acc.push(self, dt, &BigRational::one());
+                }
+                acc.build(self)
+            }
+            Node::Mul(fs) => {
+                let mut acc = TermMap::default();
+                for i in 0..fs.len() {
+                    let df = self.deriv(fs[i], wrt, memo);
+                    if self.is_zero(df) {
+                        continue;
+                    }
+                    let mut prod = fs.clone();
+                    prod[i] = df;
+                    let p = self.mul(prod);
+                    acc.push(self, p, &BigRational::one());
+                }
+                acc.build(self)
+            }
+            Node::Pow(b, n) => {
+                let db = self.deriv(b, wrt, memo);
+                let c = self.int(n);
+                let p = self.pow(b, n - 1);
+                self.mul(vec![c, p, db])
+            }
+            Node::Func(f, a) => {
+                let da = self.deriv(a, wrt, memo);
+                let outer = self.func_deriv(f, a);
+                self.mul(vec![outer, da])
+            }
+            Node::Basis {
+                family,
+                mode,
+                deriv,
+                arg,
+            } => {
+                let da = self.deriv(arg, wrt, memo);
+                let b = self.basis(family, mode, deriv + 1, arg);
+                self.mul(vec![b, da])
+            }
+            Node::Integral { var, lo, hi, body } => {
+                if wrt == Wrt::Atom(Atom::Var(var)) {
+                    // The integral is not a function of its own bound variable.
+                    self.zero()
+                } else {
+                    // Inner derivatives must not see the bound variable as the target.
+                    let db = {
+                        let mut inner = HashMap::new();
+                        self.deriv(body, wrt, &mut inner)
+                    };
+                    let mut terms = vec![self.integral(var, lo, hi, db)];
+                    let dhi = self.deriv(hi, wrt, memo);
+                    if !self.is_zero(dhi) {
+                        let at_hi = self.subs(body, Atom::Var(var), hi);
+                        terms.push(self.mul(vec![at_hi, dhi]));
+                    }
+                    let dlo = self.deriv(lo, wrt, memo);
+                    if !self.is_zero(dlo) {
+                        let at_lo = self.subs(body, Atom::Var(var), lo);
+                        let m = self.mul(vec![at_lo, dlo]);
+                        terms.push(self.neg(m));
+                    }
+                    self.add(terms)
+                }
+            }
+        };
+        memo.insert(e, d);
+        d
+    }
+
+    /// `f'(a)` for an elementary function.
+    fn func_deriv(&mut self, f: Func, a: ExprId) -> ExprId {
+        match f {
+            Func::Sin => self.func(Func::Cos, a),
+            Func::Cos => {
+                let s = self.func(Func::Sin, a);
+                self.neg(s)
+            }
+            Func::Tan => {
+                let t = self.func(Func::Tan, a);
+                let t2 = self.pow(t, 2);
+                let one = self.one();
+                self.add(vec![one, t2])
+            }
+            Func::Sinh => self.func(Func::Cosh, a),
+            Func::Cosh => self.func(Func::Sinh, a),
+            Func::Tanh => {
+                let t = self.func(Func::Tanh, a);
+                let t2 = self.pow(t, 2);
+                let one = self.one();
+                let m = self.neg(t2);
+                self.add(vec![one, m])
+            }
+            Func::Exp => self.func(Func::Exp, a),
+            Func::Ln => self.pow(a, -1),
+            Func::Sqrt => {
+                let s = self.func(Func::Sqrt, a);
+                let inv = self.pow(s, -1);
+                let half = self.rational(1, 2);
+                self.mul(vec![half, inv])
+            }
+        }
+    }
+
+    // ----- expansion ------------------------------------------------------------------------
+
+    /// Distributes products and positive integer powers over sums, everywhere (also inside
+    /// function arguments and integral bodies), combining like terms as it goes.
+    ///
+    /// Fails with [`SymError::TooLarge`] rather than exhausting memory.
+    pub fn expand(&mut self, e: ExprId) -> Result<ExprId, SymError> {
+        if let Some(&x) = self.expanded.get(&e) {
+            return Ok(x);
+        }
+        let node = self.node(e).clone();
+        let out = match node {
+            Node::Num(_) | Node::Atom(_) => e,
+            Node::Add(ts) => {
+                let mut acc = TermMap::default();
+                for t in ts {
+                    let x = self.expand(t)?;
+                    acc.push(self, x, &BigRational::one());
+                    self.check_size(acc.len())?;
+                }
+                acc.build(self)
+            }
+            Node::Mul(fs) => {
+                let mut xs = Vec::with_capacity(fs.len());
+                for f in fs {
+                    xs.push(self.expand(f)?);
+                }
+                self.expand_product(&xs)?
+            }
+            Node::Pow(b, n) => {
+                let x = self.expand(b)?;
+                if n > 1 && matches!(self.node(x), Node::Add(_)) {
+                    let xs = vec![x; n as usize];
+                    self.expand_product(&xs)?
+                } else {
+                    self.pow(x, n)
+                }
+            }
+            Node::Func(f, a) => {
+                let x = self.expand(a)?;
+                self.func(f, x)
+            }
+            Node::Basis {
+                family,
+                mode,
+                deriv,
+                arg,
+            } => {
+                let x = self.expand(arg)?;
+                self.basis(family, mode, deriv, x)
+            }
+            Node::Integral { var, lo, hi, body } => {
+                let (l, h, b) = (self.expand(lo)?, self.expand(hi)?, self.expand(body)?);
+                self.integral(var, l, h, b)
+            }
+        };
+        self.expanded.insert(e, out);
+        self.expanded.insert(out, out);
+        Ok(out)
+    }
+
+    fn check_size(&self, n: usize) -> Result<(), SymError> {
+        if n > self.max_terms {
+            Err(SymError::TooLarge {
+                terms: n,
+                limit: self.max_terms,
+            })
+        } else {
+            Ok(())
+        }
+    }
+
+    /// The expanded product of already-expanded factors.
+    fn expand_product(&mut self, xs: &[ExprId]) -> Result<ExprId, SymError> {
+        // Non-sum factors multiply every term: gather them first.
+        let mut plain = Vec::new();
+        let mut sums = Vec::new();
+        for &x in xs {
+            if matches!(self.node(x), Node::Add(_)) {
+                sums.push(x);
+            } else {
+                plain.push(x);
+            }
+        }
+        let mut acc = self.mul(plain);
+        for s in sums {
+            let a_terms = self.terms(acc);
+            let s_terms = self.terms(s);
+            self.check_size(a_terms.len().saturating_mul(s_terms.len()))?;
+            let mut map = TermMap::default();
+            for &a in &a_terms {
+                for &b in &s_terms {
+                    let p = self.mul(vec![a, b]);
+                    map.push(self, p, &BigRational::one());
+                }
+            }
+            acc = map.build(self);
+        }
+        Ok(acc)
+    }
+
+    // ----- substitution ---------------------------------------------------------------------
+
+    /// `e` with the atom `a` replaced by `value` (not inside integrals that bind `a`).
+    pub fn subs(&mut self, e: ExprId, a: Atom, value: ExprId) -> ExprId {
+        let mut map = BTreeMap::new();
+        map.insert(a, value);
+        self.subs_map(e, &map)
+    }
+
+    /// `e` with every atom in `map` replaced at once.
+    pub fn subs_map(&mut self, e: ExprId, map: &BTreeMap<Atom, ExprId>) -> ExprId {
+        let mut memo = HashMap::new();
+        self.subs_rec(e, map, &mut memo)
+    }
+
+    fn subs_rec(
+        &mut self,
+        e: ExprId,
+        map: &BTreeMap<Atom, ExprId>,
+        memo: &mut HashMap<ExprId, ExprId>,
+    ) -> ExprId {
+        if let Some(&x) = memo.get(&e) {
+            return x;
+        }
+        if !self.depends_on_any(e, |a| map.contains_key(&a)) {
+            return e;
+        }
+        let node = self.node(e).clone();
+        let out = match &node {
+            Node::Atom(a) => map.get(a).copied().unwrap_or(e),
+            Node::Integral { var, lo, hi, body } if map.contains_key(&Atom::Var(*var)) => {
+                let mut inner = map.clone();
+                inner.remove(&Atom::Var(*var));
+                let l = self.subs_rec(*lo, map, memo);
+                let h = self.subs_rec(*hi, map, memo);
+                let mut m2 = HashMap::new();
+                let b = self.subs_rec(*body, &inner, &mut m2);
+                self.integral(*var, l, h, b)
+            }
+            _ => {
+                let kids = self.children(e);
+                let mut new = Vec::with_capacity(kids.len());
+                for k in kids {
+                    new.push(self.subs_rec(k, map, memo));
+                }
+                self.rebuild(&node, &new)
+            }
+        };
+        memo.insert(e, out);
+        out
+    }
+
+    // ----- evaluation -----------------------------------------------------------------------
+
+    /// The value of `e` with every atom given by `value`. Basis functions and integrals
+    /// (which need the runtime's mode shapes) evaluate to NaN; evaluate linearised
+    /// expressions.
+    pub fn eval(&self, e: ExprId, value: &dyn Fn(Atom) -> f64) -> f64 {
+        let mut memo = HashMap::new();
+        self.eval_rec(e, value, &mut memo)
+    }
+
+    fn eval_rec(
+        &self,
+        e: ExprId,
+        value: &dyn Fn(Atom) -> f64,
+        memo: &mut HashMap<ExprId, f64>,
+    ) -> f64 {
+        if let Some(&v) = memo.get(&e) {
+            return v;
+        }
+        let v = match self.node(e) {
+            Node::Num(r) => rat_to_f64(r),
+            Node::Atom(a) => value(*a),
+            Node::Add(ts) => ts.iter().map(|&t| self.eval_rec(t, value, memo)).sum(),
+            Node::Mul(fs) => fs.iter().map(|&f| self.eval_rec(f, value, memo)).product(),
+            Node::Pow(b, n) => {
+                let b = self.eval_rec(*b, value, memo);
+                match i32::try_from(*n) {
+                    Ok(k) => b.powi(k),
+                    Err(_) => b.powf(*n as f64),
+                }
+            }
+            Node::Func(f, a) => f.apply(self.eval_rec(*a, value, memo)),
+            Node::Basis { .. } | Node::Integral { .. } => f64::NAN,
+        };
+        memo.insert(e, v);
+        v
+    }
+
+    // ----- coefficients ---------------------------------------------------------------------
+
+    /// The degree of the atom `a` as a direct factor of the term `t` (`t = a^d · rest` with
+    /// `rest` a product of other factors); `None` if `a` also occurs inside a factor (in a
+    /// function argument, a sum, a basis argument).
+    pub fn degree_in(&mut self, t: ExprId, a: Atom) -> Option<(i64, ExprId)> {
+        let target = self.atom(a);
+        let mut degree = 0;
+        let mut rest = Vec::new();
+        for f in self.factors(t) {
+            let (base, e) = match self.node(f) {
+                Node::Pow(b, e) => (*b, *e),
+                _ => (f, 1),
+            };
+            if base == target {
+                degree += e;
+            } else if self.depends_on(f, a) {
+                return None;
+            } else {
+                rest.push(f);
+            }
+        }
+        Some((degree, self.mul(rest)))
+    }
+
+    /// The coefficient of `a^degree` in the expanded polynomial `e` (terms where `a` occurs
+    /// other than as a power are ignored; use [`Ctx::collect`] to detect them).
+    pub fn coefficient(&mut self, e: ExprId, a: Atom, degree: i64) -> ExprId {
+        let mut acc = TermMap::default();
+        for t in self.terms(e) {
+            if let Some((d, rest)) = self.degree_in(t, a)
+                && d == degree
+            {
+                acc.push(self, rest, &BigRational::one());
+            }
+        }
+        acc.build(self)
+    }
+
+    /// Collects the expanded `e` by powers of `a`: degree → coefficient. `None` if `a`
+    /// occurs other than as an integer power of itself (inside a function, say).
+    pub fn collect(&mut self, e: ExprId, a: Atom) -> Option<BTreeMap<i64, ExprId>> {
+        let mut by: BTreeMap<i64, TermMap> = BTreeMap::new();
+        for t in self.terms(e) {
+            let (d, rest) = self.degree_in(t, a)?;
+            by.entry(d)
+                .or_default()
+                .push(self, rest, &BigRational::one());
+        }
+        Some(by.into_iter().map(|(d, m)| (d, m.build(self))).collect())
+    }
+}

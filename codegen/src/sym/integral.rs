@@ -1,7 +1,12 @@
 //! Integral linearisation: integrals of expanded bodies become sums of named modal
 //! integrals (products of basis functions and a power of the variable).
 
-use super::ExprId;
+use std::collections::{HashMap, HashSet};
+
+use num_rational::BigRational;
+use num_traits::One;
+
+use super::{Atom, Ctx, ExprId, Node, SymError, TermMap};
 
 /// One basis-function factor of a modal integral: `family[mode]` differentiated `deriv`
 /// times.
@@ -38,4 +43,202 @@ pub struct ModalIntegral {
 pub struct Linearizer {
     /// The table so far, in order of first appearance.
     pub integrals: Vec<ModalIntegral>,
+    index: HashMap<(Vec<Factor>, u32, ExprId, ExprId), u32>,
+    taken: HashSet<String>,
+}
+
+impl Linearizer {
+    /// Expands `e` and replaces every integral in it by a sum of modal integrals (or, where
+    /// the integrand has no basis function, by the exact integral of the power of the
+    /// variable). The result contains no `Integral`, `Basis` or `Var` node.
+    pub fn linearize(&mut self, ctx: &mut Ctx, e: ExprId) -> Result<ExprId, SymError> {
+        let x = ctx.expand(e)?;
+        let mut memo = HashMap::new();
+        let y = self.walk(ctx, x, &mut memo)?;
+        ctx.expand(y)
+    }
+
+    fn walk(
+        &mut self,
+        ctx: &mut Ctx,
+        e: ExprId,
+        memo: &mut HashMap<ExprId, ExprId>,
+    ) -> Result<ExprId, SymError> {
+        if let Some(&x) = memo.get(&e) {
+            return Ok(x);
+        }
+        let node = ctx.node(e).clone();
+        let out = match node {
+            Node::Num(_) | Node::Atom(_) => e,
+            Node::Integral { var, lo, hi, body } => {
+                let body = self.linearize(ctx, body)?;
+                self.integrate(ctx, var, lo, hi, body)?
+            }
+            _ => {
+                let kids = ctx.children(e);
+                let mut new = Vec::with_capacity(kids.len());
+                for k in kids {
+                    new.push(self.walk(ctx, k, memo)?);
+                }
+                ctx.rebuild(&node, &new)
+            }
+        };
+        memo.insert(e, out);
+        Ok(out)
+    }
+
+    fn integrate(
+        &mut self,
+        ctx: &mut Ctx,
+        var: u32,
+        lo: ExprId,
+        hi: ExprId,
+        body: ExprId,
+    ) -> Result<ExprId, SymError> {
+        let x = Atom::Var(var);
+        let var_name = ctx.atom_name(x);
+        for b in [lo, hi] {
+            if ctx.depends_on_any(b, |a| a.is_time_dependent() || matches!(a, Atom::Var(_))) {
+                return Err(SymError::BoundNotConstant {
+                    var: var_name,
+                    bound: ctx.text(b),
+                });
+            }
+        }
+        let x_id = ctx.atom(x);
+        let mut acc = TermMap::default();
+        for t in ctx.terms(body) {
+            let mut outside = Vec::new();
+            let mut factors = Vec::new();
+            let mut power: i64 = 0;
+            for f in ctx.factors(t) {
+                if !ctx.depends_on(f, x) {
+                    outside.push(f);
+                    continue;
+                }
+                let (base, n) = match ctx.node(f) {
+                    Node::Pow(b, n) => (*b, *n),
+                    _ => (f, 1),
+                };
+                let bad = || SymError::NotIntegrable {
+                    var: var_name.clone(),
+                    factor: ctx.text(f),
+                };
+                if n < 1 {
+                    return Err(bad());
+                }
+                match ctx.node(base) {
+                    Node::Atom(a) if *a == x => power += n,
+                    Node::Basis {
+                        family,
+                        mode,
+                        deriv,
+                        arg,
+                    } if *arg == x_id => {
+                        for _ in 0..n {
+                            factors.push(Factor {
+                                family: *family,
+                                mode: *mode,
+                                deriv: *deriv,
+                            });
+                        }
+                    }
+                    _ => return Err(bad()),
+                }
+            }
+            let power = u32::try_from(power).unwrap_or(u32::MAX);
+            let value = if factors.is_empty() {
+                // ∫ x^n dx = (hi^{n+1} − lo^{n+1}) / (n+1)
+                let k = i64::from(power) + 1;
+                let h = ctx.pow(hi, k);
+                let l = ctx.pow(lo, k);
+                let d = ctx.sub(h, l);
+                let c = ctx.rational(1, k);
+                ctx.mul(vec![c, d])
+            } else {
+                factors.sort();
+                let i = self.intern(ctx, factors, power, lo, hi, var);
+                ctx.atom(Atom::ModalIntegral(i))
+            };
+            outside.push(value);
+            let term = ctx.mul(outside);
+            acc.push(ctx, term, &BigRational::one());
+        }
+        Ok(acc.build(ctx))
+    }
+
+    fn intern(
+        &mut self,
+        ctx: &mut Ctx,
+        factors: Vec<Factor>,
+        x_power: u32,
+        lo: ExprId,
+        hi: ExprId,
+        var: u32,
+    ) -> u32 {
+        let key = (factors, x_power, lo, hi);
+        if let Some(&i) = self.index.get(&key) {
+            return i;
+        }
+        let factors = key.0.clone();
+        let basis = |f: &Factor| {
+            ctx.names
+                .bases
+                .get(f.family as usize)
+                .cloned()
+                .unwrap_or_else(|| format!("b{}", f.family))
+        };
+        let mut name = String::from("i");
+        let mut text = format!("∫_{}^{} ", ctx.text(lo), ctx.text(hi));
+        for f in &factors {
+            let d = match f.deriv {
+                0 => String::new(),
+                1 => "d".to_string(),
+                k => format!("d{k}"),
+            };
+            let mode = if f.mode < 0 {
+                format!("m{}", f.mode.unsigned_abs())
+            } else {
+                f.mode.to_string()
+            };
+            name.push_str(&format!("_{d}{}_{mode}", basis(f)));
+            let primes = if f.deriv <= 3 {
+                "'".repeat(f.deriv as usize)
+            } else {
+                format!("^({})", f.deriv)
+            };
+            text.push_str(&format!("{}_{}{} ", basis(f), f.mode, primes));
+        }
+        let v = ctx.atom_name(Atom::Var(var));
+        match x_power {
+            0 => {}
+            1 => text.push_str(&format!("{v} ")),
+            n => text.push_str(&format!("{v}^{n} ")),
+        }
+        if x_power > 0 {
+            name.push_str(&format!("_{v}{x_power}"));
+        }
+        text.push_str(&format!("d{v}"));
+        let taken = |n: &str| self.taken.contains(n);
+        if taken(&name) {
+            let mut k = 2;
+            while taken(&format!("{name}_{k}")) {
+                k += 1;
+            }
+            name = format!("{name}_{k}");
+        }
+        let i = self.integrals.len() as u32;
+        ctx.names.integrals.push(name.clone());
+        self.index.insert(key, i);
+        self.taken.insert(name.clone());
+        self.integrals.push(ModalIntegral {
+            name,
+            factors,
+            x_power,
+            lo,
+            hi,
+            text,
+        });
+        i
+    }
 }
