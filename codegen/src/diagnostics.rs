@@ -1,1 +1,386 @@
-//! (under construction)
+//! Diagnostics: every error in a model is a [`Diagnostic`] with a span, a label and, where
+//! possible, a help sentence that says what to do.
+//!
+//! Passes collect their errors in a [`Diagnostics`] accumulator so that the user sees all of a
+//! phase's errors at once. [`render`] turns them into deterministic, colourless, rustc-style
+//! text (what tests snapshot and what build scripts print); [`to_report`] gives a
+//! [`miette::Report`] with the source attached, for fancy terminal output in the CLI.
+//!
+//! ```text
+//! error[unknown-name]: unknown name `dleta`
+//!  --> models/m.lag:7:15
+//!   |
+//! 7 | kinetic = 1/2*dleta^2
+//!   |               ^^^^^ not declared
+//!   |
+//!   = help: did you mean `delta`?
+//! ```
+//!
+//! Columns count characters (1-based), not bytes; in the echoed source line a tab is shown as
+//! four spaces and the caret line follows suit, so tabs and non-ASCII text do not misplace it.
+
+use std::fmt;
+
+pub use crate::syntax::ast::Span;
+
+/// One error, positioned in the model source.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Diagnostic {
+    /// A short, stable, kebab-case identifier of the kind of error, e.g. `"unknown-name"`;
+    /// tests and tools match on it instead of on the wording.
+    pub code: &'static str,
+    /// The one-line message.
+    pub message: String,
+    /// Where the offending text is (byte offsets into the source).
+    pub span: Span,
+    /// A few words printed beside the caret.
+    pub label: String,
+    /// A sentence that says what to do, if there is one.
+    pub help: Option<String>,
+    /// Secondary positions with an explanation, e.g. where a name was first declared.
+    pub notes: Vec<(Span, String)>,
+}
+
+impl Diagnostic {
+    /// An error of kind `code` at `span`.
+    pub fn error(
+        code: &'static str,
+        message: impl Into<String>,
+        span: Span,
+        label: impl Into<String>,
+    ) -> Self {
+        Self {
+            code,
+            message: message.into(),
+            span,
+            label: label.into(),
+            help: None,
+            notes: Vec::new(),
+        }
+    }
+
+    /// The same error with a help sentence (replacing any earlier one).
+    pub fn with_help(mut self, help: impl Into<String>) -> Self {
+        self.help = Some(help.into());
+        self
+    }
+
+    /// The same error with one more secondary note at `span`.
+    pub fn with_note(mut self, span: Span, text: impl Into<String>) -> Self {
+        self.notes.push((span, text.into()));
+        self
+    }
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Diagnostic {}
+
+impl miette::Diagnostic for Diagnostic {
+    fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
+        Some(Box::new(self.code))
+    }
+
+    fn help<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
+        self.help
+            .as_ref()
+            .map(|h| Box::new(h) as Box<dyn fmt::Display + 'a>)
+    }
+
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
+        let primary = miette::LabeledSpan::new_primary_with_span(
+            Some(self.label.clone()),
+            (
+                self.span.start,
+                self.span.end.saturating_sub(self.span.start),
+            ),
+        );
+        let notes = self.notes.iter().map(|(span, text)| {
+            miette::LabeledSpan::new_with_span(
+                Some(text.clone()),
+                (span.start, span.end.saturating_sub(span.start)),
+            )
+        });
+        Some(Box::new(std::iter::once(primary).chain(notes)))
+    }
+}
+
+/// Turns a diagnostic into a [`miette::Report`] that carries the named source, so that the
+/// CLI can print it with miette's graphical handler (colours, Unicode arrows) on a terminal.
+pub fn to_report(diag: Diagnostic, path: &str, source: &str) -> miette::Report {
+    miette::Report::new(diag).with_source_code(miette::NamedSource::new(path, source.to_string()))
+}
+
+/// An accumulator of diagnostics, so that a pass reports all of its errors, not the first.
+#[derive(Clone, Debug, Default)]
+pub struct Diagnostics {
+    list: Vec<Diagnostic>,
+}
+
+impl Diagnostics {
+    /// An empty accumulator.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Records one error.
+    pub fn push(&mut self, diag: Diagnostic) {
+        self.list.push(diag);
+    }
+
+    /// Whether no error has been recorded (the phase succeeded).
+    pub fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    /// How many errors have been recorded.
+    pub fn len(&self) -> usize {
+        self.list.len()
+    }
+
+    /// The recorded errors, in source order (stable for errors at the same position), so the
+    /// output reads top to bottom whatever order the pass found them in.
+    pub fn into_vec(mut self) -> Vec<Diagnostic> {
+        self.list.sort_by_key(|d| (d.span.start, d.span.end));
+        self.list
+    }
+
+    /// `Ok(value)` if no error was recorded, otherwise every error: the error barrier
+    /// between phases.
+    pub fn finish<T>(self, value: T) -> Result<T, Vec<Diagnostic>> {
+        if self.is_empty() {
+            Ok(value)
+        } else {
+            Err(self.into_vec())
+        }
+    }
+}
+
+impl Extend<Diagnostic> for Diagnostics {
+    fn extend<I: IntoIterator<Item = Diagnostic>>(&mut self, iter: I) {
+        self.list.extend(iter);
+    }
+}
+
+/// A resolved position: 1-based line and character column, and the text of that line.
+struct Position<'s> {
+    line: usize,
+    column: usize,
+    /// Byte offset of the start of the line.
+    line_start: usize,
+    text: &'s str,
+}
+
+/// Largest char boundary not after `offset` (offsets beyond the end clamp to the end).
+fn floor_boundary(source: &str, offset: usize) -> usize {
+    let mut o = offset.min(source.len());
+    while !source.is_char_boundary(o) {
+        o -= 1;
+    }
+    o
+}
+
+fn locate(source: &str, offset: usize) -> Position<'_> {
+    let offset = floor_boundary(source, offset);
+    let line_start = source[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = source[offset..]
+        .find('\n')
+        .map_or(source.len(), |i| offset + i);
+    let line = source[..line_start].matches('\n').count() + 1;
+    let column = source[line_start..offset].chars().count() + 1;
+    let text = source[line_start..line_end].trim_end_matches('\r');
+    Position {
+        line,
+        column,
+        line_start,
+        text,
+    }
+}
+
+/// Display width of a char in the echoed line: tabs become four spaces.
+fn width(c: char) -> usize {
+    if c == '\t' { 4 } else { 1 }
+}
+
+/// The echoed line with tabs expanded and control characters shown as `?`.
+fn echo(text: &str) -> String {
+    text.chars()
+        .map(|c| match c {
+            '\t' => "    ".to_string(),
+            c if c.is_control() => "?".to_string(),
+            c => c.to_string(),
+        })
+        .collect()
+}
+
+/// Writes the `--> path:line:col`, the source line and the caret line for `span`.
+fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, mark: char) {
+    let pos = locate(source, span.start);
+    let gutter = pos.line.to_string().len();
+    let pad = " ".repeat(gutter);
+    out.push_str(&format!("{pad}--> {path}:{}:{}\n", pos.line, pos.column));
+    out.push_str(&format!("{pad} |\n"));
+    out.push_str(&format!("{} | {}\n", pos.line, echo(pos.text)));
+    let start = floor_boundary(source, span.start);
+    let end = floor_boundary(source, span.end.max(span.start));
+    let col_bytes = start - pos.line_start;
+    let before: usize = pos.text[..col_bytes.min(pos.text.len())]
+        .chars()
+        .map(width)
+        .sum();
+    // Underline to the end of the span or of the line, whichever comes first; at least one.
+    let line_end = pos.line_start + pos.text.len();
+    let under_end = end.min(line_end).max(start);
+    let under: usize = source[start.min(line_end)..under_end]
+        .chars()
+        .map(width)
+        .sum::<usize>()
+        .max(1);
+    let label = if label.is_empty() {
+        String::new()
+    } else {
+        format!(" {label}")
+    };
+    out.push_str(&format!(
+        "{pad} | {}{}{label}\n",
+        " ".repeat(before),
+        mark.to_string().repeat(under)
+    ));
+}
+
+/// Renders diagnostics as plain rustc-style text: for each, `error[code]: message`, the
+/// `path:line:column`, the source line, a `^^^` caret line under the offending text with the
+/// label, then `= help: …` and any notes (with their own snippet, underlined with `-`).
+/// The output depends only on the arguments, so it can be snapshot-tested.
+pub fn render(diags: &[Diagnostic], path: &str, source: &str) -> String {
+    let mut out = String::new();
+    for (n, d) in diags.iter().enumerate() {
+        if n > 0 {
+            out.push('\n');
+        }
+        out.push_str(&format!("error[{}]: {}\n", d.code, d.message));
+        snippet(&mut out, source, path, d.span, &d.label, '^');
+        let gutter = " ".repeat(locate(source, d.span.start).line.to_string().len());
+        if let Some(help) = &d.help {
+            out.push_str(&format!("{gutter} |\n{gutter} = help: {help}\n"));
+        }
+        for (span, text) in &d.notes {
+            out.push_str(&format!("note: {text}\n"));
+            snippet(&mut out, source, path, *span, "", '-');
+        }
+    }
+    if diags.len() > 1 {
+        out.push_str(&format!("\nerror: {} errors in {path}\n", diags.len()));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check(source: &str, start: usize, end: usize, expected: &str) {
+        let d = Diagnostic::error("test", "msg", Span::new(start, end), "here").with_help("do it");
+        assert_eq!(render(&[d], "f.lag", source), expected);
+    }
+
+    #[test]
+    fn caret_under_ascii() {
+        check(
+            "model m\nkinetic = dleta^2\n",
+            18,
+            23,
+            "error[test]: msg\n --> f.lag:2:11\n  |\n2 | kinetic = dleta^2\n  |           ^^^^^ here\n  |\n  = help: do it\n",
+        );
+    }
+
+    #[test]
+    fn caret_after_tab_and_non_ascii() {
+        // "\tµ = x": the tab shows as four spaces, µ is two bytes but one column.
+        let src = "\tµ = bad";
+        let start = src.find("bad").unwrap();
+        check(
+            src,
+            start,
+            start + 3,
+            "error[test]: msg\n --> f.lag:1:6\n  |\n1 |     µ = bad\n  |         ^^^ here\n  |\n  = help: do it\n",
+        );
+    }
+
+    #[test]
+    fn span_at_end_of_file_and_out_of_range() {
+        check(
+            "ab",
+            2,
+            2,
+            "error[test]: msg\n --> f.lag:1:3\n  |\n1 | ab\n  |   ^ here\n  |\n  = help: do it\n",
+        );
+        check(
+            "ab",
+            99,
+            120,
+            "error[test]: msg\n --> f.lag:1:3\n  |\n1 | ab\n  |   ^ here\n  |\n  = help: do it\n",
+        );
+    }
+
+    #[test]
+    fn span_inside_a_char_and_over_lines() {
+        // Start inside the two bytes of µ: clamps to the start of µ.
+        check(
+            "µx\nyz",
+            1,
+            6,
+            "error[test]: msg\n --> f.lag:1:1\n  |\n1 | µx\n  | ^^ here\n  |\n  = help: do it\n",
+        );
+    }
+
+    #[test]
+    fn notes_and_counts() {
+        let src = "param a\nparam a\n";
+        let d = Diagnostic::error(
+            "duplicate-name",
+            "`a` is declared twice",
+            Span::new(14, 15),
+            "again",
+        )
+        .with_note(Span::new(6, 7), "first declared here");
+        let text = render(&[d.clone(), d], "f.lag", src);
+        assert!(
+            text.contains("note: first declared here\n --> f.lag:1:7\n"),
+            "{text}"
+        );
+        assert!(
+            text.contains("  |       - \n") || text.contains("  |       -\n"),
+            "{text}"
+        );
+        assert!(text.ends_with("error: 2 errors in f.lag\n"), "{text}");
+    }
+
+    #[test]
+    fn accumulator_sorts_by_position() {
+        let mut ds = Diagnostics::new();
+        ds.push(Diagnostic::error("b", "b", Span::new(5, 6), ""));
+        ds.extend([Diagnostic::error("a", "a", Span::new(1, 2), "")]);
+        assert_eq!(ds.len(), 2);
+        let codes: Vec<_> = ds.into_vec().iter().map(|d| d.code).collect();
+        assert_eq!(codes, ["a", "b"]);
+        assert_eq!(Diagnostics::new().finish(3), Ok(3));
+    }
+
+    #[test]
+    fn miette_report_carries_code_help_and_source() {
+        use miette::Diagnostic as _;
+        let d = Diagnostic::error("unknown-name", "unknown", Span::new(0, 1), "x").with_help("h");
+        assert_eq!(
+            d.code().map(|c| c.to_string()).as_deref(),
+            Some("unknown-name")
+        );
+        assert_eq!(d.labels().map(|l| l.count()), Some(1));
+        let report = to_report(d, "f.lag", "x");
+        assert!(report.source_code().is_some());
+    }
+}
