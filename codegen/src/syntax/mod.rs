@@ -1,3 +1,66 @@
 //! The front end: source text → [`ast::Model`], with spans for diagnostics.
+//!
+//! [`parse`] lexes and parses a whole file, collecting every syntax error (it resynchronises
+//! at the next declaration keyword that starts a line); it never panics, never loops
+//! forever, and limits nesting so that no input can overflow the stack.
 
 pub mod ast;
+pub mod lexer;
+pub mod messages;
+pub mod parser;
+mod print;
+
+use crate::diagnostics::{Diagnostic, Diagnostics};
+
+/// Stack for the parser's thread: recursive descent in an unoptimised build needs about
+/// 10 KiB per nesting level, so [`parser::MAX_DEPTH`] levels need more than a default
+/// thread's 2 MiB.
+const PARSER_STACK: usize = 32 << 20;
+
+/// Parses a model file. On failure, every syntax error found, in source order.
+///
+/// The parser runs on its own thread with a large stack, so the nesting limit rather than
+/// the caller's stack size decides how deep an expression may be.
+pub fn parse(source: &str) -> Result<ast::Model, Vec<Diagnostic>> {
+    std::thread::scope(|scope| {
+        let worker = std::thread::Builder::new()
+            .name("flexdyn-parse".into())
+            .stack_size(PARSER_STACK)
+            .spawn_scoped(scope, || parse_here(source));
+        match worker {
+            Ok(handle) => match handle.join() {
+                Ok(result) => result,
+                // The parser does not panic; should it ever, re-raise it here.
+                Err(payload) => std::panic::resume_unwind(payload),
+            },
+            // No thread available: parse on the caller's stack.
+            Err(_) => parse_here(source),
+        }
+    })
+}
+
+fn parse_here(source: &str) -> Result<ast::Model, Vec<Diagnostic>> {
+    let mut diags = Diagnostics::new();
+    let toks = lexer::lex(source, &mut diags);
+    let model = parser::parse_tokens(source, &toks, &mut diags);
+    match model {
+        Some(m) if diags.is_empty() => Ok(m),
+        _ => {
+            // A file without a header always has the missing-header diagnostic.
+            Err(diags.into_vec())
+        }
+    }
+}
+
+/// Parses raw bytes: input that is not UTF-8 is one positioned diagnostic at the first
+/// invalid byte (byte offsets; render it against [`String::from_utf8_lossy`] of the input,
+/// which keeps every valid prefix at the same offset).
+pub fn parse_bytes(bytes: &[u8]) -> Result<ast::Model, Vec<Diagnostic>> {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => parse(text),
+        Err(e) => {
+            let len = e.error_len().unwrap_or(bytes.len() - e.valid_up_to());
+            Err(vec![messages::invalid_utf8(e.valid_up_to(), len)])
+        }
+    }
+}
