@@ -221,7 +221,7 @@ fn syntax_errors_are_all_reported() {
     check_err("model m\nparam a @ b\n", &["invalid-character@2:9"]);
     check_err(
         "model m\nindex i 1..3\nindex j in 1...3\n",
-        &["syntax@2:9", "syntax@3:15"],
+        &["syntax@2:9", "invalid-character@3:15"],
     );
     check_err("model m\nbasis phi[j](x) in 0..L\n", &["syntax@2:17"]);
 }

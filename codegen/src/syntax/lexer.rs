@@ -48,6 +48,8 @@ pub enum Tok {
     Caret,
     /// `..`
     DotDot,
+    /// Characters that start no token; already diagnosed, so the parser stays silent on it.
+    Error,
     /// End of input.
     Eof,
 }
@@ -71,6 +73,7 @@ impl Tok {
             Tok::Slash => "`/`".into(),
             Tok::Caret => "`^`".into(),
             Tok::DotDot => "`..`".into(),
+            Tok::Error => "invalid characters".into(),
             Tok::Eof => "the end of the file".into(),
         }
     }
@@ -99,32 +102,43 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
     let mut spaced = true;
     // Start of a run of invalid characters, reported as one diagnostic.
     let mut bad_run: Option<usize> = None;
-    let flush_bad = |bad_run: &mut Option<usize>, end: usize, diags: &mut Diagnostics| {
+    let mut bad_line_start = false;
+    let flush_bad = |bad_run: &mut Option<usize>,
+                     end: usize,
+                     diags: &mut Diagnostics,
+                     toks: &mut Vec<Token>,
+                     line_start: bool| {
         if let Some(start) = bad_run.take() {
             diags.push(messages::invalid_character(
                 &source[start..end],
                 Span::new(start, end),
             ));
+            toks.push(Token {
+                tok: Tok::Error,
+                span: Span::new(start, end),
+                line_start,
+                spaced: true,
+            });
         }
     };
     while i < bytes.len() {
         let c = bytes[i];
         // Whitespace and comments.
         if c == b'\n' {
-            flush_bad(&mut bad_run, i, diags);
+            flush_bad(&mut bad_run, i, diags, &mut toks, bad_line_start);
             line_start = true;
             spaced = true;
             i += 1;
             continue;
         }
         if c == b' ' || c == b'\t' || c == b'\r' {
-            flush_bad(&mut bad_run, i, diags);
+            flush_bad(&mut bad_run, i, diags, &mut toks, bad_line_start);
             spaced = true;
             i += 1;
             continue;
         }
         if c == b'/' && bytes.get(i + 1) == Some(&b'/') {
-            flush_bad(&mut bad_run, i, diags);
+            flush_bad(&mut bad_run, i, diags, &mut toks, bad_line_start);
             while i < bytes.len() && bytes[i] != b'\n' {
                 i += 1;
             }
@@ -132,7 +146,7 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
             continue;
         }
         if c == b'/' && bytes.get(i + 1) == Some(&b'*') {
-            flush_bad(&mut bad_run, i, diags);
+            flush_bad(&mut bad_run, i, diags, &mut toks, bad_line_start);
             let start = i;
             let mut depth = 0usize;
             let mut closed = false;
@@ -215,13 +229,15 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
                     let len = source[i..].chars().next().map_or(1, char::len_utf8);
                     if bad_run.is_none() {
                         bad_run = Some(i);
+                        bad_line_start = line_start;
                     }
+                    line_start = false;
                     i += len;
                     continue;
                 }
             }
         };
-        flush_bad(&mut bad_run, start, diags);
+        flush_bad(&mut bad_run, start, diags, &mut toks, bad_line_start);
         if let Some(tok) = tok {
             toks.push(Token {
                 tok,
@@ -233,7 +249,7 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
         line_start = false;
         spaced = false;
     }
-    flush_bad(&mut bad_run, bytes.len(), diags);
+    flush_bad(&mut bad_run, bytes.len(), diags, &mut toks, bad_line_start);
     toks.push(Token {
         tok: Tok::Eof,
         span: Span::new(bytes.len(), bytes.len()),
@@ -288,7 +304,7 @@ fn number(source: &str, start: usize, diags: &mut Diagnostics) -> (Option<Tok>, 
                 Span::new(start, end),
                 "the exponent after `e` needs digits, e.g. `7.1e10` or `1.35e-11`",
             ));
-            return (None, end);
+            return (Some(placeholder()), end);
         }
         let text = &source[digits_start..j];
         let value: u32 = match text.parse::<u32>() {
@@ -299,7 +315,7 @@ fn number(source: &str, start: usize, diags: &mut Diagnostics) -> (Option<Tok>, 
                     Span::new(start, j),
                     &format!("decimal exponents are limited to ±{MAX_EXPONENT}"),
                 ));
-                return (None, j);
+                return (Some(placeholder()), j);
             }
         };
         exponent = if negative {
@@ -321,7 +337,7 @@ fn number(source: &str, start: usize, diags: &mut Diagnostics) -> (Option<Tok>, 
             Span::new(start, j),
             "separate a number from a name with `*`, e.g. `3 * x`",
         ));
-        return (None, j);
+        return (Some(placeholder()), j);
     }
     let integer = frac_digits.is_empty() && !has_exp;
     let mut numer = format!("{int_digits}{frac_digits}");
@@ -340,6 +356,16 @@ fn number(source: &str, start: usize, diags: &mut Diagnostics) -> (Option<Tok>, 
         }),
         i,
     )
+}
+
+/// The token that stands for a malformed number once it is diagnosed, so that the parser
+/// does not report the same mistake again.
+fn placeholder() -> Tok {
+    Tok::Number {
+        numer: "0".into(),
+        denom: "1".into(),
+        integer: true,
+    }
 }
 
 /// Reduces a fraction of decimal digit strings to lowest terms.
@@ -455,17 +481,20 @@ mod tests {
         check("0.0", "0/1");
         check("a // comment\nb /* x /* nested */ y */ c", "a b c");
         check("x^-2*(y)/[kg]", "x ^ - 2/1 * ( y ) / [ kg ]");
-        check("r#type r#", "r#type r !invalid-character@8");
+        check(
+            "r#type r#",
+            "r#type r invalid characters !invalid-character@8",
+        );
         check("\"a\\\"b\\n\"", "\"a\\\"b\\n\"");
     }
 
     #[test]
     fn errors() {
-        check("a @ b", "a b !invalid-character@2");
-        check("a µ§ b", "a b !invalid-character@2");
-        check("3x", "!bad-number@0");
-        check("2e", "!bad-number@0");
-        check("1e401", "!bad-number@0");
+        check("a @ b", "a invalid characters b !invalid-character@2");
+        check("a µ§ b", "a invalid characters b !invalid-character@2");
+        check("3x", "0/1 !bad-number@0");
+        check("2e", "0/1 !bad-number@0");
+        check("1e401", "0/1 !bad-number@0");
         check("\"open\nx", "\"open\" x !unterminated-string@0");
         check("a /* never closed", "a !unterminated-comment@2");
         check("\"\\q\"", "\"\" !bad-escape@1");

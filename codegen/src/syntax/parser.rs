@@ -96,7 +96,8 @@ impl Parser<'_> {
     }
 
     fn error(&mut self, d: Diagnostic) -> Failed {
-        if self.diags.len() < MAX_ERRORS {
+        // At an invalid-character token the lexer has already said what is wrong.
+        if self.peek().tok != Tok::Error && self.diags.len() < MAX_ERRORS {
             self.diags.push(d);
         }
         Failed
