@@ -20,8 +20,8 @@ use num_rational::BigRational;
 use num_traits::One;
 
 use crate::check::Checked;
+pub use crate::diagnostics::Diagnostic;
 use crate::lagrange::Equations;
-use crate::syntax::ast::Span;
 
 use crate::sym::{Atom, Ctx, ExprId, Node, TermMap};
 pub use crate::sym::{Factor, ModalIntegral, Options};
@@ -100,23 +100,8 @@ pub struct Derived {
     pub form_reason: String,
 }
 
-/// A derivation error: what went wrong, where in the model, and what to do.
-///
-/// (Shaped like the front end's `Diagnostic`, into which it converts one to one.)
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{message}")]
-pub struct DeriveError {
-    /// Stable error code, `E0301`.
-    pub code: &'static str,
-    /// One sentence: what is wrong.
-    pub message: String,
-    /// Where in the model source.
-    pub span: Span,
-    /// The label under the caret.
-    pub label: String,
-    /// What to do about it.
-    pub help: Option<String>,
-}
+/// A derivation error: a front-end [`Diagnostic`] positioned in the model source.
+pub type DeriveError = Diagnostic;
 
 /// Derives and classifies the equations of motion of a checked model.
 pub fn derive(checked: &Checked, opts: &Options) -> Result<Derived, Vec<DeriveError>> {
@@ -167,7 +152,8 @@ pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
                     }
                     _ => {
                         return Err(vec![DeriveError {
-                            code: "E0307",
+                            notes: Vec::new(),
+                            code: "not-quadratic",
                             message: format!(
                                 "the kinetic energy must be quadratic in the velocities: the equation of `{}` contains `{}`, which is not linear in the accelerations",
                                 lowered.coords[k].name,

@@ -54,7 +54,8 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
     ] {
         if ctx.depends_on_any(e, |a| matches!(a, Atom::Coord { order, .. } if order >= 2)) {
             return Err(vec![DeriveError {
-                code: "E0307",
+                notes: Vec::new(),
+                code: "not-quadratic",
                 message: format!(
                     "the {what} energy may depend on coordinates and their first derivatives only, not on accelerations"
                 ),

@@ -74,6 +74,7 @@ struct Env {
 
 fn err(code: &'static str, message: String, span: Span, label: &str) -> DeriveError {
     DeriveError {
+        notes: Vec::new(),
         code,
         message,
         span,
@@ -86,23 +87,24 @@ fn err(code: &'static str, message: String, span: Span, label: &str) -> DeriveEr
 pub fn sym_error(e: SymError, span: Span) -> DeriveError {
     let (code, label, help) = match &e {
         SymError::TooLarge { .. } => (
-            "E0306",
+            "too-large",
             "expanding this expression exceeds the size limit",
             Some("raise the limit with `--max-terms N` (or `Options::max_terms`), or reduce the number of modes".to_string()),
         ),
         SymError::NotIntegrable { .. } => (
-            "E0305",
+            "not-integrable",
             "this integral cannot be linearised",
             Some("write the integrand as a polynomial in the basis functions and powers of the variable; move other x-dependence into a basis".to_string()),
         ),
         SymError::BoundNotConstant { .. } => (
-            "E0310",
+            "integral-bounds",
             "integral bound is not constant",
             Some("integrals must run over a fixed interval given by numbers and parameters".to_string()),
         ),
-        SymError::DivisionByZero => ("E0304", "division by zero", None),
+        SymError::DivisionByZero => ("division-by-zero", "division by zero", None),
     };
     DeriveError {
+        notes: Vec::new(),
         code,
         message: e.to_string(),
         span,
@@ -182,7 +184,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
                 match checked.indices.get(&i.name) {
                     Some(r) => dims.push((i.name.clone(), *r)),
                     None => errors.push(err(
-                        "E0301",
+                        "unknown-name",
                         format!("`{}` is not a declared index", i.name),
                         i.span,
                         "unknown index",
@@ -242,7 +244,8 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
     let Some((kinetic, kinetic_span)) = kinetic else {
         if errors.is_empty() {
             errors.push(DeriveError {
-                code: "E0309",
+                notes: Vec::new(),
+                code: "missing-kinetic",
                 message: "the model has no kinetic energy".to_string(),
                 span: checked.ast.name.span,
                 label: "this model".to_string(),
@@ -283,7 +286,7 @@ impl Lowerer<'_> {
             ExprKind::Name { name, indices } => (name, indices),
             _ => {
                 return Err(err(
-                    "E0311",
+                    "force-target",
                     "the target of `force` must be a coordinate, like `q` or `delta[i, j]`".into(),
                     target.span,
                     "not a coordinate",
@@ -294,7 +297,7 @@ impl Lowerer<'_> {
             Some(t) if t.kind == TableKind::Coord => t.clone(),
             _ => {
                 return Err(err(
-                    "E0311",
+                    "force-target",
                     format!("`{}` is not a generalized coordinate", name.name),
                     name.span,
                     "a force acts on a coordinate",
@@ -336,7 +339,7 @@ impl Lowerer<'_> {
     ) -> Result<u32, DeriveError> {
         if indices.len() != table.dims.len() {
             return Err(err(
-                "E0302",
+                "bad-index",
                 format!(
                     "`{name}` takes {} index(es), but {} were given",
                     table.dims.len(),
@@ -351,7 +354,7 @@ impl Lowerer<'_> {
             let v = self.int_value(ix, env)?;
             if v < r.lo || v > r.hi {
                 return Err(err(
-                    "E0302",
+                    "bad-index",
                     format!(
                         "index value {v} of `{name}` is outside the range {}..{} of `{iname}`",
                         r.lo, r.hi
@@ -369,12 +372,16 @@ impl Lowerer<'_> {
     fn int_value(&mut self, e: &Expr, env: &Env) -> Result<i64, DeriveError> {
         let x = self.expr(e, env)?;
         match self.ctx.as_num(x) {
-            Some(r) if r.is_integer() => r
-                .to_integer()
-                .to_i64()
-                .ok_or_else(|| err("E0302", "index value too large".into(), e.span, "too large")),
+            Some(r) if r.is_integer() => r.to_integer().to_i64().ok_or_else(|| {
+                err(
+                    "bad-index",
+                    "index value too large".into(),
+                    e.span,
+                    "too large",
+                )
+            }),
             _ => Err(err(
-                "E0302",
+                "bad-index",
                 format!(
                     "an index must be an integer, but `{}` is not",
                     self.ctx.text(x)
@@ -391,7 +398,7 @@ impl Lowerer<'_> {
         match (n, d) {
             (Some(n), Some(d)) if !d.is_zero() => Ok(self.ctx.num(BigRational::new(n, d))),
             _ => Err(err(
-                "E0312",
+                "bad-number",
                 format!("`{numer}/{denom}` is not a valid number"),
                 span,
                 "bad number",
@@ -422,7 +429,7 @@ impl Lowerer<'_> {
                     BinOp::Div => {
                         if self.ctx.is_zero(y) {
                             return Err(err(
-                                "E0304",
+                                "division-by-zero",
                                 "division by zero".into(),
                                 b.span,
                                 "this is zero",
@@ -439,7 +446,7 @@ impl Lowerer<'_> {
     fn power(&mut self, x: ExprId, y: ExprId, b: &Expr) -> Result<ExprId, DeriveError> {
         let Some(r) = self.ctx.as_num(y).cloned() else {
             return Err(err(
-                "E0303",
+                "bad-exponent",
                 format!(
                     "exponents must be numbers, but `{}` is not",
                     self.ctx.text(y)
@@ -455,7 +462,7 @@ impl Lowerer<'_> {
             (self.ctx.func(Func::Sqrt, x), r.numer().clone())
         } else {
             return Err(err(
-                "E0303",
+                "bad-exponent",
                 format!("only integer and half-integer exponents are supported, not {r}"),
                 b.span,
                 "unsupported exponent",
@@ -463,7 +470,7 @@ impl Lowerer<'_> {
         };
         let Some(n) = n.to_i64().filter(|n| n.abs() <= 1 << 20) else {
             return Err(err(
-                "E0303",
+                "bad-exponent",
                 format!("the exponent {r} is too large"),
                 b.span,
                 "too large",
@@ -471,7 +478,7 @@ impl Lowerer<'_> {
         };
         if n < 0 && self.ctx.is_zero(base) {
             return Err(err(
-                "E0304",
+                "division-by-zero",
                 "division by zero (0 to a negative power)".into(),
                 b.span,
                 "here",
@@ -482,7 +489,7 @@ impl Lowerer<'_> {
 
     fn unknown(&self, name: &str, span: Span) -> DeriveError {
         err(
-            "E0301",
+            "unknown-name",
             format!("`{name}` is not defined here"),
             span,
             "unknown name",
@@ -531,7 +538,7 @@ impl Lowerer<'_> {
         }
         if self.index_name(n) && indices.is_empty() {
             return Err(err(
-                "E0301",
+                "unknown-name",
                 format!("the index `{n}` is used outside a `sum` that binds it"),
                 span,
                 "unbound index",
@@ -558,7 +565,7 @@ impl Lowerer<'_> {
     ) -> Result<ExprId, DeriveError> {
         if indices.len() != decl_indices.len() || args.len() != decl_args.len() {
             return Err(err(
-                "E0308",
+                "arity",
                 format!(
                     "the field `{name}` takes {} index(es) and {} argument(s), but {} and {} were given",
                     decl_indices.len(),
@@ -572,7 +579,7 @@ impl Lowerer<'_> {
         }
         if self.depth > 64 {
             return Err(err(
-                "E0313",
+                "recursive-field",
                 format!("the field `{name}` is defined in terms of itself"),
                 span,
                 "recursive field",
@@ -605,7 +612,7 @@ impl Lowerer<'_> {
         }
         let want: Vec<String> = n.iter().map(|k| k.to_string()).collect();
         Err(err(
-            "E0308",
+            "arity",
             format!(
                 "`{}` takes {} argument(s), but {} were given",
                 func.name,
@@ -630,7 +637,7 @@ impl Lowerer<'_> {
             self.arity(func, args, &[1], span)?;
             if indices.len() != 1 {
                 return Err(err(
-                    "E0302",
+                    "bad-index",
                     format!(
                         "the basis `{f}` takes one mode index, but {} were given",
                         indices.len()
@@ -660,7 +667,7 @@ impl Lowerer<'_> {
                 };
                 if !(1..=8).contains(&n) {
                     return Err(err(
-                        "E0308",
+                        "arity",
                         format!("the derivative order must be between 1 and 8, not {n}"),
                         args[1].span,
                         "bad order",
@@ -678,7 +685,7 @@ impl Lowerer<'_> {
                 match self.ctx.as_atom(v) {
                     Some(a) => Ok(self.ctx.diff(x, a)),
                     None => Err(err(
-                        "E0308",
+                        "arity",
                         "the second argument of `diff` must be a variable or coordinate".into(),
                         args[1].span,
                         "not a variable",
@@ -691,7 +698,7 @@ impl Lowerer<'_> {
                     ExprKind::Name { name, indices } if indices.is_empty() => name.name.clone(),
                     _ => {
                         return Err(err(
-                            "E0308",
+                            "arity",
                             "the first argument of `integral` must be the variable name".into(),
                             args[0].span,
                             "not a variable",
@@ -723,7 +730,7 @@ impl Lowerer<'_> {
                             Some(r) => (name.name.clone(), *r),
                             None => {
                                 return Err(err(
-                                    "E0301",
+                                    "unknown-name",
                                     format!("`{}` is not a declared index", name.name),
                                     args[0].span,
                                     "not an index",
@@ -733,7 +740,7 @@ impl Lowerer<'_> {
                     }
                     _ => {
                         return Err(err(
-                            "E0308",
+                            "arity",
                             "the first argument of `sum` must be an index name".into(),
                             args[0].span,
                             "not an index",
@@ -754,7 +761,7 @@ impl Lowerer<'_> {
                     let x = self.expr(&args[0], env)?;
                     if fun == Func::Ln && self.ctx.is_zero(x) {
                         return Err(err(
-                            "E0304",
+                            "division-by-zero",
                             "the logarithm of zero".into(),
                             args[0].span,
                             "this is zero",
@@ -771,7 +778,7 @@ impl Lowerer<'_> {
                     return Ok(self.ctx.diff(x, Atom::Var(v)));
                 }
                 Err(err(
-                    "E0301",
+                    "unknown-name",
                     format!("`{f}` is not a function, basis or field"),
                     func.span,
                     "unknown function",

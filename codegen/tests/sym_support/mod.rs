@@ -1,0 +1,292 @@
+//! Test support: a minimal stand-in for the checking pass (numbers, constants, index ranges,
+//! symbol tables) so that the symbolic passes can be tested on parsed sources.
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+
+use flexdyn_codegen::check::{Checked, IndexRange, Symbol, SymbolKind};
+use flexdyn_codegen::classify::{Derived, Options, derive};
+use flexdyn_codegen::syntax::ast::{BinOp, Decl, Expr, ExprKind, Item};
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{ToPrimitive, Zero};
+
+fn value(e: &Expr, consts: &BTreeMap<String, BigRational>) -> BigRational {
+    match &e.kind {
+        ExprKind::Number { numer, denom } => BigRational::new(
+            numer.parse::<BigInt>().expect("numerator"),
+            denom.parse::<BigInt>().expect("denominator"),
+        ),
+        ExprKind::Name { name, .. } => consts.get(&name.name).cloned().expect("known const"),
+        ExprKind::Neg(a) => -value(a, consts),
+        ExprKind::Binary(op, a, b) => {
+            let (x, y) = (value(a, consts), value(b, consts));
+            match op {
+                BinOp::Add => x + y,
+                BinOp::Sub => x - y,
+                BinOp::Mul => x * y,
+                BinOp::Div => {
+                    assert!(!y.is_zero());
+                    x / y
+                }
+                BinOp::Pow => {
+                    let n = y.to_integer().to_i32().expect("small exponent");
+                    num_traits::pow::Pow::pow(x, n)
+                }
+            }
+        }
+        ExprKind::Call { .. } => panic!("calls are not constant"),
+    }
+}
+
+fn symbol(d: &Decl, kind: SymbolKind, order: usize) -> Symbol {
+    Symbol {
+        name: d.name.name.clone(),
+        kind,
+        indices: d.indices.iter().map(|i| i.name.clone()).collect(),
+        args: d.args.iter().map(|a| a.name.clone()).collect(),
+        unit: d.unit.clone(),
+        doc: d.doc.clone(),
+        span: d.span,
+        order,
+    }
+}
+
+/// Parses `src` and builds its checked model (valid sources only).
+pub fn checked(src: &str) -> Checked {
+    let ast = match flexdyn_codegen::syntax::parse(src) {
+        Ok(m) => m,
+        Err(d) => panic!("parse errors: {d:?}"),
+    };
+    let mut consts = BTreeMap::new();
+    let mut indices = BTreeMap::new();
+    let mut symbols = BTreeMap::new();
+    let mut counts: BTreeMap<&'static str, usize> = BTreeMap::new();
+    let mut next = |k: &'static str| {
+        let c = counts.entry(k).or_insert(0);
+        *c += 1;
+        *c - 1
+    };
+    for item in &ast.items {
+        match item {
+            Item::Const { name, value: v, .. } => {
+                let r = value(v, &consts);
+                consts.insert(name.name.clone(), r);
+            }
+            _ => {}
+        }
+    }
+    for item in &ast.items {
+        match item {
+            Item::Index { names, lo, hi, .. } => {
+                let lo = value(lo, &consts).to_integer().to_i64().expect("lo");
+                let hi = value(hi, &consts).to_integer().to_i64().expect("hi");
+                for n in names {
+                    indices.insert(n.name.clone(), IndexRange { lo, hi });
+                }
+            }
+            Item::Param(ds) => {
+                for d in ds {
+                    symbols.insert(
+                        d.name.name.clone(),
+                        symbol(d, SymbolKind::Param, next("param")),
+                    );
+                }
+            }
+            Item::Coord(ds) => {
+                for d in ds {
+                    symbols.insert(
+                        d.name.name.clone(),
+                        symbol(d, SymbolKind::Coord, next("coord")),
+                    );
+                }
+            }
+            Item::Prescribed(ds) => {
+                for d in ds {
+                    symbols.insert(
+                        d.name.name.clone(),
+                        symbol(d, SymbolKind::Prescribed, next("presc")),
+                    );
+                }
+            }
+            Item::Basis {
+                decls, var, lo, hi, ..
+            } => {
+                for d in decls {
+                    symbols.insert(
+                        d.name.name.clone(),
+                        symbol(
+                            d,
+                            SymbolKind::Basis {
+                                var: var.name.clone(),
+                            },
+                            next("basis"),
+                        ),
+                    );
+                }
+                let vd = Decl {
+                    name: var.clone(),
+                    indices: Vec::new(),
+                    args: Vec::new(),
+                    unit: None,
+                    doc: None,
+                    span: var.span,
+                };
+                symbols.insert(
+                    var.name.clone(),
+                    symbol(
+                        &vd,
+                        SymbolKind::Var {
+                            lo: lo.clone(),
+                            hi: hi.clone(),
+                        },
+                        next("var"),
+                    ),
+                );
+            }
+            Item::Field { decl, value: v, .. } => {
+                symbols.insert(
+                    decl.name.name.clone(),
+                    symbol(decl, SymbolKind::Field { value: v.clone() }, next("field")),
+                );
+            }
+            _ => {}
+        }
+    }
+    Checked {
+        ast,
+        consts,
+        indices,
+        symbols,
+    }
+}
+
+/// Parses, checks and derives `src` with the default options.
+pub fn derive_src(src: &str) -> Derived {
+    match derive(&checked(src), &Options::default()) {
+        Ok(d) => d,
+        Err(e) => panic!("derivation failed: {e:?}"),
+    }
+}
+
+/// Derivation errors of `src`.
+pub fn derive_err(src: &str, opts: &Options) -> Vec<flexdyn_codegen::diagnostics::Diagnostic> {
+    match derive(&checked(src), opts) {
+        Ok(_) => panic!("derivation unexpectedly succeeded"),
+        Err(e) => e,
+    }
+}
+
+use flexdyn_codegen::sym::{Atom, Ctx, ExprId, Func};
+
+/// Builds an expression in `ctx` from DSL text over the flat names of `ctx.names`:
+/// parameters, coordinates and prescribed coordinates by flat name (`delta_1_2`), `der(q)`,
+/// `der(q, 2)`, `t`, modal integrals by table name, functions, numbers and operators.
+pub fn expr(ctx: &mut Ctx, text: &str) -> ExprId {
+    let src = format!("model m\nkinetic = {text}\n");
+    let ast = match flexdyn_codegen::syntax::parse(&src) {
+        Ok(m) => m,
+        Err(d) => panic!("parse errors in {text:?}: {d:?}"),
+    };
+    let e = ast
+        .items
+        .iter()
+        .find_map(|i| match i {
+            Item::Kinetic { value, .. } => Some(value.clone()),
+            _ => None,
+        })
+        .expect("kinetic");
+    build(ctx, &e)
+}
+
+fn find_atom(ctx: &Ctx, name: &str) -> Atom {
+    let n = &ctx.names;
+    if let Some(i) = n.params.iter().position(|x| x.flat == name) {
+        return Atom::Param(i as u32);
+    }
+    if let Some(i) = n.coords.iter().position(|x| x.flat == name) {
+        return Atom::Coord {
+            index: i as u32,
+            order: 0,
+        };
+    }
+    if let Some(i) = n.prescribed.iter().position(|x| x.flat == name) {
+        return Atom::Prescribed {
+            index: i as u32,
+            order: 0,
+        };
+    }
+    if let Some(i) = n.integrals.iter().position(|x| x == name) {
+        return Atom::ModalIntegral(i as u32);
+    }
+    if let Some(i) = n.vars.iter().position(|x| x == name) {
+        return Atom::Var(i as u32);
+    }
+    if name == "t" {
+        return Atom::Time;
+    }
+    panic!("unknown name {name:?} in test expression")
+}
+
+fn build(ctx: &mut Ctx, e: &Expr) -> ExprId {
+    match &e.kind {
+        ExprKind::Number { numer, denom } => ctx.num(BigRational::new(
+            numer.parse::<BigInt>().expect("numerator"),
+            denom.parse::<BigInt>().expect("denominator"),
+        )),
+        ExprKind::Name { name, .. } => {
+            let a = find_atom(ctx, &name.name);
+            ctx.atom(a)
+        }
+        ExprKind::Neg(a) => {
+            let x = build(ctx, a);
+            ctx.neg(x)
+        }
+        ExprKind::Binary(op, a, b) => {
+            let x = build(ctx, a);
+            if *op == BinOp::Pow {
+                let n = match &b.kind {
+                    ExprKind::Number { numer, .. } => numer.parse::<i64>().expect("int"),
+                    ExprKind::Neg(inner) => match &inner.kind {
+                        ExprKind::Number { numer, .. } => -numer.parse::<i64>().expect("int"),
+                        _ => panic!("exponent"),
+                    },
+                    _ => panic!("exponent"),
+                };
+                return ctx.pow(x, n);
+            }
+            let y = build(ctx, b);
+            match op {
+                BinOp::Add => ctx.add2(x, y),
+                BinOp::Sub => ctx.sub(x, y),
+                BinOp::Mul => ctx.mul2(x, y),
+                BinOp::Div => ctx.div(x, y),
+                BinOp::Pow => unreachable!(),
+            }
+        }
+        ExprKind::Call { func, args, .. } => {
+            if func.name == "der" {
+                let ExprKind::Name { name, .. } = &args[0].kind else {
+                    panic!("der of a name")
+                };
+                let n = if args.len() == 2 {
+                    match &args[1].kind {
+                        ExprKind::Number { numer, .. } => numer.parse::<u8>().expect("order"),
+                        _ => panic!("order"),
+                    }
+                } else {
+                    1
+                };
+                let a = match find_atom(ctx, &name.name) {
+                    Atom::Coord { index, .. } => Atom::Coord { index, order: n },
+                    Atom::Prescribed { index, .. } => Atom::Prescribed { index, order: n },
+                    other => panic!("der of {other:?}"),
+                };
+                return ctx.atom(a);
+            }
+            let f = Func::from_name(&func.name).expect("function");
+            let x = build(ctx, &args[0]);
+            ctx.func(f, x)
+        }
+    }
+}
