@@ -1,13 +1,67 @@
 //! Name resolution and checking: the AST becomes a [`Checked`] model or a list of
 //! diagnostics. Later passes may assume everything checked here holds.
 //!
-//! (The types below are the contract with lowering; the pass itself is under construction.)
+//! The types below are the contract with lowering. The pass (in `pass.rs`, messages in
+//! `msg.rs`) guarantees, when it returns `Ok`:
+//!
+//! - every name is declared once, is a valid non-keyword Rust identifier, and is not `t` or
+//!   a builtin; every unit is made of known unit names;
+//! - `consts` holds every constant's exact value, `indices` every index's non-empty integer
+//!   range, and the declared instances and nested sums stay within
+//!   [`CheckOptions::max_instances`];
+//! - every use of a name has the declared number of indices, each an index bound by an
+//!   enclosing `sum` (or by the field / force target declaring it) whose range fits, or an
+//!   integer literal in range; indices are never used as values;
+//! - energies are scalars; forces act on coordinates; fields are not recursive;
+//! - `der` applies to time-dependent expressions, with an order 1..=16; `diff`/`d<x>` and
+//!   bases and fields of `x` appear only inside `integral(x, …)` (or inside a field that
+//!   is a function of `x`), bases and fields are called with exactly their variables;
+//!   integrals run over basis variables with bounds made of numbers, constants and
+//!   unindexed parameters, and an integral whose body uses a basis of `x` runs over that
+//!   basis's interval; exponents are exact constants;
+//! - builtins have the right number of arguments.
+
+mod msg;
+mod pass;
 
 use std::collections::BTreeMap;
 
 use num_rational::BigRational;
 
+use crate::diagnostics::Diagnostic;
 use crate::syntax::ast;
+
+pub use pass::{KNOWN_UNITS, MATH_FUNCTIONS, RUST_KEYWORDS, SPECIAL_FUNCTIONS, TIME};
+
+/// The default of [`CheckOptions::max_instances`].
+pub const DEFAULT_MAX_INSTANCES: usize = 10_000;
+
+/// Limits of the checking pass.
+#[derive(Clone, Debug)]
+pub struct CheckOptions {
+    /// The most instances a model may declare (summed over names: `delta[i, j]` with
+    /// i in 1..3, j in 1..4 counts 12), and the most terms nested sums may unroll to; it
+    /// also bounds each single index range. Keeps generation time and code size sane.
+    pub max_instances: usize,
+}
+
+impl Default for CheckOptions {
+    fn default() -> Self {
+        Self {
+            max_instances: DEFAULT_MAX_INSTANCES,
+        }
+    }
+}
+
+/// Checks a parsed model with the default options; on failure, every error of the phase.
+pub fn check(model: &ast::Model) -> Result<Checked, Vec<Diagnostic>> {
+    check_with(model, &CheckOptions::default())
+}
+
+/// Checks a parsed model with explicit limits.
+pub fn check_with(model: &ast::Model, opts: &CheckOptions) -> Result<Checked, Vec<Diagnostic>> {
+    crate::syntax::on_big_stack(|| pass::run(model, opts))
+}
 
 /// A model whose names, indices and uses have been checked.
 #[derive(Clone, Debug)]

@@ -22,21 +22,37 @@ const PARSER_STACK: usize = 32 << 20;
 /// The parser runs on its own thread with a large stack, so the nesting limit rather than
 /// the caller's stack size decides how deep an expression may be.
 pub fn parse(source: &str) -> Result<ast::Model, Vec<Diagnostic>> {
-    std::thread::scope(|scope| {
+    on_big_stack(|| parse_here(source))
+}
+
+/// Runs `f` on a scoped thread with a large stack (on the caller's if no thread can be
+/// had), for the recursive passes over trees up to the nesting limit.
+pub(crate) fn on_big_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    // The closure is parked in a cell so that, if no thread can be spawned, it still runs.
+    let cell = std::sync::Mutex::new(Some(f));
+    let take = || cell.lock().ok().and_then(|mut g| g.take());
+    let spawned = std::thread::scope(|scope| {
         let worker = std::thread::Builder::new()
-            .name("flexdyn-parse".into())
+            .name("flexdyn-front".into())
             .stack_size(PARSER_STACK)
-            .spawn_scoped(scope, || parse_here(source));
+            .spawn_scoped(scope, || take().map(|f| f()));
         match worker {
             Ok(handle) => match handle.join() {
                 Ok(result) => result,
-                // The parser does not panic; should it ever, re-raise it here.
+                // The passes do not panic; should one ever, re-raise it here.
                 Err(payload) => std::panic::resume_unwind(payload),
             },
-            // No thread available: parse on the caller's stack.
-            Err(_) => parse_here(source),
+            Err(_) => None,
         }
-    })
+    });
+    match spawned {
+        Some(result) => result,
+        None => match take() {
+            Some(f) => f(),
+            // Only reachable if the worker took the closure and then vanished.
+            None => unreachable!("the front-end worker neither ran nor returned its closure"),
+        },
+    }
 }
 
 fn parse_here(source: &str) -> Result<ast::Model, Vec<Diagnostic>> {
