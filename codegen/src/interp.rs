@@ -1,1 +1,230 @@
-//! (under construction)
+//! The interpreter: a [`Derived`] model evaluated at named numbers, without generating code.
+//!
+//! It serves `flexdyn eval` and is the reference the generated code is compared against.
+//! Values are looked up by name:
+//!
+//! | name | meaning |
+//! | --- | --- |
+//! | `rho1`, `k_1` | parameters (flat names) |
+//! | `delta_1_2`, `delta_1_2_dot` | coordinates and velocities |
+//! | `u_1`, `u_1_dot`, `u_1_ddot` | prescribed values and their derivatives |
+//! | `t` | time |
+//! | `i_phi_1_phi_2` | modal integrals, by table name |
+//!
+//! The result holds every classified piece as numbers, the mass matrix, the right-hand side
+//! `f` of `M q̈ = f` and the accelerations `q̈`.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::classify::Derived;
+use crate::sym::{Atom, ExprId};
+
+/// Why an evaluation failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum InterpError {
+    /// Values the equations need were not given.
+    #[error("missing values for {}: give every one of them (e.g. `--set {}=…`)", .names.join(", "), .names[0])]
+    Missing {
+        /// Every missing name, sorted.
+        names: Vec<String>,
+    },
+    /// A piece evaluated to NaN or infinity.
+    #[error(
+        "the {piece} of the equation of `{coord}` is not finite ({value}); check the values given"
+    )]
+    NotFinite {
+        /// Which piece (mass, stiffness, …).
+        piece: &'static str,
+        /// The equation's coordinate.
+        coord: String,
+        /// The value obtained.
+        value: f64,
+    },
+    /// The mass matrix cannot be inverted.
+    #[error("the mass matrix is singular at these values, so the accelerations are undetermined")]
+    Singular,
+}
+
+/// How the accelerations were solved for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Solver {
+    /// Cholesky: the mass matrix is symmetric positive definite, as it must be physically.
+    Cholesky,
+    /// LU with partial pivoting: the mass matrix was not SPD (worth a look).
+    Lu,
+}
+
+/// Every classified piece of a model, as numbers.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    /// M (N × N).
+    pub mass: DMatrix<f64>,
+    /// K0 (N × N).
+    pub k0: DMatrix<f64>,
+    /// K(t) (N × N).
+    pub kt: DMatrix<f64>,
+    /// N (N × P), the coupling to prescribed accelerations.
+    pub coupling: DMatrix<f64>,
+    /// C (N).
+    pub coriolis: DVector<f64>,
+    /// F (N).
+    pub forcing: DVector<f64>,
+    /// The right-hand side `f = F − C − (K0 + K(t)) q − N p̈` of `M q̈ = f`.
+    pub rhs: DVector<f64>,
+    /// The accelerations `q̈ = M⁻¹ f`.
+    pub qddot: DVector<f64>,
+    /// How `q̈` was solved for.
+    pub solver: Solver,
+}
+
+impl Evaluation {
+    /// A JSON form: `{ "mass": [[…]], "k0", "kt", "coupling": rows, "coriolis": […],
+    /// "forcing", "rhs", "qddot", "solver": "Cholesky" | "Lu" }`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let m = |a: &DMatrix<f64>| -> Vec<Vec<f64>> {
+            (0..a.nrows())
+                .map(|i| (0..a.ncols()).map(|j| a[(i, j)]).collect())
+                .collect()
+        };
+        let v = |a: &DVector<f64>| -> Vec<f64> { a.iter().copied().collect() };
+        serde_json::json!({
+            "mass": m(&self.mass),
+            "k0": m(&self.k0),
+            "kt": m(&self.kt),
+            "coupling": m(&self.coupling),
+            "coriolis": v(&self.coriolis),
+            "forcing": v(&self.forcing),
+            "rhs": v(&self.rhs),
+            "qddot": v(&self.qddot),
+            "solver": self.solver,
+        })
+    }
+}
+
+/// The name under which the interpreter looks an atom up (see the module docs).
+pub fn value_name(d: &Derived, a: Atom) -> String {
+    let suffix = |order: u8| match order {
+        0 => String::new(),
+        1 => "_dot".to_string(),
+        2 => "_ddot".to_string(),
+        n => format!("_d{n}"),
+    };
+    let get = |v: &[crate::classify::Item], i: u32| {
+        v.get(i as usize)
+            .map(|x| x.name.clone())
+            .unwrap_or_else(|| format!("?{i}"))
+    };
+    match a {
+        Atom::Param(i) => get(&d.params, i),
+        Atom::Coord { index, order } => get(&d.coords, index) + &suffix(order),
+        Atom::Prescribed { index, order } => get(&d.prescribed, index) + &suffix(order),
+        Atom::Time => "t".to_string(),
+        Atom::Var(i) => format!("?var{i}"),
+        Atom::ModalIntegral(i) => d
+            .integrals
+            .get(i as usize)
+            .map(|m| m.name.clone())
+            .unwrap_or_else(|| format!("?I{i}")),
+    }
+}
+
+/// Every value name the equations of `d` need (accelerations of coordinates excluded),
+/// sorted.
+pub fn required_names(d: &Derived) -> Vec<String> {
+    let mut atoms = BTreeSet::new();
+    for eq in &d.equations {
+        d.ctx.collect_atoms(eq.residual, &mut atoms);
+    }
+    let mut names: Vec<String> = atoms
+        .into_iter()
+        .filter(|a| !matches!(a, Atom::Coord { order, .. } if *order >= 2))
+        .map(|a| value_name(d, a))
+        .collect();
+    names.sort();
+    names.dedup();
+    names
+}
+
+/// Evaluates every classified piece at `values` and solves for the accelerations.
+pub fn evaluate(d: &Derived, values: &BTreeMap<String, f64>) -> Result<Evaluation, InterpError> {
+    let missing: Vec<String> = required_names(d)
+        .into_iter()
+        .filter(|n| !values.contains_key(n))
+        .collect();
+    if !missing.is_empty() {
+        return Err(InterpError::Missing { names: missing });
+    }
+    let lookup = |a: Atom| values.get(&value_name(d, a)).copied().unwrap_or(f64::NAN);
+    let ev = |e: ExprId| d.ctx.eval(e, &lookup);
+    let n = d.coords.len();
+    let np = d.prescribed.len();
+    let mut mass = DMatrix::zeros(n, n);
+    let mut k0 = DMatrix::zeros(n, n);
+    let mut kt = DMatrix::zeros(n, n);
+    let mut coupling = DMatrix::zeros(n, np);
+    let mut coriolis = DVector::zeros(n);
+    let mut forcing = DVector::zeros(n);
+    let finite = |piece: &'static str, k: usize, v: f64| {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(InterpError::NotFinite {
+                piece,
+                coord: d.coords[k].name.clone(),
+                value: v,
+            })
+        }
+    };
+    for (k, eq) in d.equations.iter().enumerate() {
+        for j in 0..n {
+            mass[(k, j)] = finite("mass", k, ev(eq.mass[j]))?;
+            k0[(k, j)] = finite("constant stiffness", k, ev(eq.k0[j]))?;
+            kt[(k, j)] = finite("parametric stiffness", k, ev(eq.kt[j]))?;
+        }
+        for m in 0..np {
+            coupling[(k, m)] = finite("coupling", k, ev(eq.coupling[m]))?;
+        }
+        coriolis[k] = finite("Coriolis term", k, ev(eq.coriolis))?;
+        forcing[k] = finite("forcing", k, ev(eq.forcing))?;
+    }
+    let q = DVector::from_fn(n, |k, _| {
+        lookup(Atom::Coord {
+            index: k as u32,
+            order: 0,
+        })
+    });
+    let pdd = DVector::from_fn(np, |m, _| {
+        // a prescribed acceleration is needed only where its coupling column is non-zero
+        let v = lookup(Atom::Prescribed {
+            index: m as u32,
+            order: 2,
+        });
+        if v.is_nan() { 0.0 } else { v }
+    });
+    let stiff = &k0 + &kt;
+    let q = q.map(|v| if v.is_nan() { 0.0 } else { v });
+    let rhs = &forcing - &coriolis - stiff * &q - &coupling * &pdd;
+    let (qddot, solver) = match mass.clone().cholesky() {
+        Some(ch) => (ch.solve(&rhs), Solver::Cholesky),
+        None => match mass.clone().lu().solve(&rhs) {
+            Some(x) => (x, Solver::Lu),
+            None => return Err(InterpError::Singular),
+        },
+    };
+    if qddot.iter().any(|v| !v.is_finite()) {
+        return Err(InterpError::Singular);
+    }
+    Ok(Evaluation {
+        mass,
+        k0,
+        kt,
+        coupling,
+        coriolis,
+        forcing,
+        rhs,
+        qddot,
+        solver,
+    })
+}

@@ -1,7 +1,7 @@
 //! Calculus on canonical expressions: derivatives, expansion, substitution, evaluation,
 //! dependency queries and coefficient extraction.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::rc::Rc;
 
 use num_rational::BigRational;
@@ -41,6 +41,23 @@ impl Ctx {
         };
         self.atoms.insert(e, out.clone());
         out
+    }
+
+    /// Adds the atoms of `e` to `out` without touching the cache (for read-only users).
+    pub fn collect_atoms(&self, e: ExprId, out: &mut BTreeSet<Atom>) {
+        let mut seen = HashSet::new();
+        let mut stack = vec![e];
+        while let Some(x) = stack.pop() {
+            if !seen.insert(x) {
+                continue;
+            }
+            match self.node(x) {
+                Node::Atom(a) => {
+                    out.insert(*a);
+                }
+                _ => stack.extend(self.children(x)),
+            }
+        }
     }
 
     /// Whether `e` contains the atom `a`.
