@@ -146,6 +146,15 @@ pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
                 } else {
                     None
                 };
+                let split = split.filter(|(deg, rest)| {
+                    *deg == 1
+                        && !ctx.depends_on_any(*rest, |a| {
+                            matches!(
+                                a,
+                                Atom::Coord { order: 1, .. } | Atom::Prescribed { order: 1, .. }
+                            )
+                        })
+                });
                 match (accel[0], split) {
                     (Atom::Coord { index, order: 2 }, Some((1, rest))) => {
                         mass[index as usize].push(&mut ctx, rest, &one);
@@ -155,7 +164,7 @@ pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
                             notes: Vec::new(),
                             code: "not-quadratic",
                             message: format!(
-                                "the kinetic energy must be quadratic in the velocities: the equation of `{}` contains `{}`, which is not linear in the accelerations",
+                                "the kinetic energy must be quadratic in the velocities: the equation of `{}` contains `{}`, which is not linear in the accelerations with a velocity-free coefficient",
                                 lowered.coords[k].name,
                                 ctx.text(t)
                             ),

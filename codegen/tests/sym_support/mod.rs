@@ -172,7 +172,7 @@ pub fn derive_src(src: &str) -> Derived {
 /// Derivation errors of `src`.
 pub fn derive_err(src: &str, opts: &Options) -> Vec<flexdyn_codegen::diagnostics::Diagnostic> {
     match derive(&checked(src), opts) {
-        Ok(_) => panic!("derivation unexpectedly succeeded"),
+        Ok(_) => panic!("derivation of {src:?} unexpectedly succeeded"),
         Err(e) => e,
     }
 }
