@@ -125,7 +125,6 @@ pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
     let np = lowered.prescribed.len();
     let mut equations = Vec::with_capacity(n);
     let m1 = -BigRational::one();
-    let one = BigRational::one();
     for (k, &residual) in residuals.iter().enumerate() {
         let mut mass: Vec<TermMap> = (0..n).map(|_| TermMap::default()).collect();
         let mut k0: Vec<TermMap> = (0..n).map(|_| TermMap::default()).collect();
@@ -157,7 +156,7 @@ pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
                 });
                 match (accel[0], split) {
                     (Atom::Coord { index, order: 2 }, Some((1, rest))) => {
-                        mass[index as usize].push(&mut ctx, rest, &one);
+                        mass[index as usize].push_one(&mut ctx, rest);
                     }
                     _ => {
                         return Err(vec![DeriveError {
@@ -187,7 +186,7 @@ pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
                 && let Some((1, rest)) = ctx.degree_in(t, paccel[0])
                 && let Atom::Prescribed { index, .. } = paccel[0]
             {
-                coupling[index as usize].push(&mut ctx, rest, &one);
+                coupling[index as usize].push_one(&mut ctx, rest);
                 continue;
             }
             let qs: Vec<Atom> = atoms
@@ -207,11 +206,11 @@ pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
                     .iter()
                     .any(|a| matches!(a, Atom::Prescribed { .. } | Atom::Time));
                 let target = if parametric { &mut kt } else { &mut k0 };
-                target[index as usize].push(&mut ctx, rest, &one);
+                target[index as usize].push_one(&mut ctx, rest);
                 continue;
             }
             if velocity_degree(&ctx, t) >= 2 {
-                coriolis.push(&mut ctx, t, &one);
+                coriolis.push_one(&mut ctx, t);
             } else {
                 forcing.push(&mut ctx, t, &m1);
             }

@@ -98,12 +98,12 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
         let mut p = TermMap::default();
         for &t in by_atom.get(&v).map(Vec::as_slice).unwrap_or(&[]) {
             let d = ctx.diff(t, v);
-            p.push(ctx, d, &BigRational::one());
+            p.push_one(ctx, d);
         }
         let p = p.build(ctx);
         let dp = ctx.dt(p);
         let mut r = TermMap::default();
-        r.push(ctx, dp, &BigRational::one());
+        r.push_one(ctx, dp);
         let m1 = -BigRational::one();
         for &t in by_atom.get(&q).map(Vec::as_slice).unwrap_or(&[]) {
             let d = ctx.diff(t, q);

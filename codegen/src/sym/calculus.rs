@@ -1,13 +1,10 @@
 //! Calculus on canonical expressions: derivatives, expansion, substitution, evaluation,
 //! dependency queries and coefficient extraction.
 
-use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::rc::Rc;
 
-use num_rational::BigRational;
-use num_traits::One;
-
-use super::{Atom, Ctx, ExprId, Func, Node, SymError, TermMap, rat_to_f64};
+use super::{Atom, Ctx, ExprId, Func, FxMap, Node, SymError, TermMap, rat_to_f64};
 
 /// What a derivative is taken with respect to.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -75,7 +72,7 @@ impl Ctx {
     /// The partial derivative `∂e/∂a`, treating every other atom as independent (so
     /// `∂q̇/∂q = 0`). Integration variables bound by an integral are not affected.
     pub fn diff(&mut self, e: ExprId, a: Atom) -> ExprId {
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         self.deriv(e, Wrt::Atom(a), &mut memo)
     }
 
@@ -83,7 +80,7 @@ impl Ctx {
     /// derivative order, `t` has derivative 1, parameters and integration variables 0;
     /// integrals differentiate under the sign (Leibniz's rule if the bounds move).
     pub fn dt(&mut self, e: ExprId) -> ExprId {
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         self.deriv(e, Wrt::Time, &mut memo)
     }
 
@@ -94,7 +91,7 @@ impl Ctx {
         }
     }
 
-    fn deriv(&mut self, e: ExprId, wrt: Wrt, memo: &mut HashMap<ExprId, ExprId>) -> ExprId {
+    fn deriv(&mut self, e: ExprId, wrt: Wrt, memo: &mut FxMap<ExprId, ExprId>) -> ExprId {
         if let Some(&d) = memo.get(&e) {
             return d;
         }
@@ -129,7 +126,7 @@ impl Ctx {
                 let mut acc = TermMap::default();
                 for t in ts {
                     let dt = self.deriv(t, wrt, memo);
-                    acc.push(self, dt, &BigRational::one());
+                    acc.push_one(self, dt);
                 }
                 acc.build(self)
             }
@@ -143,7 +140,7 @@ impl Ctx {
                     let mut prod = fs.clone();
                     prod[i] = df;
                     let p = self.mul(prod);
-                    acc.push(self, p, &BigRational::one());
+                    acc.push_one(self, p);
                 }
                 acc.build(self)
             }
@@ -175,7 +172,7 @@ impl Ctx {
                 } else {
                     // Inner derivatives must not see the bound variable as the target.
                     let db = {
-                        let mut inner = HashMap::new();
+                        let mut inner = FxMap::default();
                         self.deriv(body, wrt, &mut inner)
                     };
                     let mut terms = vec![self.integral(var, lo, hi, db)];
@@ -249,7 +246,7 @@ impl Ctx {
                 let mut acc = TermMap::default();
                 for t in ts {
                     let x = self.expand(t)?;
-                    acc.push(self, x, &BigRational::one());
+                    acc.push_one(self, x);
                     self.check_size(acc.len())?;
                 }
                 acc.build(self)
@@ -325,7 +322,7 @@ impl Ctx {
             for &a in &a_terms {
                 for &b in &s_terms {
                     let p = self.mul(vec![a, b]);
-                    map.push(self, p, &BigRational::one());
+                    map.push_one(self, p);
                 }
             }
             acc = map.build(self);
@@ -344,7 +341,7 @@ impl Ctx {
 
     /// `e` with every atom in `map` replaced at once.
     pub fn subs_map(&mut self, e: ExprId, map: &BTreeMap<Atom, ExprId>) -> ExprId {
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         self.subs_rec(e, map, &mut memo)
     }
 
@@ -352,7 +349,7 @@ impl Ctx {
         &mut self,
         e: ExprId,
         map: &BTreeMap<Atom, ExprId>,
-        memo: &mut HashMap<ExprId, ExprId>,
+        memo: &mut FxMap<ExprId, ExprId>,
     ) -> ExprId {
         if let Some(&x) = memo.get(&e) {
             return x;
@@ -368,7 +365,7 @@ impl Ctx {
                 inner.remove(&Atom::Var(*var));
                 let l = self.subs_rec(*lo, map, memo);
                 let h = self.subs_rec(*hi, map, memo);
-                let mut m2 = HashMap::new();
+                let mut m2 = FxMap::default();
                 let b = self.subs_rec(*body, &inner, &mut m2);
                 self.integral(*var, l, h, b)
             }
@@ -391,7 +388,7 @@ impl Ctx {
     /// (which need the runtime's mode shapes) evaluate to NaN; evaluate linearised
     /// expressions.
     pub fn eval(&self, e: ExprId, value: &dyn Fn(Atom) -> f64) -> f64 {
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         self.eval_rec(e, value, &mut memo)
     }
 
@@ -399,7 +396,7 @@ impl Ctx {
         &self,
         e: ExprId,
         value: &dyn Fn(Atom) -> f64,
-        memo: &mut HashMap<ExprId, f64>,
+        memo: &mut FxMap<ExprId, f64>,
     ) -> f64 {
         if let Some(&v) = memo.get(&e) {
             return v;
@@ -456,7 +453,7 @@ impl Ctx {
             if let Some((d, rest)) = self.degree_in(t, a)
                 && d == degree
             {
-                acc.push(self, rest, &BigRational::one());
+                acc.push_one(self, rest);
             }
         }
         acc.build(self)
@@ -468,9 +465,7 @@ impl Ctx {
         let mut by: BTreeMap<i64, TermMap> = BTreeMap::new();
         for t in self.terms(e) {
             let (d, rest) = self.degree_in(t, a)?;
-            by.entry(d)
-                .or_default()
-                .push(self, rest, &BigRational::one());
+            by.entry(d).or_default().push_one(self, rest);
         }
         Some(by.into_iter().map(|(d, m)| (d, m.build(self))).collect())
     }

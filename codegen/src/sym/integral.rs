@@ -1,12 +1,9 @@
 //! Integral linearisation: integrals of expanded bodies become sums of named modal
 //! integrals (products of basis functions and a power of the variable).
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 
-use num_rational::BigRational;
-use num_traits::One;
-
-use super::{Atom, Ctx, ExprId, Node, SymError, TermMap};
+use super::{Atom, Ctx, ExprId, FxMap, Node, SymError, TermMap};
 
 /// One basis-function factor of a modal integral: `family[mode]` differentiated `deriv`
 /// times.
@@ -43,7 +40,7 @@ pub struct ModalIntegral {
 pub struct Linearizer {
     /// The table so far, in order of first appearance.
     pub integrals: Vec<ModalIntegral>,
-    index: HashMap<(Vec<Factor>, u32, ExprId, ExprId), u32>,
+    index: FxMap<(Vec<Factor>, u32, ExprId, ExprId), u32>,
     taken: HashSet<String>,
 }
 
@@ -53,7 +50,7 @@ impl Linearizer {
     /// variable). The result contains no `Integral`, `Basis` or `Var` node.
     pub fn linearize(&mut self, ctx: &mut Ctx, e: ExprId) -> Result<ExprId, SymError> {
         let x = ctx.expand(e)?;
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         let y = self.walk(ctx, x, &mut memo)?;
         ctx.expand(y)
     }
@@ -62,7 +59,7 @@ impl Linearizer {
         &mut self,
         ctx: &mut Ctx,
         e: ExprId,
-        memo: &mut HashMap<ExprId, ExprId>,
+        memo: &mut FxMap<ExprId, ExprId>,
     ) -> Result<ExprId, SymError> {
         if let Some(&x) = memo.get(&e) {
             return Ok(x);
@@ -162,7 +159,7 @@ impl Linearizer {
             };
             outside.push(value);
             let term = ctx.mul(outside);
-            acc.push(ctx, term, &BigRational::one());
+            acc.push_one(ctx, term);
         }
         Ok(acc.build(ctx))
     }

@@ -18,6 +18,7 @@
 //! extraction, integral linearisation ([`integral`]) and text/LaTeX printing ([`print`]).
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::rc::Rc;
 
 use num_bigint::BigInt;
@@ -296,9 +297,9 @@ pub struct Names {
 #[derive(Clone, Debug)]
 pub struct Ctx {
     nodes: Vec<Node>,
-    ids: HashMap<Node, ExprId>,
-    expanded: HashMap<ExprId, ExprId>,
-    atoms: HashMap<ExprId, Rc<[Atom]>>,
+    ids: FxMap<Node, ExprId>,
+    expanded: FxMap<ExprId, ExprId>,
+    atoms: FxMap<ExprId, Rc<[Atom]>>,
     zero: ExprId,
     one: ExprId,
     /// The largest number of terms an expansion may produce.
@@ -318,9 +319,9 @@ impl Ctx {
     pub fn new() -> Ctx {
         let mut ctx = Ctx {
             nodes: Vec::new(),
-            ids: HashMap::new(),
-            expanded: HashMap::new(),
-            atoms: HashMap::new(),
+            ids: FxMap::default(),
+            expanded: FxMap::default(),
+            atoms: FxMap::default(),
             zero: ExprId(0),
             one: ExprId(0),
             max_terms: Options::default().max_terms,
@@ -465,7 +466,7 @@ impl Ctx {
     pub fn add(&mut self, terms: Vec<ExprId>) -> ExprId {
         let mut acc = TermMap::default();
         for t in terms {
-            acc.push(self, t, &BigRational::one());
+            acc.push_one(self, t);
         }
         acc.build(self)
     }
@@ -498,7 +499,7 @@ impl Ctx {
         let mut coeff = BigRational::one();
         // base → exponent, in first-seen order (sorted structurally below)
         let mut bases: Vec<(ExprId, i64)> = Vec::new();
-        let mut index: HashMap<ExprId, usize> = HashMap::new();
+        let mut index: FxMap<ExprId, usize> = FxMap::default();
         let mut stack: Vec<(ExprId, i64)> = factors.into_iter().rev().map(|f| (f, 1)).collect();
         while let Some((f, e)) = stack.pop() {
             match self.node(f) {
@@ -512,7 +513,11 @@ impl Ctx {
                         }
                         return self.zero;
                     }
-                    coeff *= rat_pow(r, e);
+                    coeff = if e == 1 {
+                        rmul(&coeff, r)
+                    } else {
+                        rmul(&coeff, &rat_pow(r, e))
+                    };
                 }
                 Node::Mul(fs) => {
                     for &g in fs.iter().rev() {
@@ -524,10 +529,22 @@ impl Ctx {
                     stack.push((b, k * e));
                 }
                 _ => {
-                    if let Some(&i) = index.get(&f) {
+                    let found = if bases.len() < 16 {
+                        bases.iter().position(|(b, _)| *b == f)
+                    } else {
+                        if index.is_empty() {
+                            for (i, (b, _)) in bases.iter().enumerate() {
+                                index.insert(*b, i);
+                            }
+                        }
+                        index.get(&f).copied()
+                    };
+                    if let Some(i) = found {
                         bases[i].1 += e;
                     } else {
-                        index.insert(f, bases.len());
+                        if !index.is_empty() {
+                            index.insert(f, bases.len());
+                        }
                         bases.push((f, e));
                     }
                 }
@@ -676,6 +693,67 @@ impl Ctx {
     }
 }
 
+fn small(r: &BigRational) -> Option<(i128, i128)> {
+    Some((
+        i128::from(r.numer().to_i64()?),
+        i128::from(r.denom().to_i64()?),
+    ))
+}
+
+fn gcd(mut a: i128, mut b: i128) -> i128 {
+    a = a.abs();
+    b = b.abs();
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
+}
+
+/// `n/d` from machine integers (`d > 0`), if the reduced form fits in `i64`.
+fn from_small(n: i128, d: i128) -> Option<BigRational> {
+    let g = gcd(n, d).max(1);
+    let (n, d) = (n / g, d / g);
+    let (n, d) = (i64::try_from(n).ok()?, i64::try_from(d).ok()?);
+    Some(BigRational::new_raw(BigInt::from(n), BigInt::from(d)))
+}
+
+/// `a * b`, with a fast path for small numbers (the common case).
+pub(crate) fn rmul(a: &BigRational, b: &BigRational) -> BigRational {
+    if a.is_one() {
+        return b.clone();
+    }
+    if b.is_one() {
+        return a.clone();
+    }
+    if let (Some((an, ad)), Some((bn, bd))) = (small(a), small(b))
+        && let (Some(n), Some(d)) = (an.checked_mul(bn), ad.checked_mul(bd))
+        && let Some(r) = from_small(n, d)
+    {
+        return r;
+    }
+    a * b
+}
+
+/// `a + b`, with a fast path for small numbers.
+pub(crate) fn radd(a: &BigRational, b: &BigRational) -> BigRational {
+    if a.is_zero() {
+        return b.clone();
+    }
+    if b.is_zero() {
+        return a.clone();
+    }
+    if let (Some((an, ad)), Some((bn, bd))) = (small(a), small(b)) {
+        if ad == 1 && bd == 1 {
+            if let Some(n) = an.checked_add(bn).and_then(|n| i64::try_from(n).ok()) {
+                return BigRational::new_raw(BigInt::from(n), BigInt::from(1));
+            }
+        } else if let Some(r) = from_small(an * bd + bn * ad, ad * bd) {
+            return r;
+        }
+    }
+    a + b
+}
+
 /// `r^e` exactly (`r ≠ 0` when `e < 0`).
 fn rat_pow(r: &BigRational, e: i64) -> BigRational {
     let n = e.unsigned_abs();
@@ -701,26 +779,38 @@ fn rat_pow(r: &BigRational, e: i64) -> BigRational {
 pub struct TermMap {
     constant: BigRational,
     rests: Vec<(ExprId, BigRational)>,
-    index: HashMap<ExprId, usize>,
+    index: FxMap<ExprId, usize>,
 }
 
 impl TermMap {
+    /// Add `term` (a sum is added term by term).
+    pub fn push_one(&mut self, ctx: &mut Ctx, term: ExprId) {
+        self.push_scaled(ctx, term, None);
+    }
+
     /// Add `scale * term` (a sum is added term by term).
     pub fn push(&mut self, ctx: &mut Ctx, term: ExprId, scale: &BigRational) {
+        self.push_scaled(ctx, term, Some(scale));
+    }
+
+    fn push_scaled(&mut self, ctx: &mut Ctx, term: ExprId, scale: Option<&BigRational>) {
         if let Node::Add(ts) = ctx.node(term) {
             let ts = ts.clone();
             for t in ts {
-                self.push(ctx, t, scale);
+                self.push_scaled(ctx, t, scale);
             }
             return;
         }
         let (c, rest) = ctx.split_coeff(term);
-        let c = c * scale;
+        let c = match scale {
+            Some(s) => rmul(&c, s),
+            None => c,
+        };
         match rest {
-            None => self.constant += c,
+            None => self.constant = radd(&self.constant, &c),
             Some(r) => {
                 if let Some(&i) = self.index.get(&r) {
-                    self.rests[i].1 += c;
+                    self.rests[i].1 = radd(&self.rests[i].1, &c);
                 } else {
                     self.index.insert(r, self.rests.len());
                     self.rests.push((r, c));
@@ -766,6 +856,58 @@ impl TermMap {
         }
     }
 }
+
+/// FxHash: a fast, deterministic hasher for the arena's internal maps (which are looked
+/// up, never iterated for output).
+#[derive(Default, Clone, Copy)]
+pub struct FxHasher(u64);
+
+const FX_SEED: u64 = 0x51_7c_c1_b7_27_22_0a_95;
+
+impl FxHasher {
+    #[inline]
+    fn add(&mut self, w: u64) {
+        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(FX_SEED);
+    }
+}
+
+impl Hasher for FxHasher {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(c);
+            self.add(u64::from_le_bytes(b));
+        }
+        for &b in chunks.remainder() {
+            self.add(u64::from(b));
+        }
+    }
+    #[inline]
+    fn write_u8(&mut self, i: u8) {
+        self.add(u64::from(i));
+    }
+    #[inline]
+    fn write_u32(&mut self, i: u32) {
+        self.add(u64::from(i));
+    }
+    #[inline]
+    fn write_u64(&mut self, i: u64) {
+        self.add(i);
+    }
+    #[inline]
+    fn write_usize(&mut self, i: usize) {
+        self.add(i as u64);
+    }
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+/// A `HashMap` with [`FxHasher`].
+pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 
 /// Converts an exact rational to the nearest `f64` (for evaluation and printing).
 pub fn rat_to_f64(r: &BigRational) -> f64 {
