@@ -313,3 +313,8 @@ fn model_form(ctx: &mut Ctx, eqs: &[Equation], coords: &[Item]) -> (bool, bool, 
     };
     (mass_constant, linear, reason)
 }
+
+mod render;
+pub use render::{
+    EntrySummary, EquationSummary, IntegralSummary, Summary, render_latex, render_text, summary,
+};
