@@ -86,7 +86,7 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
     }
     let n = lowered.coords.len();
     let mut residuals = Vec::with_capacity(n);
-    for k in 0..n {
+    for (k, &force) in forces.iter().enumerate().take(n) {
         let q = Atom::Coord {
             index: k as u32,
             order: 0,
@@ -109,7 +109,7 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
             let d = ctx.diff(t, q);
             r.push(ctx, d, &m1);
         }
-        r.push(ctx, forces[k], &m1);
+        r.push(ctx, force, &m1);
         let r = r.build(ctx);
         let r = ctx
             .expand(r)

@@ -72,15 +72,11 @@ struct Env {
     vars: BTreeMap<String, ExprId>,
 }
 
-fn err(code: &'static str, message: String, span: Span, label: &str) -> DeriveError {
-    DeriveError {
-        notes: Vec::new(),
-        code,
-        message,
-        span,
-        label: label.to_string(),
-        help: None,
-    }
+/// Internal results carry boxed diagnostics (they are large; errors are rare).
+type Res<T> = Result<T, Box<DeriveError>>;
+
+fn err(code: &'static str, message: String, span: Span, label: &str) -> Box<DeriveError> {
+    Box::new(DeriveError::error(code, message, span, label))
 }
 
 /// Turns an engine error into a diagnostic at `span`.
@@ -183,7 +179,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
             for i in &d.indices {
                 match checked.indices.get(&i.name) {
                     Some(r) => dims.push((i.name.clone(), *r)),
-                    None => errors.push(err(
+                    None => errors.push(*err(
                         "unknown-name",
                         format!("`{}` is not a declared index", i.name),
                         i.span,
@@ -223,11 +219,11 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
         match item {
             ast::Item::Kinetic { value, span } => match lw.expr(value, &env) {
                 Ok(t) => kinetic = Some((t, *span)),
-                Err(e) => errors.push(e),
+                Err(e) => errors.push(*e),
             },
             ast::Item::Potential { value, span } => match lw.expr(value, &env) {
                 Ok(v) => potential = Some((v, *span)),
-                Err(e) => errors.push(e),
+                Err(e) => errors.push(*e),
             },
             ast::Item::Force {
                 target,
@@ -235,7 +231,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
                 span,
             } => {
                 if let Err(e) = lw.force(target, value, *span, &mut forces) {
-                    errors.push(e);
+                    errors.push(*e);
                 }
             }
             _ => {}
@@ -275,13 +271,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
 }
 
 impl Lowerer<'_> {
-    fn force(
-        &mut self,
-        target: &Expr,
-        value: &Expr,
-        span: Span,
-        forces: &mut [ExprId],
-    ) -> Result<(), DeriveError> {
+    fn force(&mut self, target: &Expr, value: &Expr, span: Span, forces: &mut [ExprId]) -> Res<()> {
         let (name, indices) = match &target.kind {
             ExprKind::Name { name, indices } => (name, indices),
             _ => {
@@ -336,7 +326,7 @@ impl Lowerer<'_> {
         indices: &[Expr],
         env: &Env,
         span: Span,
-    ) -> Result<u32, DeriveError> {
+    ) -> Res<u32> {
         if indices.len() != table.dims.len() {
             return Err(err(
                 "bad-index",
@@ -369,7 +359,7 @@ impl Lowerer<'_> {
     }
 
     /// The integer value of an index expression (`j`, `2`, `j + 1`).
-    fn int_value(&mut self, e: &Expr, env: &Env) -> Result<i64, DeriveError> {
+    fn int_value(&mut self, e: &Expr, env: &Env) -> Res<i64> {
         let x = self.expr(e, env)?;
         match self.ctx.as_num(x) {
             Some(r) if r.is_integer() => r.to_integer().to_i64().ok_or_else(|| {
@@ -392,7 +382,7 @@ impl Lowerer<'_> {
         }
     }
 
-    fn number(&mut self, numer: &str, denom: &str, span: Span) -> Result<ExprId, DeriveError> {
+    fn number(&mut self, numer: &str, denom: &str, span: Span) -> Res<ExprId> {
         let n: Option<BigInt> = numer.parse().ok();
         let d: Option<BigInt> = denom.parse().ok();
         match (n, d) {
@@ -406,7 +396,7 @@ impl Lowerer<'_> {
         }
     }
 
-    fn expr(&mut self, e: &Expr, env: &Env) -> Result<ExprId, DeriveError> {
+    fn expr(&mut self, e: &Expr, env: &Env) -> Res<ExprId> {
         match &e.kind {
             ExprKind::Number { numer, denom } => self.number(numer, denom, e.span),
             ExprKind::Name { name, indices } => self.name(name, indices, env, e.span),
@@ -443,7 +433,7 @@ impl Lowerer<'_> {
         }
     }
 
-    fn power(&mut self, x: ExprId, y: ExprId, b: &Expr) -> Result<ExprId, DeriveError> {
+    fn power(&mut self, x: ExprId, y: ExprId, b: &Expr) -> Res<ExprId> {
         let Some(r) = self.ctx.as_num(y).cloned() else {
             return Err(err(
                 "bad-exponent",
@@ -487,7 +477,7 @@ impl Lowerer<'_> {
         Ok(self.ctx.pow(base, n))
     }
 
-    fn unknown(&self, name: &str, span: Span) -> DeriveError {
+    fn unknown(&self, name: &str, span: Span) -> Box<DeriveError> {
         err(
             "unknown-name",
             format!("`{name}` is not defined here"),
@@ -496,13 +486,7 @@ impl Lowerer<'_> {
         )
     }
 
-    fn name(
-        &mut self,
-        name: &ast::Ident,
-        indices: &[Expr],
-        env: &Env,
-        span: Span,
-    ) -> Result<ExprId, DeriveError> {
+    fn name(&mut self, name: &ast::Ident, indices: &[Expr], env: &Env, span: Span) -> Res<ExprId> {
         let n = name.name.as_str();
         if indices.is_empty() {
             if let Some(&x) = env.vars.get(n) {
@@ -562,7 +546,7 @@ impl Lowerer<'_> {
         args: &[Expr],
         env: &Env,
         span: Span,
-    ) -> Result<ExprId, DeriveError> {
+    ) -> Res<ExprId> {
         if indices.len() != decl_indices.len() || args.len() != decl_args.len() {
             return Err(err(
                 "arity",
@@ -600,13 +584,7 @@ impl Lowerer<'_> {
         r
     }
 
-    fn arity(
-        &self,
-        func: &ast::Ident,
-        args: &[Expr],
-        n: &[usize],
-        span: Span,
-    ) -> Result<(), DeriveError> {
+    fn arity(&self, func: &ast::Ident, args: &[Expr], n: &[usize], span: Span) -> Res<()> {
         if n.contains(&args.len()) {
             return Ok(());
         }
@@ -631,7 +609,7 @@ impl Lowerer<'_> {
         args: &[Expr],
         env: &Env,
         span: Span,
-    ) -> Result<ExprId, DeriveError> {
+    ) -> Res<ExprId> {
         let f = func.name.as_str();
         if let Some(&fam) = self.families.get(f) {
             self.arity(func, args, &[1], span)?;

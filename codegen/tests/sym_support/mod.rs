@@ -68,12 +68,9 @@ pub fn checked(src: &str) -> Checked {
         *c - 1
     };
     for item in &ast.items {
-        match item {
-            Item::Const { name, value: v, .. } => {
-                let r = value(v, &consts);
-                consts.insert(name.name.clone(), r);
-            }
-            _ => {}
+        if let Item::Const { name, value: v, .. } = item {
+            let r = value(v, &consts);
+            consts.insert(name.name.clone(), r);
         }
     }
     for item in &ast.items {
