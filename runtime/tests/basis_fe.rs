@@ -102,20 +102,72 @@ fn link_with_g(g: f64) -> LinkProperties {
     link
 }
 
-#[test]
-fn explore() {
-    for g in [2.6e9, 2.6e10] {
-        let link = link_with_g(g);
-        let exact = timoshenko_p_roots(&link, 3, FrequencyEquation::Full).unwrap();
-        for n in [8, 16, 32] {
-            let fe = fe_p(&link, n, 3);
-            println!("G={g} n={n} {:?}", fe.iter().zip(&exact).map(|(a,b)| (a-b)/b).collect::<Vec<_>>());
-        }
-        let fe = fe_extrapolated(&link, 16, 3);
-        println!("G={g} rich {:?}", fe.iter().zip(&exact).map(|(a,b)| (a-b)/b).collect::<Vec<_>>());
-        let exact = timoshenko_p_roots(&link, 32, FrequencyEquation::Full).unwrap();
-        let fe = fe_p(&link, 64, 32);
-        println!("G={g} 32 modes {:?}", fe.iter().zip(&exact).map(|(a,b)| (a-b)/b).collect::<Vec<_>>());
-        println!("exact {:?} cutoff p {}", exact, 1.0/(link.r2()*link.b2()).sqrt());
+/// Relative differences between the analytic roots and the FE roots.
+fn rel(analytic: &[f64], fe: &[f64]) -> Vec<f64> {
+    analytic.iter().zip(fe).map(|(a, f)| (f - a) / a).collect()
+}
+
+/// First three frequencies: Richardson-extrapolated cubic FE (16 and 32 elements) against the
+/// analytic roots of the full equation, to 1e-8 (the brief asks for 1e-6).
+fn check_first_three(g: f64) {
+    let link = link_with_g(g);
+    let exact = timoshenko_p_roots(&link, 3, FrequencyEquation::Full).unwrap();
+    let fe = fe_extrapolated(&link, 16, 3);
+    for (j, d) in rel(&exact, &fe).iter().enumerate() {
+        assert!(d.abs() < 1e-8, "G = {g}, mode {}: FE differs by {d:e}", j + 1);
     }
+}
+
+#[test]
+fn fe_agrees_on_three_modes_g_2_6e9() {
+    check_first_three(2.6e9);
+}
+
+#[test]
+fn fe_agrees_on_three_modes_g_2_6e10() {
+    check_first_three(2.6e10);
+}
+
+/// The FE itself converges as h⁶ (cubic elements): halving h divides the error by about 64.
+/// Without this the agreement above could be luck.
+#[test]
+fn fe_converges_at_sixth_order() {
+    let link = link_with_g(2.6e9);
+    let exact = timoshenko_p_roots(&link, 3, FrequencyEquation::Full).unwrap();
+    let e8 = rel(&exact, &fe_p(&link, 8, 3));
+    let e16 = rel(&exact, &fe_p(&link, 16, 3));
+    for j in 0..3 {
+        let ratio = e8[j] / e16[j];
+        assert!(
+            (45.0..80.0).contains(&ratio),
+            "mode {}: error ratio {ratio}",
+            j + 1
+        );
+    }
+}
+
+/// No gaps and no spurious roots over 32 modes, through the second-spectrum cut-off: the j-th
+/// analytic root matches the j-th FE eigenvalue (64 elements) to 1e-4, far closer than the
+/// spacing of neighbouring modes, and some of the modes lie above the cut-off.
+fn check_32_modes(g: f64) {
+    let link = link_with_g(g);
+    let exact = timoshenko_p_roots(&link, 32, FrequencyEquation::Full).unwrap();
+    let fe = fe_p(&link, 64, 32);
+    for (j, d) in rel(&exact, &fe).iter().enumerate() {
+        assert!(d.abs() < 1e-4, "G = {g}, mode {}: FE differs by {d:e}", j + 1);
+    }
+    let cutoff_p = 1.0 / (link.r2() * link.b2()).sqrt();
+    let above = exact.iter().filter(|&&p| p > cutoff_p).count();
+    assert!(above >= 5, "G = {g}: only {above} modes above the cut-off");
+    assert!(exact.windows(2).all(|w| w[1] > w[0] * (1.0 + 1e-6)));
+}
+
+#[test]
+fn thirty_two_modes_without_gaps_g_2_6e9() {
+    check_32_modes(2.6e9);
+}
+
+#[test]
+fn thirty_two_modes_without_gaps_g_2_6e10() {
+    check_32_modes(2.6e10);
 }

@@ -118,27 +118,37 @@ pub(crate) fn phase(c: &Combo, length: f64) -> f64 {
     hyp.max(c.k * length)
 }
 
-/// Where `|φ|` is largest on `[0, L]` and its value there, found by sampling every
-/// `π/16` of phase and refining the best sample by Brent on `φ′`.
+/// Where `|φ|` is largest on `[0, L]` and its value there: sampled every `π/16` of phase,
+/// then every sampled local maximum within 2 % of the best is refined by Brent on `φ′` (two
+/// lobes of nearly equal height can be ranked wrongly by the samples alone).
 pub(crate) fn max_abs(phi: &Combo, length: f64) -> (f64, f64) {
     let samples = ((phase(phi, length) * 16.0 / std::f64::consts::PI).ceil() as usize).max(32);
     let h = length / samples as f64;
+    let values: Vec<f64> = (0..=samples)
+        .map(|i| phi.eval(0, i as f64 * h).abs())
+        .collect();
+    let top = values.iter().fold(0.0f64, |a, &v| a.max(v));
     let mut best = (0.0, 0.0f64);
+    let d = |x: f64| phi.eval(1, x);
     for i in 0..=samples {
+        let v = values[i];
+        let left = if i > 0 { values[i - 1] } else { 0.0 };
+        let right = if i < samples { values[i + 1] } else { 0.0 };
+        if v < 0.98 * top || v < left || v < right {
+            continue;
+        }
         let x = i as f64 * h;
-        let v = phi.eval(0, x).abs();
         if v > best.1 {
             best = (x, v);
         }
-    }
-    let (lo, hi) = ((best.0 - h).max(0.0), (best.0 + h).min(length));
-    let d = |x: f64| phi.eval(1, x);
-    let (dlo, dhi) = (d(lo), d(hi));
-    if (dlo > 0.0) != (dhi > 0.0) {
-        let x = super::roots::brent(&d, lo, hi, dlo, dhi);
-        let v = phi.eval(0, x).abs();
-        if v > best.1 {
-            best = (x, v);
+        let (lo, hi) = ((x - h).max(0.0), (x + h).min(length));
+        let (dlo, dhi) = (d(lo), d(hi));
+        if (dlo > 0.0) != (dhi > 0.0) {
+            let xr = super::roots::brent(&d, lo, hi, dlo, dhi);
+            let vr = phi.eval(0, xr).abs();
+            if vr > best.1 {
+                best = (xr, vr);
+            }
         }
     }
     best
