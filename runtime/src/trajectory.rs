@@ -1,1 +1,319 @@
-//! (under construction)
+//! Platform trajectories, and the drive that turns one into per-chain prescribed motion.
+//!
+//! A [`Trajectory`] gives the platform pose and its first two derivatives at any time. The
+//! paper's (5.4) is [`Paper54`]. A [`Drive`] joins a trajectory to the stage's inverse
+//! kinematics and yields, at time `t`, every chain's `u_i`, `β_i` with rates and
+//! accelerations; [`DriveState::prescribed`] lays them out in the order a model declares its
+//! prescribed coordinates, to build a [`Prescription`](crate::Prescription).
+
+use crate::Prescribed;
+use crate::kinematics::{
+    ChainState, InverseKinematics, KinematicsError, PlatformMotion, Pose, StageGeometry,
+};
+use std::f64::consts::PI;
+
+/// A platform trajectory: pose, rate and acceleration as functions of time (seconds).
+pub trait Trajectory {
+    /// The platform motion at time `t`. A non-finite `t` gives non-finite values, which the
+    /// inverse kinematics rejects with a typed error.
+    fn motion(&self, t: f64) -> PlatformMotion;
+
+    /// The pose at `t = 0`, where the drive fixes α_i so that β_i(0) = 0.
+    fn start(&self) -> Pose {
+        self.motion(0.0).pose
+    }
+
+    /// Checks the trajectory's parameters; [`Drive::new`] calls it. The default accepts.
+    fn validate(&self) -> Result<(), TrajectoryError> {
+        Ok(())
+    }
+}
+
+/// Why a trajectory's parameters are unusable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrajectoryError {
+    /// A parameter is outside its valid range.
+    #[error("trajectory parameter {name} = {value:e} is invalid: it must be {range}")]
+    InvalidParameter {
+        /// The parameter's name as the paper writes it, e.g. `t_f`.
+        name: &'static str,
+        /// The offending value (SI units).
+        value: f64,
+        /// The valid range, in words.
+        range: &'static str,
+    },
+}
+
+/// The paper's trajectory (5.4), a cycloidal ramp in x and y at constant orientation:
+///
+/// ```text
+/// x_p = C1 + (x_f/t_f) t − (x_f/2π) sin(2πt/t_f)
+/// y_p = C2 + (y_f/t_f) t − (y_f/2π) sin(2πt/t_f)
+/// θ_p = θ_p (constant)
+/// ```
+///
+/// for `0 ≤ t ≤ t_f`. The paper uses the same stroke for x and y (`y_f = x_f`).
+///
+/// **Outside [0, t_f]** the pose is held: the start pose for `t < 0`, the final pose
+/// `(C1 + x_f, C2 + y_f, θ_p)` for `t > t_f`, with zero rate and acceleration. (5.4) itself
+/// has zero velocity and zero acceleration at both ends (ẋ = (x_f/t_f)(1 − cos 2πt/t_f),
+/// ẍ = (2πx_f/t_f²) sin 2πt/t_f), so the held motion is continuous in pose, rate and
+/// acceleration: smooth to second order (the jerk jumps).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Paper54 {
+    /// C1, m: x of the start pose.
+    pub c1: f64,
+    /// C2, m: y of the start pose.
+    pub c2: f64,
+    /// x_f, m: stroke in x.
+    pub x_f: f64,
+    /// y_f, m: stroke in y (the paper's (5.4) uses x_f for both).
+    pub y_f: f64,
+    /// t_f, s: duration of the move, > 0.
+    pub t_f: f64,
+    /// θ_p, rad: the constant orientation.
+    pub theta_p: f64,
+}
+
+impl Default for Paper54 {
+    /// The paper's values: C1 = 0.039 m, C2 = 0.041 m, x_f = y_f = 0.2 mm, t_f = 1 ms, θ_p = 0.
+    fn default() -> Self {
+        Self {
+            c1: 0.039,
+            c2: 0.041,
+            x_f: 0.2e-3,
+            y_f: 0.2e-3,
+            t_f: 1e-3,
+            theta_p: 0.0,
+        }
+    }
+}
+
+impl Paper54 {
+    /// Checks the parameters: all finite, `t_f > 0`.
+    pub fn validate(&self) -> Result<(), TrajectoryError> {
+        let bad =
+            |name, value, range| Err(TrajectoryError::InvalidParameter { name, value, range });
+        for (name, value) in [
+            ("C1", self.c1),
+            ("C2", self.c2),
+            ("x_f", self.x_f),
+            ("y_f", self.y_f),
+            ("θ_p", self.theta_p),
+        ] {
+            if !value.is_finite() {
+                return bad(name, value, "finite");
+            }
+        }
+        if !(self.t_f.is_finite() && self.t_f > 0.0) {
+            return bad("t_f", self.t_f, "finite and > 0");
+        }
+        Ok(())
+    }
+
+    /// The final pose, held for `t > t_f`.
+    pub fn end(&self) -> Pose {
+        Pose::new(self.c1 + self.x_f, self.c2 + self.y_f, self.theta_p)
+    }
+}
+
+impl Trajectory for Paper54 {
+    fn motion(&self, t: f64) -> PlatformMotion {
+        if t < 0.0 {
+            return PlatformMotion::at_rest(Pose::new(self.c1, self.c2, self.theta_p));
+        }
+        if t > self.t_f {
+            return PlatformMotion::at_rest(self.end());
+        }
+        let w = 2.0 * PI / self.t_f;
+        let (s, c) = (w * t).sin_cos();
+        // Shape of the ramp per unit stroke: value, rate, acceleration.
+        let f = t / self.t_f - s / (2.0 * PI);
+        let fd = (1.0 - c) / self.t_f;
+        let fdd = w * s / self.t_f;
+        PlatformMotion {
+            pose: Pose::new(self.c1 + self.x_f * f, self.c2 + self.y_f * f, self.theta_p),
+            rate: Pose::new(self.x_f * fd, self.y_f * fd, 0.0),
+            accel: Pose::new(self.x_f * fdd, self.y_f * fdd, 0.0),
+        }
+    }
+
+    fn start(&self) -> Pose {
+        Pose::new(self.c1, self.c2, self.theta_p)
+    }
+
+    fn validate(&self) -> Result<(), TrajectoryError> {
+        Paper54::validate(self)
+    }
+}
+
+/// A platform held at one pose forever.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hold(pub Pose);
+
+impl Trajectory for Hold {
+    fn motion(&self, _t: f64) -> PlatformMotion {
+        PlatformMotion::at_rest(self.0)
+    }
+}
+
+/// Which prescribed quantity of which chain a slot of [`Prescribed`] holds.
+///
+/// Chains are numbered 1 to 3 as in the paper (chain 1 at θ_1 = 90°).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Channel {
+    /// The first hinge's extension `u_i` of chain `i`.
+    U(usize),
+    /// The leg rotation `β_i` of chain `i`.
+    Beta(usize),
+}
+
+/// Why a drive could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DriveError {
+    /// The time asked for is NaN or infinite.
+    #[error("drive evaluated at t = {t}: time must be finite")]
+    NonFiniteTime {
+        /// The time given.
+        t: f64,
+    },
+    /// The inverse kinematics failed at this time.
+    #[error("inverse kinematics at t = {t} s: {source}")]
+    Kinematics {
+        /// The time, seconds.
+        t: f64,
+        /// What went wrong.
+        #[source]
+        source: KinematicsError,
+    },
+    /// The trajectory's parameters are invalid.
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
+    /// The geometry is invalid, or the start pose is singular, so α_i cannot be fixed.
+    #[error("cannot set up the drive at the trajectory's start pose: {0}")]
+    Start(#[source] KinematicsError),
+    /// A [`Channel`] names a chain that does not exist.
+    #[error("prescribed slot {slot} asks for chain {chain}; chains are numbered 1 to 3")]
+    NoSuchChain {
+        /// Position in the requested order, from 0.
+        slot: usize,
+        /// The chain number given.
+        chain: usize,
+    },
+}
+
+/// The drive's output at one instant: the platform motion and every chain's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriveState {
+    /// Time, seconds.
+    pub t: f64,
+    /// The platform pose, rate and acceleration.
+    pub platform: PlatformMotion,
+    /// Chains 1, 2, 3 (indices 0, 1, 2).
+    pub chains: [ChainState; 3],
+}
+
+impl DriveState {
+    /// The prescribed values, rates and accelerations in the order `order` gives, e.g.
+    /// `[U(1), U(2), U(3), Beta(1), Beta(2), Beta(3)]` for a model that declares
+    /// `prescribed u[i], beta[i]`.
+    pub fn prescribed<const P: usize>(
+        &self,
+        order: &[Channel; P],
+    ) -> Result<Prescribed<P>, DriveError> {
+        let mut p = Prescribed::<P>::zero();
+        for (slot, channel) in order.iter().enumerate() {
+            let (Channel::U(chain) | Channel::Beta(chain)) = *channel;
+            if !(1..=3).contains(&chain) {
+                return Err(DriveError::NoSuchChain { slot, chain });
+            }
+            let c = &self.chains[chain - 1];
+            let (v, r, a) = match channel {
+                Channel::U(_) => (c.u, c.u_dot, c.u_ddot),
+                Channel::Beta(_) => (c.beta, c.beta_dot, c.beta_ddot),
+            };
+            p.value[slot] = v;
+            p.rate[slot] = r;
+            p.accel[slot] = a;
+        }
+        Ok(p)
+    }
+}
+
+/// A trajectory driven through the stage's inverse kinematics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drive<T> {
+    trajectory: T,
+    kinematics: InverseKinematics,
+}
+
+impl<T: Trajectory> Drive<T> {
+    /// Joins a trajectory and a geometry; α_i are fixed at the trajectory's start pose, so
+    /// that β_i(0) = 0.
+    pub fn new(trajectory: T, geometry: StageGeometry) -> Result<Self, DriveError> {
+        trajectory.validate()?;
+        let kinematics =
+            InverseKinematics::new(geometry, trajectory.start()).map_err(DriveError::Start)?;
+        Ok(Self {
+            trajectory,
+            kinematics,
+        })
+    }
+
+    /// The trajectory.
+    pub fn trajectory(&self) -> &T {
+        &self.trajectory
+    }
+
+    /// The inverse kinematics (geometry and α_i).
+    pub fn kinematics(&self) -> &InverseKinematics {
+        &self.kinematics
+    }
+
+    /// The platform motion and every chain's prescribed motion at time `t` (seconds).
+    pub fn at(&self, t: f64) -> Result<DriveState, DriveError> {
+        if !t.is_finite() {
+            return Err(DriveError::NonFiniteTime { t });
+        }
+        let platform = self.trajectory.motion(t);
+        let chains = self
+            .kinematics
+            .solve(&platform)
+            .map_err(|source| DriveError::Kinematics { t, source })?;
+        Ok(DriveState {
+            t,
+            platform,
+            chains,
+        })
+    }
+
+    /// The prescribed motion at `t` in the order `order` (see [`DriveState::prescribed`]).
+    pub fn prescribed_at<const P: usize>(
+        &self,
+        t: f64,
+        order: &[Channel; P],
+    ) -> Result<Prescribed<P>, DriveError> {
+        self.at(t)?.prescribed(order)
+    }
+
+    /// A [`Prescription`](crate::Prescription) for a solver, in the order `order`.
+    ///
+    /// `Prescription::at` cannot return an error, so a time where the drive fails yields
+    /// NaN in every slot; the solvers report non-finite prescribed values as a typed error
+    /// at that time. Call [`Drive::prescribed_at`] first to check the order and the start.
+    pub fn prescription<const P: usize>(
+        &self,
+        order: [Channel; P],
+    ) -> impl Fn(f64) -> Prescribed<P> + '_ {
+        move |t| {
+            self.prescribed_at(t, &order).unwrap_or_else(|_| {
+                let nan = crate::nalgebra::SVector::<f64, P>::from_element(f64::NAN);
+                Prescribed {
+                    value: nan,
+                    rate: nan,
+                    accel: nan,
+                }
+            })
+        }
+    }
+}
