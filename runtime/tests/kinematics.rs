@@ -43,8 +43,8 @@ fn solve(ik: &InverseKinematics, traj: &impl Trajectory, t: f64) -> [ChainState;
     ik.solve(&traj.motion(t)).expect("regular pose")
 }
 
-/// Central differences of the values give the rates, central differences of the analytic
-/// rates give the accelerations, and second differences of the values agree too; errors are
+/// Fourth-order central differences of the values give the rates, of the analytic rates the
+/// accelerations, and the plain second difference of the values agrees too; errors are
 /// relative to the largest magnitude of that quantity along the trajectory.
 fn check_derivatives(traj: &impl Trajectory, ik: &InverseKinematics, t_end: f64, h: f64) {
     type Get = fn(&ChainState) -> f64;
@@ -58,13 +58,16 @@ fn check_derivatives(traj: &impl Trajectory, ik: &InverseKinematics, t_end: f64,
             let mut worst = [0.0f64; 3];
             let mut scale = [0.0f64; 2];
             for &t in &samples {
-                let (m, c, p) = (
+                let (m2, m, c, p, p2) = (
+                    solve(ik, traj, t - 2.0 * h)[chain],
                     solve(ik, traj, t - h)[chain],
                     solve(ik, traj, t)[chain],
                     solve(ik, traj, t + h)[chain],
+                    solve(ik, traj, t + 2.0 * h)[chain],
                 );
-                let fd_rate = (value(&p) - value(&m)) / (2.0 * h);
-                let fd_accel = (rate(&p) - rate(&m)) / (2.0 * h);
+                let d4 = |f: Get| (f(&m2) - 8.0 * f(&m) + 8.0 * f(&p) - f(&p2)) / (12.0 * h);
+                let fd_rate = d4(value);
+                let fd_accel = d4(rate);
                 let fd2_accel = (value(&p) - 2.0 * value(&c) + value(&m)) / (h * h);
                 worst[0] = worst[0].max((fd_rate - rate(&c)).abs());
                 worst[1] = worst[1].max((fd_accel - accel(&c)).abs());
@@ -77,14 +80,21 @@ fn check_derivatives(traj: &impl Trajectory, ik: &InverseKinematics, t_end: f64,
                 worst[1] / scale[1],
                 worst[2] / scale[1],
             ];
+            println!(
+                "chain {} {name}: rate {:.1e}, accel {:.1e}, accel by 2nd difference {:.1e}",
+                chain + 1,
+                rel[0],
+                rel[1],
+                rel[2]
+            );
             assert!(
-                rel[0] < 1e-7,
+                rel[0] < 1e-9,
                 "chain {}: {name} rate off by {:e}",
                 chain + 1,
                 rel[0]
             );
             assert!(
-                rel[1] < 1e-7,
+                rel[1] < 1e-9,
                 "chain {}: {name} accel off by {:e}",
                 chain + 1,
                 rel[1]
@@ -113,12 +123,12 @@ fn derivatives_match_finite_differences_on_paper_trajectory() {
     let traj = Paper54::default();
     let ik = InverseKinematics::new(StageGeometry::default(), traj.start()).unwrap();
     // Sample strictly inside (0, t_f) so that no stencil crosses the hold at the ends.
-    let h = 1e-7;
+    let h = 1e-6;
     let shifted = Shift {
         inner: traj,
-        dt: 2.0 * h,
+        dt: 3.0 * h,
     };
-    check_derivatives(&shifted, &ik, traj.t_f - 4.0 * h, h);
+    check_derivatives(&shifted, &ik, traj.t_f - 6.0 * h, h);
 }
 
 struct Shift<T> {
