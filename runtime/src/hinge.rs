@@ -44,7 +44,7 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HingeError {
     /// A geometric or material parameter is outside its valid range (or is not finite).
-    #[error("hinge parameter {name} = {value:e} is invalid: it must be {range}")]
+    #[error("hinge parameter {name} = {value} is invalid: it must be {range}")]
     InvalidParameter {
         /// The parameter's name as the paper writes it: `t`, `R`, `b`, `E` or `H`.
         name: &'static str,
@@ -213,7 +213,7 @@ impl CircularHinge {
                 name: "H",
                 value: h,
                 range: format!(
-                    "finite with t < H ≤ t + 2R, here {:e} m < H ≤ {:e} m",
+                    "finite with t < H ≤ t + 2R, here {:.4e} m < H ≤ {:.4e} m",
                     self.t, full
                 ),
             })

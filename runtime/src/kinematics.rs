@@ -37,7 +37,7 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KinematicsError {
     /// A geometry parameter is outside its valid range.
-    #[error("stage geometry parameter {name} = {value:e} is invalid: it must be {range}")]
+    #[error("stage geometry parameter {name} = {value} is invalid: it must be {range}")]
     InvalidGeometry {
         /// The field's name, e.g. `base_radius`.
         name: &'static str,

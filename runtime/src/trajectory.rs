@@ -33,7 +33,7 @@ pub trait Trajectory {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TrajectoryError {
     /// A parameter is outside its valid range.
-    #[error("trajectory parameter {name} = {value:e} is invalid: it must be {range}")]
+    #[error("trajectory parameter {name} = {value} is invalid: it must be {range}")]
     InvalidParameter {
         /// The parameter's name as the paper writes it, e.g. `t_f`.
         name: &'static str,

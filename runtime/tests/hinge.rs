@@ -233,7 +233,7 @@ fn invalid_block_height_is_named() {
         .unwrap_err()
         .to_string();
     assert!(
-        message.contains("H = 1e-4") && message.contains("must be"),
+        message.contains("H = 0.0001") && message.contains("must be"),
         "{message}"
     );
 }
