@@ -167,3 +167,22 @@ pub trait LinearParametric<const N: usize, const P: usize> {
     /// The forcing `f(t) = F − N a_p − C`, evaluated at `q = q̇ = 0`.
     fn forcing(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N>;
 }
+
+/// Why a parameter set could not be built from named values.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ParamError {
+    /// Some parameters were given no value.
+    #[error("missing value for parameter(s): {}", names.join(", "))]
+    Missing {
+        /// Every missing name, in declaration order.
+        names: Vec<String>,
+    },
+    /// A name that is not a parameter of the model.
+    #[error("`{name}` is not a parameter of this model; the parameters are: {}", valid.join(", "))]
+    Unknown {
+        /// The name asked for.
+        name: String,
+        /// The model's parameter names.
+        valid: Vec<String>,
+    },
+}

@@ -25,7 +25,10 @@ pub mod perturbation;
 pub mod quadrature;
 pub mod trajectory;
 
-pub use dynamics::{Dynamics, LinearParametric, ModeShapes, Prescribed, Prescription};
+pub use dynamics::{
+    Dynamics, DynamicsError, LinearParametric, ModeShapes, NotLinearParametric, ParamError, Prescribed,
+    Prescription,
+};
 
 /// Re-exported so generated code and users name the same nalgebra as the runtime.
 pub use nalgebra;
