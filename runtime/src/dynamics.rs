@@ -85,6 +85,13 @@ pub enum DynamicsError {
         /// Time of the evaluation, in seconds.
         t: f64,
     },
+    /// A constant mass matrix, factored once per parameter set, has no Cholesky factor.
+    #[error(
+        "the constant mass matrix is not symmetric positive definite; \
+         check the kinetic energy and the parameter values (densities, lengths, modal \
+         integrals must give a positive kinetic energy)"
+    )]
+    ConstantMassNotPositiveDefinite,
     /// A state, prescribed value or result is NaN or infinite.
     #[error("{what} is not finite at t = {t} s")]
     NonFinite {
