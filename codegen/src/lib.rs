@@ -13,7 +13,7 @@
 pub mod check;
 pub mod classify;
 pub mod diagnostics;
-// pub mod emit; (enabled once the symbolic engine lands)
+pub mod emit;
 pub mod interp;
 pub mod lagrange;
 pub mod lower;
