@@ -26,8 +26,8 @@ pub mod quadrature;
 pub mod trajectory;
 
 pub use dynamics::{
-    Dynamics, DynamicsError, LinearParametric, ModeShapes, NotLinearParametric, ParamError, Prescribed,
-    Prescription,
+    Dynamics, DynamicsError, LinearParametric, ModeShapes, NotLinearParametric, ParamError,
+    Prescribed, Prescription,
 };
 
 /// Re-exported so generated code and users name the same nalgebra as the runtime.

@@ -113,17 +113,6 @@ impl<'a> Analysis<'a> {
     }
 }
 
-/// Children of a node, in order.
-pub fn children(ctx: &Ctx, id: ExprId) -> Vec<ExprId> {
-    match ctx.node(id) {
-        Node::Add(xs) | Node::Mul(xs) => xs.clone(),
-        Node::Pow(b, _) | Node::Func(_, b) => vec![*b],
-        Node::Basis { arg, .. } => vec![*arg],
-        Node::Integral { lo, hi, body, .. } => vec![*lo, *hi, *body],
-        Node::Num(_) | Node::Atom(_) => Vec::new(),
-    }
-}
-
 /// True for nodes that are cheaper to recompute than to name: numbers and atoms.
 pub fn is_leaf(ctx: &Ctx, id: ExprId) -> bool {
     matches!(ctx.node(id), Node::Num(_) | Node::Atom(_))
@@ -228,7 +217,7 @@ fn visit(
         hoisted.insert(id, pool.slot(id));
         return;
     }
-    for c in children(ctx, id) {
+    for c in ctx.children(id) {
         *uses.entry(c).or_default() += 1;
         visit(ctx, an, c, hoist, pool, uses, hoisted, visited, order);
     }

@@ -28,7 +28,9 @@ use cse::{Analysis, Plan, Pool};
 /// Why a derived model could not be emitted. These are internal errors: a checked model
 /// always emits; the message asks for a bug report.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("internal error while emitting Rust for model `{model}`: {detail} (please report this with the model file)")]
+#[error(
+    "internal error while emitting Rust for model `{model}`: {detail} (please report this with the model file)"
+)]
 pub struct EmitError {
     /// The model's name.
     pub model: String,
@@ -227,7 +229,8 @@ impl<'d> Emitter<'d> {
             Node::Pow(base, n) => {
                 let (bt, bp) = self.expr(*base, b);
                 let bt = self.postfix_receiver(bt, bp, *base);
-                let n = Literal::i32_unsuffixed((*n).clamp(i32::MIN as i64, i32::MAX as i64) as i32);
+                let n =
+                    Literal::i32_unsuffixed((*n).clamp(i32::MIN as i64, i32::MAX as i64) as i32);
                 (quote!(#bt.powi(#n)), Prec::Atom)
             }
             Node::Func(f, arg) => {
@@ -376,8 +379,18 @@ impl<'d> Emitter<'d> {
     }
 
     fn plan(&mut self, roots: &[ExprId], mode: Mode) -> Plan {
-        let roots: Vec<ExprId> = roots.iter().copied().filter(|&r| !self.is_zero(r)).collect();
-        cse::plan(self.ctx, &mut self.an, &roots, &mut self.pool, mode == Mode::Method)
+        let roots: Vec<ExprId> = roots
+            .iter()
+            .copied()
+            .filter(|&r| !self.is_zero(r))
+            .collect();
+        cse::plan(
+            self.ctx,
+            &mut self.an,
+            &roots,
+            &mut self.pool,
+            mode == Mode::Method,
+        )
     }
 
     // ----- the module --------------------------------------------------------------------
@@ -421,7 +434,11 @@ impl<'d> Emitter<'d> {
         );
         let rhs_fn = self.rhs_fn();
         let energy_fn = self.energy_fn();
-        let lin_forcing_fn = if linear { self.linear_forcing_fn() } else { TokenStream::new() };
+        let lin_forcing_fn = if linear {
+            self.linear_forcing_fn()
+        } else {
+            TokenStream::new()
+        };
 
         // The constructor computes the pool, the constant stiffness and a constant mass.
         let ctor = self.ctor(mass_const)?;
@@ -488,15 +505,29 @@ impl<'d> Emitter<'d> {
             }
         };
         let lin_reason_doc = match &analysis.linear_reason {
-            None => "The equations read `M q̈ + K0 q + K(t) q = f(t)`; the perturbation solver applies.".to_string(),
+            None => {
+                "The equations read `M q̈ + K0 q + K(t) q = f(t)`; the perturbation solver applies."
+                    .to_string()
+            }
             Some(r) => format!("Not of the form `M q̈ + K0 q + K(t) q = f(t)`: {r}."),
         };
         let description = d.description.clone().unwrap_or_default();
-        let name_doc = format!("The model's name, `{name}`{}.", if description.is_empty() { String::new() } else { format!(": {description}") });
-        let summary = self.summary_doc();
+        let name_doc = doc(&format!(
+            "The model's name, `{name}`{}.",
+            if description.is_empty() {
+                String::new()
+            } else {
+                format!(": {description}")
+            }
+        ));
+        let summary = doc(&self.summary_doc());
+        let lin_reason_doc = doc(&lin_reason_doc);
 
         if let Some(detail) = self.err.take() {
-            return Err(EmitError { model: d.name.clone(), detail });
+            return Err(EmitError {
+                model: d.name.clone(),
+                detail,
+            });
         }
 
         Ok(quote! {
@@ -609,13 +640,21 @@ impl<'d> Emitter<'d> {
                 break;
             }
             if e.coupling.iter().any(|&c| !self.an.deps(c).is_state_free()) {
-                reason = Some(format!("in the equation of `{coord}`, the coupling to prescribed accelerations depends on the state"));
+                reason = Some(format!(
+                    "in the equation of `{coord}`, the coupling to prescribed accelerations depends on the state"
+                ));
             } else if !self.an.deps(e.coriolis).is_state_free() {
-                reason = Some(format!("in the equation of `{coord}`, the Coriolis terms depend on the velocities or coordinates"));
+                reason = Some(format!(
+                    "in the equation of `{coord}`, the Coriolis terms depend on the velocities or coordinates"
+                ));
             } else if !self.an.deps(e.forcing).is_state_free() {
-                reason = Some(format!("in the equation of `{coord}`, the forcing depends on the state (nonlinear or velocity-dependent terms)"));
+                reason = Some(format!(
+                    "in the equation of `{coord}`, the forcing depends on the state (nonlinear or velocity-dependent terms)"
+                ));
             } else if e.kt.iter().any(|&k| !self.an.deps(k).is_state_free()) {
-                reason = Some(format!("in the equation of `{coord}`, the parametric stiffness depends on the state"));
+                reason = Some(format!(
+                    "in the equation of `{coord}`, the parametric stiffness depends on the state"
+                ));
             }
         }
         ModelAnalysis {
@@ -645,17 +684,21 @@ impl<'d> Emitter<'d> {
 
     fn params_struct(&mut self) -> TokenStream {
         let d = self.d;
-        let fields: Vec<_> = d.params.iter().map(|p| format_ident!("{}", p.name)).collect();
+        let fields: Vec<_> = d
+            .params
+            .iter()
+            .map(|p| format_ident!("{}", p.name))
+            .collect();
         let names: Vec<&str> = d.params.iter().map(|p| p.name.as_str()).collect();
         let docs: Vec<String> = d
             .params
             .iter()
             .map(|p| {
                 let unit = p.unit.as_deref().unwrap_or("unit not declared");
-                match &p.doc {
-                    Some(doc) => format!("{doc} [{unit}]"),
+                doc(&match &p.doc {
+                    Some(text) => format!("{text} [{unit}]"),
                     None => format!("`{}` [{unit}]", p.name),
-                }
+                })
             })
             .collect();
         let np = Literal::usize_unsuffixed(fields.len());
@@ -716,9 +759,13 @@ impl<'d> Emitter<'d> {
 
     fn integrals_struct(&mut self) -> TokenStream {
         let d = self.d;
-        let fields: Vec<_> = d.integrals.iter().map(|m| format_ident!("{}", m.name)).collect();
+        let fields: Vec<_> = d
+            .integrals
+            .iter()
+            .map(|m| format_ident!("{}", m.name))
+            .collect();
         let names: Vec<&str> = d.integrals.iter().map(|m| m.name.as_str()).collect();
-        let docs: Vec<String> = d.integrals.iter().map(|m| m.text.clone()).collect();
+        let docs: Vec<String> = d.integrals.iter().map(|m| doc(&m.text)).collect();
         let ni = Literal::usize_unsuffixed(fields.len());
         let idx: Vec<Literal> = (0..fields.len()).map(Literal::usize_unsuffixed).collect();
         let plan_roots: Vec<ExprId> = d.integrals.iter().flat_map(|m| [m.lo, m.hi]).collect();
@@ -746,7 +793,11 @@ impl<'d> Emitter<'d> {
             computes.push(quote!(flexdyn_runtime::quadrature::modal_integral(shapes, &[#(#factors),*], #xp, #lo, #hi)?));
         }
         let uses_params = !plan_roots.is_empty();
-        let params_arg = if uses_params { quote!(params) } else { quote!(_params) };
+        let params_arg = if uses_params {
+            quote!(params)
+        } else {
+            quote!(_params)
+        };
         quote! {
             /// The modal integrals of the model: one number per distinct product of basis
             /// functions (with derivative orders) and a power of the variable, evaluated by
@@ -843,14 +894,12 @@ impl<'d> Emitter<'d> {
         let temps = self.temps(&b);
         let m = quote!(m);
         let assign = self.matrix_assign(&m, &entries, &b);
+        let body = fill(&temps, quote!(SMatrix::<f64, N, N>), &assign);
         quote! {
             /// The mass matrix `M(t, q)`, symmetric.
             #[allow(unused_variables)]
             pub fn mass_matrix(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>) -> SMatrix<f64, N, N> {
-                #temps
-                let mut m = SMatrix::<f64, N, N>::zeros();
-                #assign
-                m
+                #body
             }
         }
     }
@@ -868,7 +917,7 @@ impl<'d> Emitter<'d> {
     fn matrix_fn(
         &mut self,
         name: TokenStream,
-        doc: &str,
+        doc_text: &str,
         row: impl Fn(&Equation) -> Vec<ExprId>,
         args: TokenStream,
     ) -> TokenStream {
@@ -887,14 +936,13 @@ impl<'d> Emitter<'d> {
         let temps = self.temps(&b);
         let k = quote!(k);
         let assign = self.matrix_assign(&k, &entries, &b);
+        let body = fill(&temps, quote!(SMatrix::<f64, N, N>), &assign);
+        let doc = doc(doc_text);
         quote! {
             #[doc = #doc]
             #[allow(unused_variables)]
             pub fn #name(&self, #args) -> SMatrix<f64, N, N> {
-                #temps
-                let mut k = SMatrix::<f64, N, N>::zeros();
-                #assign
-                k
+                #body
             }
         }
     }
@@ -923,15 +971,13 @@ impl<'d> Emitter<'d> {
             let (t, _) = self.expr(id, &b);
             assign.extend(quote!(n[(#li, #lj)] = #t;));
         }
+        let body = fill(&temps, quote!(SMatrix::<f64, N, P>), &assign);
         quote! {
             /// The coupling `N` to the prescribed accelerations: `N a_p` enters the equations
             /// (in the paper, `(u Q² + Q³ + L_flex Q²) β̈`).
             #[allow(unused_variables)]
             pub fn coupling(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>) -> SMatrix<f64, N, P> {
-                #temps
-                let mut n = SMatrix::<f64, N, P>::zeros();
-                #assign
-                n
+                #body
             }
         }
     }
@@ -939,7 +985,7 @@ impl<'d> Emitter<'d> {
     fn vector_fn(
         &mut self,
         name: TokenStream,
-        doc: &str,
+        doc_text: &str,
         pick: impl Fn(&Equation) -> ExprId,
     ) -> TokenStream {
         let roots: Vec<ExprId> = self.d.equations.iter().map(&pick).collect();
@@ -958,21 +1004,24 @@ impl<'d> Emitter<'d> {
             let (t, _) = self.expr(id, &b);
             assign.extend(quote!(v[#li] = #t;));
         }
+        let body = fill(&temps, quote!(SVector::<f64, N>), &assign);
+        let doc = doc(doc_text);
         quote! {
             #[doc = #doc]
             #[allow(unused_variables)]
             pub fn #name(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> SVector<f64, N> {
-                #temps
-                let mut v = SVector::<f64, N>::zeros();
-                #assign
-                v
+                #body
             }
         }
     }
 
     /// Row `i` of `F − K(t) q − N a_p − C` as one sum of (sign, expression) parts, with the
     /// constant-stiffness part `K0 q` added from the precomputed matrix.
-    fn rhs_parts(&self, e: &Equation, include_state: bool) -> Vec<(bool, ExprId, Option<TokenStream>)> {
+    fn rhs_parts(
+        &self,
+        e: &Equation,
+        include_state: bool,
+    ) -> Vec<(bool, ExprId, Option<TokenStream>)> {
         // (negate, expression, multiplier tokens)
         let mut parts = Vec::new();
         if !self.is_zero(e.forcing) {
@@ -1035,7 +1084,12 @@ impl<'d> Emitter<'d> {
                     }
                     let li = Literal::usize_unsuffixed(i);
                     let lj = Literal::usize_unsuffixed(j);
-                    push_signed(&mut row, &mut first, true, quote!(self.stiffness[(#li, #lj)] * q[#lj]));
+                    push_signed(
+                        &mut row,
+                        &mut first,
+                        true,
+                        quote!(self.stiffness[(#li, #lj)] * q[#lj]),
+                    );
                 }
             }
             if !first {
@@ -1048,31 +1102,27 @@ impl<'d> Emitter<'d> {
 
     fn rhs_fn(&mut self) -> TokenStream {
         let (temps, assign) = self.rhs_body(true);
+        let body = fill(&temps, quote!(SVector::<f64, N>), &assign);
         quote! {
             /// The right-hand side `F − K0 q − K(t) q − N a_p − C`, so that `M q̈` equals it.
             /// Shared subexpressions are computed once; `K0` is the precomputed matrix, with
             /// only its non-zero entries multiplied.
             #[allow(unused_variables)]
             pub fn rhs(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> SVector<f64, N> {
-                #temps
-                let mut v = SVector::<f64, N>::zeros();
-                #assign
-                v
+                #body
             }
         }
     }
 
     fn linear_forcing_fn(&mut self) -> TokenStream {
         let (temps, assign) = self.rhs_body(false);
+        let body = fill(&temps, quote!(SVector::<f64, N>), &assign);
         quote! {
             /// The forcing `f(t) = F − N a_p − C` of the form `M q̈ + K0 q + K(t) q = f(t)`
             /// (none of its terms depends on the state for this model).
             #[allow(unused_variables)]
             fn linear_forcing(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N> {
-                #temps
-                let mut v = SVector::<f64, N>::zeros();
-                #assign
-                v
+                #body
             }
         }
     }
@@ -1113,7 +1163,11 @@ impl<'d> Emitter<'d> {
 
     fn ctor(&mut self, mass_const: bool) -> Result<TokenStream, EmitError> {
         let k0 = self.k0_entries();
-        let mass = if mass_const { self.mass_entries() } else { Vec::new() };
+        let mass = if mass_const {
+            self.mass_entries()
+        } else {
+            Vec::new()
+        };
         let pool: Vec<ExprId> = self.pool.exprs.clone();
         let mut roots = pool.clone();
         roots.extend(k0.iter().map(|e| e.2));
@@ -1176,4 +1230,32 @@ fn push_signed(row: &mut TokenStream, first: &mut bool, neg: bool, term: TokenSt
         (false, true) => row.extend(quote!(- #term)),
     }
     *first = false;
+}
+
+/// A function body that fills a zeroed matrix or vector named by the assignments
+/// (`m`, `k`, `n` or `v`), or just the zero value when nothing is assigned.
+fn fill(temps: &TokenStream, ty: TokenStream, assign: &TokenStream) -> TokenStream {
+    let Some(var) = assign.clone().into_iter().next() else {
+        return quote!(#ty::zeros());
+    };
+    quote! {
+        #temps
+        let mut #var = #ty::zeros();
+        #assign
+        #var
+    }
+}
+
+/// Doc text as `prettyplease` prints it: `#[doc = " text"]` becomes `/// text`.
+fn doc(text: &str) -> String {
+    text.lines()
+        .map(|l| {
+            if l.is_empty() {
+                String::new()
+            } else {
+                format!(" {l}")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
