@@ -201,21 +201,39 @@ fn locate(source: &str, offset: usize) -> Position<'_> {
     }
 }
 
-/// Display width of a char in the echoed line: tabs become four spaces.
-fn width(c: char) -> usize {
-    if c == '\t' { 4 } else { 1 }
+/// The echoed form of one char: tabs become four spaces, control characters `?`.
+fn cells(c: char) -> &'static str {
+    match c {
+        '\t' => "    ",
+        c if c.is_control() => "?",
+        _ => "",
+    }
 }
 
-/// The echoed line with tabs expanded and control characters shown as `?`.
-fn echo(text: &str) -> String {
-    text.chars()
-        .map(|c| match c {
-            '\t' => "    ".to_string(),
-            c if c.is_control() => "?".to_string(),
-            c => c.to_string(),
-        })
-        .collect()
+/// The echoed line as display cells (one char each), with tabs expanded.
+fn echo(text: &str) -> Vec<char> {
+    let mut out = Vec::with_capacity(text.len());
+    for c in text.chars() {
+        match cells(c) {
+            "" => out.push(c),
+            s => out.extend(s.chars()),
+        }
+    }
+    out
 }
+
+/// Display cells taken by `text` when echoed.
+fn width(text: &str) -> usize {
+    text.chars()
+        .map(|c| match cells(c) {
+            "" => 1,
+            s => s.len(),
+        })
+        .sum()
+}
+
+/// The widest source excerpt echoed; longer lines show a window around the span.
+const MAX_ECHO: usize = 120;
 
 /// Writes the `--> path:line:col`, the source line and the caret line for `span`.
 fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, mark: char) {
@@ -224,22 +242,36 @@ fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, 
     let pad = " ".repeat(gutter);
     out.push_str(&format!("{pad}--> {path}:{}:{}\n", pos.line, pos.column));
     out.push_str(&format!("{pad} |\n"));
-    out.push_str(&format!("{} | {}\n", pos.line, echo(pos.text)));
     let start = floor_boundary(source, span.start);
     let end = floor_boundary(source, span.end.max(span.start));
-    let col_bytes = start - pos.line_start;
-    let before: usize = pos.text[..col_bytes.min(pos.text.len())]
-        .chars()
-        .map(width)
-        .sum();
-    // Underline to the end of the span or of the line, whichever comes first; at least one.
     let line_end = pos.line_start + pos.text.len();
-    let under_end = end.min(line_end).max(start);
-    let under: usize = source[start.min(line_end)..under_end]
-        .chars()
-        .map(width)
-        .sum::<usize>()
-        .max(1);
+    let start_in_line = start.min(line_end);
+    let before = width(&source[pos.line_start..start_in_line]);
+    // Underline to the end of the span or of the line, whichever comes first; at least one.
+    let under_end = end.min(line_end).max(start_in_line);
+    let mut under = width(&source[start_in_line..under_end]).max(1);
+    let line = echo(pos.text);
+    // Window: the whole line if it fits, otherwise MAX_ECHO cells from a little before the
+    // span, with `…` marking what is cut.
+    let first = if line.len() <= MAX_ECHO || before < MAX_ECHO / 2 {
+        0
+    } else {
+        before - MAX_ECHO / 4
+    };
+    let last = (first + MAX_ECHO).min(line.len());
+    let mut shown: String = String::new();
+    let mut offset = before - first;
+    if first > 0 {
+        shown.push('…');
+        offset += 1;
+    }
+    shown.extend(&line[first..last]);
+    if last < line.len() {
+        shown.push('…');
+    }
+    under = under.min((last + 1).saturating_sub(before).max(1));
+    out.push_str(format!("{} | {}", pos.line, shown).trim_end());
+    out.push('\n');
     let label = if label.is_empty() {
         String::new()
     } else {
@@ -247,7 +279,7 @@ fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, 
     };
     out.push_str(&format!(
         "{pad} | {}{}{label}\n",
-        " ".repeat(before),
+        " ".repeat(offset),
         mark.to_string().repeat(under)
     ));
 }
@@ -336,6 +368,24 @@ mod tests {
             6,
             "error[test]: msg\n --> f.lag:1:1\n  |\n1 | µx\n  | ^^ here\n  |\n  = help: do it\n",
         );
+    }
+
+    #[test]
+    fn long_lines_show_a_window_around_the_span() {
+        let src = format!("{}BAD{}", "a ".repeat(200), " b".repeat(200));
+        let start = src.find("BAD").unwrap_or_default();
+        let d = Diagnostic::error("test", "msg", Span::new(start, start + 3), "here");
+        let text = render(&[d], "f.lag", &src);
+        let lines: Vec<&str> = text.lines().collect();
+        // The echoed line and the caret line: `…` + 30 cells before, the span under `^^^`.
+        assert!(lines[3].starts_with("1 | …a a "), "{text}");
+        assert!(lines[3].ends_with('…'), "{text}");
+        assert!(lines[3].chars().count() <= 4 + 2 + MAX_ECHO, "{text}");
+        let caret = lines[4].find('^').unwrap_or_default();
+        // Cells, not bytes: `…` is one cell but three bytes.
+        let above: String = lines[3].chars().skip(caret).take(3).collect();
+        assert_eq!(above, "BAD", "{text}");
+        assert!(lines[4].ends_with("^^^ here"), "{text}");
     }
 
     #[test]

@@ -178,7 +178,7 @@ pub fn empty_range(span: Span, lo: i64, hi: i64) -> Diagnostic {
 pub fn too_many_instances(span: Span, n: u128, max: usize, what: &str) -> Diagnostic {
     Diagnostic::error(
         "too-many-instances",
-        format!("{what} give {n} instances, more than the limit of {max}"),
+        format!("{what} {n} instances, more than the limit of {max}"),
         span,
         "too many",
     )
@@ -380,11 +380,17 @@ pub fn index_count(span: Span, sym: &Symbol) -> Diagnostic {
     let n = sym.indices.len();
     Diagnostic::error(
         "index-count",
-        format!(
-            "`{}` takes {n} ind{} but is used with a different number",
-            sym.name,
-            if n == 1 { "ex" } else { "ices" }
-        ),
+        match n {
+            0 => format!("`{}` takes no indices", sym.name),
+            1 => format!(
+                "`{}` takes 1 index but is used with a different number",
+                sym.name
+            ),
+            _ => format!(
+                "`{}` takes {n} indices but is used with a different number",
+                sym.name
+            ),
+        },
         span,
         format!("expected {n}"),
     )

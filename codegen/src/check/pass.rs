@@ -545,7 +545,7 @@ impl<'a> Pass<'a> {
                     lo.span.to(hi.span),
                     size,
                     self.opts.max_instances,
-                    "this range",
+                    "this range has",
                 ));
             }
             return None;
@@ -718,7 +718,7 @@ impl<'a> Pass<'a> {
                     span,
                     total,
                     self.opts.max_instances,
-                    "the declared names",
+                    "the declared names have",
                 ));
             }
         }
@@ -857,6 +857,17 @@ impl<'a> Pass<'a> {
             };
             let info = self.expr(value, &mut scope);
             self.field_info.insert(name, info);
+        }
+        // A recursive field has no meaningful summary; assume it depends on time so that its
+        // uses do not cascade into derivative errors.
+        for name in recursive {
+            self.field_info.insert(
+                name,
+                Info {
+                    time: true,
+                    ..Info::default()
+                },
+            );
         }
     }
 
@@ -1247,7 +1258,7 @@ impl<'a> Pass<'a> {
                 func,
                 args,
                 &[1],
-                &format!("`{f}(e)` is the derivative ∂e/∂{var}"),
+                &format!("`{f}(e)`, the derivative ∂e/∂{var}"),
             ) {
                 return self.args_info(args, scope);
             }
@@ -1273,9 +1284,9 @@ impl<'a> Pass<'a> {
                     Info { time: true, ..info }
                 }
                 "diff" => {
-                    if !self.arity(e, func, args, &[2], "`diff(e, x)` is the derivative ∂e/∂x")
-                    {
-                        return self.args_info(args, scope);
+                    if !self.arity(e, func, args, &[2], "`diff(e, x)`, the derivative ∂e/∂x") {
+                        // The arguments' roles are unknown: checking them would only cascade.
+                        return Info::default();
                     }
                     match self.var_arg(&args[1], "`diff`") {
                         Some(var) => self.spatial(e, &args[0], &var, scope),
@@ -1380,8 +1391,15 @@ impl<'a> Pass<'a> {
         args: &'a [Expr],
         scope: &mut Scope<'a>,
     ) -> Info {
-        if !self.arity(e, func, args, &[4], "`integral(x, a, b, e)` is ∫ₐᵇ e dx") {
-            return self.args_info(args, scope);
+        if !self.arity(
+            e,
+            func,
+            args,
+            &[4],
+            "`integral(x, a, b, e)`, the integral of e over x from a to b",
+        ) {
+            // The arguments' roles are unknown: checking them would only cascade.
+            return Info::default();
         }
         let (lo, hi, body) = (&args[1], &args[2], &args[3]);
         self.check_bound_expr(lo, "an integral bound");
@@ -1448,9 +1466,10 @@ impl<'a> Pass<'a> {
             func,
             args,
             &[2],
-            "`sum(i, e)` sums e over the range of the index i",
+            "`sum(i, e)`, the sum of e over the range of the index i",
         ) {
-            return self.args_info(args, scope);
+            // The arguments' roles are unknown: checking them would only cascade.
+            return Info::default();
         }
         let body = &args[1];
         let index = bare_name(&args[0]).filter(|n| self.index_decls.contains_key(&n.name));
@@ -1483,7 +1502,7 @@ impl<'a> Pass<'a> {
                 e.span,
                 scope.terms,
                 self.opts.max_instances,
-                "these nested sums",
+                "these nested sums unroll to",
             ));
         }
         scope.bound.push((index.name.clone(), range));

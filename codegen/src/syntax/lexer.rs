@@ -91,6 +91,8 @@ pub struct Token {
     /// Whether whitespace or a comment separates it from the previous token (`delta[i]`
     /// indexes, `L [m]` gives a unit).
     pub spaced: bool,
+    /// Whether it starts in the first column (an unindented line).
+    pub column0: bool,
 }
 
 /// Splits `source` into tokens, ending with [`Tok::Eof`]; errors go to `diags`.
@@ -118,6 +120,7 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
                 span: Span::new(start, end),
                 line_start,
                 spaced: true,
+                column0: false,
             });
         }
     };
@@ -244,6 +247,7 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
                 span: Span::new(start, i),
                 line_start,
                 spaced,
+                column0: start == 0 || bytes[start - 1] == b'\n',
             });
         }
         line_start = false;
@@ -255,6 +259,7 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
         span: Span::new(bytes.len(), bytes.len()),
         line_start: true,
         spaced: true,
+        column0: true,
     });
     toks
 }

@@ -150,9 +150,14 @@ impl Parser<'_> {
         }
     }
 
+    /// A declaration keyword first on its line, or any word at the start of an unindented
+    /// line (probably a misspelt keyword; continuation lines are indented).
     fn at_item_start(&self) -> bool {
         let t = self.peek();
-        t.line_start && matches!(&t.tok, Tok::Ident(s) if ITEM_KEYWORDS.contains(&s.as_str()))
+        match &t.tok {
+            Tok::Ident(s) => t.line_start && (ITEM_KEYWORDS.contains(&s.as_str()) || t.column0),
+            _ => false,
+        }
     }
 
     fn model(&mut self) -> Option<Model> {
@@ -210,12 +215,20 @@ impl Parser<'_> {
                 }
                 continue;
             }
+            let before = self.pos;
             match self.item() {
                 Ok(item) => {
                     items.push(item);
                     self.end_of_item();
                 }
-                Err(Failed) => self.recover(),
+                Err(Failed) => {
+                    self.recover();
+                    // Never stand still: skip at least the token the item failed on.
+                    if self.pos == before {
+                        self.bump();
+                        self.recover();
+                    }
+                }
             }
         }
         if self.diags.len() >= MAX_ERRORS {
@@ -686,8 +699,14 @@ impl Parser<'_> {
                     h,
                 ))
             }
+            Tok::Ident(kw) if t.line_start && ITEM_KEYWORDS.contains(&kw.as_str()) => {
+                Err(self.expected(
+                    "an expression",
+                    Some("the statement above ends before its expression is complete"),
+                ))
+            }
             Tok::Ident(_) => {
-                let name = self.ident("a name")?;
+                let name = self.ident("an expression")?;
                 let mut h = 1;
                 let mut indices = Vec::new();
                 if self.at(&Tok::LBracket) {
