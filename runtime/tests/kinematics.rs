@@ -291,3 +291,30 @@ fn invalid_geometry_is_named() {
     check(|g| g.base_center[1] = f64::INFINITY, "base_center[1] (C2)");
     check(|g| g.joint_angles[2] = f64::NAN, "joint_angles[2]");
 }
+
+proptest::proptest! {
+    /// Anywhere in a ±2 mm, ±0.1 rad neighbourhood of home, with any rates: loop closure
+    /// holds and, for θ̇ = 0, (5.2) and the corrected (5.3) give the analytic rates.
+    #[test]
+    fn random_poses(
+        dx in -2e-3f64..2e-3, dy in -2e-3f64..2e-3, th in -0.1f64..0.1,
+        vx in -1.0f64..1.0, vy in -1.0f64..1.0,
+    ) {
+        let g = StageGeometry::default();
+        let ik = InverseKinematics::new(g, g.home()).unwrap();
+        let pose = Pose::new(g.home().x + dx, g.home().y + dy, th);
+        let m = PlatformMotion { pose, rate: Pose::new(vx, vy, 0.0), accel: Pose::default() };
+        let chains = ik.solve(&m).unwrap();
+        let (base, platform) = (g.base_joints(), g.platform_joints(&pose));
+        for i in 0..3 {
+            let c = &chains[i];
+            let gap = (base[i] + (c.u + g.rest_length()) * c.direction - platform[i]).norm();
+            proptest::prop_assert!(gap < 1e-15, "gap {gap:e}");
+            let (u_dot, beta_dot) =
+                fixed_orientation_rates(c.alpha + c.beta, c.leg_length, vx, vy);
+            let speed = vx.hypot(vy);
+            proptest::prop_assert!((u_dot - c.u_dot).abs() <= 1e-14 * speed);
+            proptest::prop_assert!((beta_dot - c.beta_dot).abs() <= 1e-14 * speed / c.leg_length);
+        }
+    }
+}

@@ -177,6 +177,13 @@ fn drive_and_prescribed_order() {
     let q = drive.prescription(order2).at(t);
     assert_eq!(q.value[0], s.chains[1].beta);
     assert_eq!(q.accel[1], s.chains[1].u_ddot);
+    // After t_f every chain holds its final state at rest.
+    let (end, held) = (drive.at(1e-3).unwrap(), drive.at(5e-3).unwrap());
+    for (e, h) in end.chains.iter().zip(&held.chains) {
+        assert!((e.u - h.u).abs() < 1e-18 && (e.beta - h.beta).abs() < 1e-15);
+        assert!(h.u_dot == 0.0 && h.beta_dot == 0.0 && h.u_ddot == 0.0 && h.beta_ddot == 0.0);
+        assert!(e.u_dot.abs() < 1e-12 && e.beta_ddot.abs() < 1e-6, "{e:?}");
+    }
     // Something actually moves: chain 1's leg turns and stretches.
     assert!(s.chains[0].beta.abs() > 1e-4 && s.chains[0].u.abs() > 1e-6);
 }
