@@ -37,6 +37,17 @@
 //! **Errata applied.** (A.2) as printed, `(1/Eb)[2(2r+t)/√(t(4r+t))·(atan√(1+4r/t) − π/2)]`,
 //! is negative for every geometry; the bracket belongs before `− π/2`. (A.4) as printed,
 //! β = (t/2)R, is dimensional; β = t/(2R).
+//!
+//! ```
+//! use flexdyn_runtime::hinge::{CircularHinge, Notch};
+//!
+//! let hinge = CircularHinge::TABLE_2; // t = 0.5 mm, R = 3 mm, b = 3 mm, E = 71 GPa
+//! let lobontiu = hinge.lobontiu()?;
+//! let exact = hinge.exact(Notch::Full)?;
+//! assert!((lobontiu.k_theta / exact.k_theta - 1.0).abs() < 1e-12);
+//! assert!((exact.k_theta - 1.5713).abs() < 1e-4); // N·m/rad
+//! # Ok::<(), flexdyn_runtime::hinge::HingeError>(())
+//! ```
 
 use std::f64::consts::PI;
 

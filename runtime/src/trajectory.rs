@@ -5,6 +5,21 @@
 //! kinematics and yields, at time `t`, every chain's `u_i`, `β_i` with rates and
 //! accelerations; [`DriveState::prescribed`] lays them out in the order a model declares its
 //! prescribed coordinates, to build a [`Prescription`](crate::Prescription).
+//!
+//! ```
+//! use flexdyn_runtime::Prescription;
+//! use flexdyn_runtime::kinematics::StageGeometry;
+//! use flexdyn_runtime::trajectory::{Channel::{Beta, U}, Drive, Paper54};
+//!
+//! let drive = Drive::new(Paper54::default(), StageGeometry::default())?;
+//! let state = drive.at(0.5e-3)?; // half-way through the 1 ms move
+//! assert!(state.chains[0].beta_dot != 0.0);
+//! // The order a model declares its prescribed coordinates in, e.g. `u[i], beta[i]`:
+//! let prescription = drive.prescription([U(1), U(2), U(3), Beta(1), Beta(2), Beta(3)]);
+//! let p = prescription.at(0.5e-3);
+//! assert_eq!(p.rate[3], state.chains[0].beta_dot);
+//! # Ok::<(), flexdyn_runtime::trajectory::DriveError>(())
+//! ```
 
 use crate::Prescribed;
 use crate::kinematics::{

@@ -20,20 +20,23 @@ fn lobontiu_equals_exact_integrals() {
         let h = hinge(t_over_r);
         let lob = h.lobontiu().unwrap();
         let exact = h.exact(Notch::Full).unwrap();
+        let (dt, dx) = (rel(lob.k_theta, exact.k_theta), rel(lob.k_x, exact.k_x));
+        println!("t/R = {t_over_r:<8.1e} Lobontiu vs exact: k_θ {dt:.1e}, k_x {dx:.1e}");
         assert!(
-            rel(lob.k_theta, exact.k_theta) < 1e-10,
-            "t/R = {t_over_r}: k_θ {} vs exact {}",
+            dt < 1e-10,
+            "t/R = {t_over_r}: k_θ {} vs {}",
             lob.k_theta,
             exact.k_theta
         );
         assert!(
-            rel(lob.k_x, exact.k_x) < 1e-10,
-            "t/R = {t_over_r}: k_x {} vs exact {}",
+            dx < 1e-10,
+            "t/R = {t_over_r}: k_x {} vs {}",
             lob.k_x,
             exact.k_x
         );
     };
-    check(1e-4);
+    check(1e-7);
+    check(1e-5);
     check(1e-3);
     check(0.01);
     check(1.0 / 6.0);
@@ -62,6 +65,11 @@ fn paros_weisbord_equals_exact_integrals() {
         let h = hinge(t_over_r);
         let pw = h.paros_weisbord(notch).unwrap();
         let exact = h.exact(notch).unwrap();
+        println!(
+            "t/R = {t_over_r:<8.1e} {notch:?}: PW vs exact k_θ {:.1e}, k_x {:.1e}",
+            rel(pw.k_theta, exact.k_theta),
+            rel(pw.k_x, exact.k_x)
+        );
         assert!(
             rel(pw.k_theta, exact.k_theta) < 1e-10,
             "t/R = {t_over_r}, {notch:?}: k_θ {} vs {}",
