@@ -17,5 +17,9 @@ pub mod emit;
 pub mod interp;
 pub mod lagrange;
 pub mod lower;
+pub mod pipeline;
 pub mod sym;
 pub mod syntax;
+
+pub use classify::{Derived, Options};
+pub use pipeline::{Failure, Generated, check, derive, generate, generate_path, parse, read_model};

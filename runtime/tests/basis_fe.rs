@@ -114,7 +114,11 @@ fn check_first_three(g: f64) {
     let exact = timoshenko_p_roots(&link, 3, FrequencyEquation::Full).unwrap();
     let fe = fe_extrapolated(&link, 16, 3);
     for (j, d) in rel(&exact, &fe).iter().enumerate() {
-        assert!(d.abs() < 1e-8, "G = {g}, mode {}: FE differs by {d:e}", j + 1);
+        assert!(
+            d.abs() < 1e-8,
+            "G = {g}, mode {}: FE differs by {d:e}",
+            j + 1
+        );
     }
 }
 
@@ -154,7 +158,11 @@ fn check_32_modes(g: f64) {
     let exact = timoshenko_p_roots(&link, 32, FrequencyEquation::Full).unwrap();
     let fe = fe_p(&link, 64, 32);
     for (j, d) in rel(&exact, &fe).iter().enumerate() {
-        assert!(d.abs() < 1e-4, "G = {g}, mode {}: FE differs by {d:e}", j + 1);
+        assert!(
+            d.abs() < 1e-4,
+            "G = {g}, mode {}: FE differs by {d:e}",
+            j + 1
+        );
     }
     let cutoff_p = 1.0 / (link.r2() * link.b2()).sqrt();
     let above = exact.iter().filter(|&&p| p > cutoff_p).count();

@@ -219,7 +219,7 @@ impl<'d> Emitter<'d> {
                 (out, Prec::Add)
             }
             Node::Mul(_) => {
-                let (neg, toks) = self.signed_term(id, b);
+                let (neg, toks) = self.signed_term_inline(id, b);
                 if neg {
                     (quote!(-#toks), Prec::Unary)
                 } else {
@@ -280,11 +280,17 @@ impl<'d> Emitter<'d> {
     /// A product (or any term) as `(is_negative, magnitude tokens)`, with factors of negative
     /// power moved to a denominator: `-3 * a * b^-2` renders as `(true, 3.0 * a / b.powi(2))`.
     fn signed_term(&mut self, id: ExprId, b: &Body<'_>) -> (bool, TokenStream) {
-        let ctx = self.ctx;
         if b.plan.temp_of.contains_key(&id) || b.plan.hoisted.contains_key(&id) {
             let (t, _) = self.expr(id, b);
             return (false, t);
         }
+        self.signed_term_inline(id, b)
+    }
+
+    /// [`Self::signed_term`] of the node itself, even when it is a temporary (used to define
+    /// the temporary).
+    fn signed_term_inline(&mut self, id: ExprId, b: &Body<'_>) -> (bool, TokenStream) {
+        let ctx = self.ctx;
         match ctx.node(id) {
             Node::Num(r) => {
                 let lit = self.num_lit(&r.abs());
@@ -443,6 +449,14 @@ impl<'d> Emitter<'d> {
         // The constructor computes the pool, the constant stiffness and a constant mass.
         let ctor = self.ctor(mass_const)?;
         let nc = Literal::usize_unsuffixed(self.pool.exprs.len());
+        let c_field = if self.pool.exprs.is_empty() {
+            TokenStream::new()
+        } else {
+            quote! {
+                /// Subexpressions that depend on neither time nor state, computed once.
+                c: [f64; #nc],
+            }
+        };
 
         let accel_body = if mass_const {
             quote! {
@@ -562,8 +576,7 @@ impl<'d> Emitter<'d> {
                 pub params: Params,
                 /// The modal integrals this model was built with.
                 pub integrals: Integrals,
-                /// Subexpressions that depend on neither time nor state, computed once.
-                c: [f64; #nc],
+                #c_field
                 /// The constant stiffness `K0`.
                 stiffness: SMatrix<f64, N, N>,
                 #mass_fields
@@ -1067,15 +1080,12 @@ impl<'d> Emitter<'d> {
             let mut row = TokenStream::new();
             let mut first = true;
             for (neg, id, mult) in parts {
-                let (t, p) = self.expr(*id, &b);
+                let (inner_neg, t) = self.signed_term(*id, &b);
                 let term = match mult {
-                    Some(m) => {
-                        let t = Self::wrap(t, p, Prec::Unary);
-                        quote!(#t * #m)
-                    }
-                    None => Self::wrap(t, p, Prec::Mul),
+                    Some(m) => quote!(#t * #m),
+                    None => t,
                 };
-                push_signed(&mut row, &mut first, *neg, term);
+                push_signed(&mut row, &mut first, *neg ^ inner_neg, term);
             }
             if include_state {
                 for &(r, j, _) in &k0 {
@@ -1199,6 +1209,11 @@ impl<'d> Emitter<'d> {
         } else {
             (TokenStream::new(), TokenStream::new())
         };
+        let (c_let, c_use) = if cs.is_empty() {
+            (TokenStream::new(), TokenStream::new())
+        } else {
+            (quote!(let c = [#(#cs),*];), quote!(c,))
+        };
         let mut_k = if k0.is_empty() { quote!() } else { quote!(mut) };
         Ok(quote! {
             /// Builds the model for one parameter set and table of modal integrals: computes
@@ -1207,11 +1222,11 @@ impl<'d> Emitter<'d> {
             #[allow(non_snake_case, unused_variables)]
             pub fn new(params: Params, integrals: Integrals) -> Result<Self, DynamicsError> {
                 #temps
-                let c = [#(#cs),*];
+                #c_let
                 let #mut_k stiffness = SMatrix::<f64, N, N>::zeros();
                 #kassign
                 #mass_init
-                Ok(Self { params, integrals, c, stiffness, #mass_fields })
+                Ok(Self { params, integrals, #c_use stiffness, #mass_fields })
             }
         })
     }

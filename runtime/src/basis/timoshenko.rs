@@ -183,7 +183,12 @@ fn raw_mode(p: f64, link: &LinkProperties, eq: FrequencyEquation) -> Option<(Com
             0.0,
         )
     };
-    let cols = [col0, col1, [1.0, 0.0, cc, -lam2 * sc], [0.0, lam2, sc, lam2 * cc]];
+    let cols = [
+        col0,
+        col1,
+        [1.0, 0.0, cc, -lam2 * sc],
+        [0.0, lam2, sc, lam2 * cc],
+    ];
     let mut col_scale = [1.0; 4];
     for (j, col) in cols.iter().enumerate() {
         let mx = col.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -211,11 +216,7 @@ fn raw_mode(p: f64, link: &LinkProperties, eq: FrequencyEquation) -> Option<(Com
             length: len,
         };
         (
-            Combo {
-                pair,
-                k,
-                coef: x,
-            },
+            Combo { pair, k, coef: x },
             Combo {
                 pair,
                 k,
