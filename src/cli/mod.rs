@@ -2,6 +2,8 @@
 
 use clap::{Parser, Subcommand};
 
+mod check;
+mod emit;
 mod hinge;
 mod modes;
 
@@ -15,6 +17,10 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Report every diagnostic of a model (no code is generated).
+    Check(check::Args),
+    /// Print the generated Rust module of a model (the bytes build.rs writes).
+    Emit(emit::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
     Modes(modes::Args),
     /// Flexure-hinge stiffness by each formula.
@@ -26,10 +32,33 @@ enum Command {
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> miette::Result<()> {
     match cli.command {
+        Command::Check(args) => check::run(args),
+        Command::Emit(args) => emit::run(args),
         Command::Modes(args) => modes::run(args),
         Command::Hinge(args) => hinge::run(args),
         Command::Reproduce => Err(miette::miette!(
             "`flexdyn reproduce` is not available yet: it lands with the paper end-to-end work"
         )),
+    }
+}
+
+/// An error whose message has already been printed (a model's rendered diagnostics): the
+/// program exits non-zero without printing more.
+#[derive(Debug, thiserror::Error)]
+#[error("errors were reported above")]
+pub struct Reported;
+
+impl miette::Diagnostic for Reported {}
+
+/// Reads a model file for a subcommand: the path as shown in diagnostics, and its text. A
+/// file that cannot be read, or is not UTF-8, is reported as a diagnostic.
+pub fn load_model(path: &std::path::Path) -> miette::Result<(String, String)> {
+    let shown = path.display().to_string();
+    match flexdyn_codegen::read_model(path, &shown) {
+        Ok(source) => Ok((shown, source)),
+        Err(failure) => {
+            eprintln!("{}", failure.rendered.trim_end());
+            Err(Reported.into())
+        }
     }
 }
