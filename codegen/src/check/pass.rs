@@ -1122,7 +1122,7 @@ impl<'a> Pass<'a> {
         scope: &mut Scope<'a>,
     ) -> Info {
         let n = name.name.as_str();
-        if n == TIME && !self.symbols.contains_key(n) {
+        if n == TIME {
             if !indices.is_empty() {
                 self.diags.push(msg::indexed_scalar(e.span, "the time `t`"));
             }
@@ -1231,9 +1231,14 @@ impl<'a> Pass<'a> {
         scope: &mut Scope<'a>,
     ) -> Info {
         let f = func.name.as_str();
-        let declared = self.symbols.get(f).cloned();
-        let builtin =
-            declared.is_none() && (MATH_FUNCTIONS.contains(&f) || SPECIAL_FUNCTIONS.contains(&f));
+        // Builtins cannot be declared (that is reported at the declaration), so a builtin
+        // name always means the builtin here.
+        let builtin = MATH_FUNCTIONS.contains(&f) || SPECIAL_FUNCTIONS.contains(&f);
+        let declared = if builtin {
+            None
+        } else {
+            self.symbols.get(f).cloned()
+        };
         if builtin && !indices.is_empty() {
             self.diags.push(msg::indexed_scalar(
                 indices[0].span.to(indices[indices.len() - 1].span),

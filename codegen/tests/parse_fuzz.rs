@@ -1,0 +1,198 @@
+//! Property tests: no input makes the front end panic or hang, and every rejection points
+//! inside the input.
+
+use flexdyn_codegen::check::check;
+use flexdyn_codegen::diagnostics::{Diagnostic, render};
+use flexdyn_codegen::syntax::{parse, parse_bytes};
+use proptest::prelude::*;
+
+const SEED_MODELS: &[&str] = &[
+    include_str!("../../models/compliant_3rpr.lag"),
+    include_str!("../../models/cart_pendulum.lag"),
+    include_str!("../../models/driven_oscillator.lag"),
+];
+
+/// Tokens and fragments a mutation may insert: the language's own pieces, so mutants get
+/// past the lexer and exercise the parser and the checker.
+const FRAGMENTS: &[&str] = &[
+    "(",
+    ")",
+    "[",
+    "]",
+    ",",
+    "=",
+    "+",
+    "-",
+    "*",
+    "/",
+    "^",
+    "..",
+    "\n",
+    " ",
+    "\t",
+    "0",
+    "1",
+    "3",
+    "0.5",
+    "1e-3",
+    "x",
+    "i",
+    "j",
+    "t",
+    "L",
+    "delta",
+    "delta[i, j]",
+    "phi[j](x)",
+    "W[i](x)",
+    "der(",
+    "diff(",
+    "dx(",
+    "integral(x, 0, L, ",
+    "sum(i, ",
+    "sum(j, ",
+    "sin(",
+    "model",
+    "param",
+    "coord",
+    "index",
+    "const",
+    "basis",
+    "field",
+    "kinetic",
+    "potential",
+    "force",
+    "prescribed",
+    "in",
+    "on",
+    "\"",
+    "//",
+    "/*",
+    "*/",
+    "[kg m^2/s^2]",
+    "µ",
+    "type",
+    "r#x",
+    "@",
+];
+
+/// Every diagnostic has a span inside the input, and rendering it works.
+fn well_placed(diags: &[Diagnostic], len: usize, text: &str) -> Result<(), TestCaseError> {
+    prop_assert!(
+        !diags.is_empty(),
+        "a rejection carries at least one diagnostic"
+    );
+    for d in diags {
+        prop_assert!(
+            d.span.start <= d.span.end && d.span.end <= len,
+            "{} at {:?} outside 0..{len}",
+            d.code,
+            d.span
+        );
+    }
+    let out = render(diags, "fuzz.lag", text);
+    prop_assert!(out.contains("fuzz.lag:"));
+    Ok(())
+}
+
+fn run(text: &str) -> Result<(), TestCaseError> {
+    match parse(text) {
+        Err(d) => well_placed(&d, text.len(), text),
+        Ok(model) => match check(&model) {
+            Err(d) => well_placed(&d, text.len(), text),
+            Ok(_) => Ok(()),
+        },
+    }
+}
+
+/// One edit at a char boundary: delete a range, insert a fragment, or duplicate a range.
+#[derive(Clone, Debug)]
+enum Edit {
+    Delete(usize, usize),
+    Insert(usize, usize),
+    Duplicate(usize, usize),
+}
+
+fn floor(s: &str, mut i: usize) -> usize {
+    i = i.min(s.len());
+    while !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+fn apply(text: &str, edits: &[Edit]) -> String {
+    let mut s = text.to_string();
+    for e in edits {
+        let n = s.len().max(1);
+        match *e {
+            Edit::Delete(a, len) => {
+                let a = floor(&s, a % n);
+                let b = floor(&s, a + len % 40);
+                s.replace_range(a..b, "");
+            }
+            Edit::Insert(a, k) => {
+                let a = floor(&s, a % n);
+                s.insert_str(a, FRAGMENTS[k % FRAGMENTS.len()]);
+            }
+            Edit::Duplicate(a, len) => {
+                let a = floor(&s, a % n);
+                let b = floor(&s, a + len % 60);
+                let piece = s[a..b].to_string();
+                s.insert_str(b, &piece);
+            }
+        }
+    }
+    s
+}
+
+fn edit() -> impl Strategy<Value = Edit> {
+    prop_oneof![
+        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Delete(a, b)),
+        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Insert(a, b)),
+        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Duplicate(a, b)),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_models_never_panic(seed in 0..SEED_MODELS.len(), edits in prop::collection::vec(edit(), 1..6)) {
+        let text = apply(SEED_MODELS[seed], &edits);
+        run(&text)?;
+    }
+
+    #[test]
+    fn arbitrary_text_never_panics(text in "\\PC{0,300}") {
+        run(&text)?;
+    }
+
+    #[test]
+    fn fragment_soup_never_panics(picks in prop::collection::vec(0..FRAGMENTS.len(), 0..120)) {
+        let text: String = std::iter::once("model m\n")
+            .chain(picks.iter().map(|&k| FRAGMENTS[k]))
+            .collect();
+        run(&text)?;
+    }
+
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..300)) {
+        match parse_bytes(&bytes) {
+            Ok(model) => {
+                let _ = check(&model);
+            }
+            Err(d) => {
+                let text = String::from_utf8_lossy(&bytes).into_owned();
+                well_placed(&d, bytes.len(), &text)?;
+            }
+        }
+    }
+}
+
+#[test]
+fn the_unmutated_seeds_are_accepted() {
+    for s in SEED_MODELS {
+        let m = parse(s).map_err(|d| render(&d, "seed", s));
+        assert!(m.as_ref().is_ok_and(|m| check(m).is_ok()), "{m:?}");
+    }
+}
