@@ -82,6 +82,7 @@ fn well_placed(diags: &[Diagnostic], len: usize, text: &str) -> Result<(), TestC
         "a rejection carries at least one diagnostic"
     );
     for d in diags {
+        prop_assert!(d.help.is_some(), "`{}` has no help sentence", d.code);
         prop_assert!(
             d.span.start <= d.span.end && d.span.end <= len,
             "{} at {:?} outside 0..{len}",

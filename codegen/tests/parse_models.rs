@@ -114,3 +114,25 @@ fn lumped_models() {
     let dr = load("driven_oscillator.lag");
     assert_eq!(names(&dr, |k| matches!(k, SymbolKind::Prescribed)), ["z"]);
 }
+
+/// The complete models in `docs/dsl.md` (```lag blocks) parse and check, and its table of
+/// diagnostic codes lists every code the front end has.
+#[test]
+fn documentation_examples_check() {
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/dsl.md"))
+        .unwrap_or_default();
+    let mut blocks = 0;
+    for block in doc.split("```lag\n").skip(1) {
+        let text = block.split("```").next().unwrap_or_default();
+        let model = parse(text).unwrap_or_else(|d| panic!("{}", render(&d, "dsl.md", text)));
+        check(&model).unwrap_or_else(|d| panic!("{}", render(&d, "dsl.md", text)));
+        blocks += 1;
+    }
+    assert!(blocks >= 3, "{blocks} lag blocks");
+    for (code, _) in flexdyn_codegen::syntax::messages::CODES {
+        assert!(
+            doc.contains(&format!("| `{code}` |")),
+            "docs/dsl.md lacks the code {code}"
+        );
+    }
+}

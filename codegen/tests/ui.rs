@@ -4,6 +4,7 @@
 
 use flexdyn_codegen::check::check;
 use flexdyn_codegen::diagnostics::{Diagnostic, render};
+use flexdyn_codegen::syntax::messages::CODES;
 use flexdyn_codegen::syntax::parse_bytes;
 
 fn diagnose(bytes: &[u8]) -> Vec<Diagnostic> {
@@ -16,6 +17,7 @@ fn diagnose(bytes: &[u8]) -> Vec<Diagnostic> {
 #[test]
 fn ui() {
     let failures = std::cell::RefCell::new(Vec::new());
+    let seen = std::cell::RefCell::new(std::collections::BTreeSet::new());
     insta::glob!("ui/*.lag", |path| {
         let bytes = std::fs::read(path).unwrap_or_default();
         let text = String::from_utf8_lossy(&bytes);
@@ -27,6 +29,11 @@ fn ui() {
         let diags = diagnose(&bytes);
         assert!(!diags.is_empty(), "{shown} must be rejected");
         for d in &diags {
+            assert!(
+                d.help.is_some(),
+                "{shown}: `{}` has no help sentence",
+                d.code
+            );
             assert!(
                 d.span.start <= bytes.len()
                     && d.span.end <= bytes.len()
@@ -42,6 +49,7 @@ fn ui() {
             .split_whitespace()
             .collect();
         let mut got: Vec<&str> = diags.iter().map(|d| d.code).collect();
+        seen.borrow_mut().extend(got.iter().copied());
         expected.sort_unstable();
         got.sort_unstable();
         let rendered = render(&diags, &shown, &text);
@@ -54,4 +62,17 @@ fn ui() {
     });
     let failures = failures.into_inner();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // Every code emitted is in the table, and every code in the table has a fixture.
+    let seen = seen.into_inner();
+    let table: std::collections::BTreeSet<&str> = CODES.iter().map(|(c, _)| *c).collect();
+    let unlisted: Vec<&&str> = seen.iter().filter(|c| !table.contains(**c)).collect();
+    assert!(
+        unlisted.is_empty(),
+        "codes missing from CODES: {unlisted:?}"
+    );
+    let untested: Vec<&&str> = table.iter().filter(|c| !seen.contains(**c)).collect();
+    assert!(
+        untested.is_empty(),
+        "codes without a ui fixture: {untested:?}"
+    );
 }

@@ -78,10 +78,6 @@ pub const CODES: &[(&str, &str)] = &[
         "a basis used outside an integral over its variable",
     ),
     (
-        "integral-variable",
-        "an integral over something that is not a basis variable",
-    ),
-    (
         "integral-bounds",
         "integral bounds that are not constants or parameters",
     ),
@@ -112,6 +108,15 @@ pub const CODES: &[(&str, &str)] = &[
     (
         "bad-declaration",
         "a declaration of the wrong shape for its kind",
+    ),
+    ("recursive-const", "a constant defined in terms of itself"),
+    (
+        "derivative-order",
+        "a derivative order that is not a small positive integer",
+    ),
+    (
+        "not-a-variable",
+        "`diff` or `integral` over something that is not a basis variable",
     ),
 ];
 

@@ -123,7 +123,10 @@ impl Parser<'_> {
         match &t.tok {
             Tok::Ident(name) if ITEM_KEYWORDS.contains(&name.as_str()) && t.line_start => {
                 // Most likely the next declaration: something is missing before it.
-                Err(self.expected(what, None))
+                Err(self.expected(
+                    what,
+                    Some("the line above ends before it is complete; finish it"),
+                ))
             }
             Tok::Ident(name) if ITEM_KEYWORDS.contains(&name.as_str()) => {
                 Err(self.error(messages::reserved_keyword(name, t.span)))
@@ -135,7 +138,10 @@ impl Parser<'_> {
                     span: t.span,
                 })
             }
-            _ => Err(self.expected(what, None)),
+            _ => Err(self.expected(
+                what,
+                Some("names start with a letter or `_` and go on with letters, digits and `_`"),
+            )),
         }
     }
 
@@ -433,7 +439,7 @@ impl Parser<'_> {
                 if self.eat(&Tok::Comma) {
                     continue;
                 }
-                self.expect(&Tok::RBracket, "`,` or `]`", None)?;
+                self.expect(&Tok::RBracket, "`,` or `]`", Some("separate the index names with `,` and close the list with `]`, as in `delta[i, j]`"))?;
                 break;
             }
         }
@@ -445,7 +451,7 @@ impl Parser<'_> {
                 if self.eat(&Tok::Comma) {
                     continue;
                 }
-                self.expect(&Tok::RParen, "`,` or `)`", None)?;
+                self.expect(&Tok::RParen, "`,` or `)`", Some("separate the variables with `,` and close the list with `)`, as in `phi[j](x)`"))?;
                 break;
             }
         }
@@ -474,7 +480,11 @@ impl Parser<'_> {
 
     /// `[kg m^2 / s^2]`, `[N*m]`, `[1/m]`, `[1]`, `[s^-1]`.
     fn unit(&mut self) -> PResult<Unit> {
-        let open = self.expect(&Tok::LBracket, "`[`", None)?;
+        let open = self.expect(
+            &Tok::LBracket,
+            "`[`",
+            Some("write a unit in brackets, e.g. `[kg m^2 / s^2]`"),
+        )?;
         let mut factors: Vec<(Ident, i32)> = Vec::new();
         let mut denominator = false;
         let mut slash: Option<Span> = None;
