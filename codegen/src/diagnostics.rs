@@ -433,4 +433,32 @@ mod tests {
         let report = to_report(d, "f.lag", "x");
         assert!(report.source_code().is_some());
     }
+
+    #[test]
+    fn miette_graphical_output_shows_the_source() {
+        let src = "model m\nkinetic = dleta^2\n";
+        let d = Diagnostic::error(
+            "unknown-name",
+            "unknown name `dleta`",
+            Span::new(18, 23),
+            "not declared",
+        )
+        .with_help("did you mean `delta`?")
+        .with_note(Span::new(6, 7), "model named here");
+        let report = to_report(d, "m.lag", src);
+        let mut out = String::new();
+        let handler =
+            miette::GraphicalReportHandler::new_themed(miette::GraphicalTheme::unicode_nocolor());
+        let rendered = handler.render_report(&mut out, report.as_ref());
+        assert!(rendered.is_ok());
+        for needle in [
+            "unknown-name",
+            "m.lag:2:11",
+            "kinetic = dleta^2",
+            "not declared",
+            "did you mean `delta`?",
+        ] {
+            assert!(out.contains(needle), "missing {needle:?} in\n{out}");
+        }
+    }
 }

@@ -269,3 +269,22 @@ fn printed_expressions_parse_back() {
         assert_eq!(expr(&once), once, "{src}");
     }
 }
+
+#[test]
+fn crlf_and_byte_order_mark() {
+    let text = "\u{feff}model m\r\ncoord q [m]\r\nkinetic = der(q)^2\r\n";
+    assert!(parse(text).is_ok());
+    assert!(parse_bytes(text.as_bytes()).is_ok());
+    // Columns after CRLF lines are still right, and the echoed line has no `\r`.
+    let bad = "model m\r\ncoord q [m]\r\nkinetic = der(qq)^2\r\n";
+    let model = parse(bad).map_err(|d| d[0].code);
+    let Ok(model) = model else {
+        panic!("{model:?}")
+    };
+    let diags = flexdyn_codegen::check::check(&model)
+        .err()
+        .unwrap_or_default();
+    let text = flexdyn_codegen::diagnostics::render(&diags, "m.lag", bad);
+    assert!(text.contains("m.lag:3:15"), "{text}");
+    assert!(text.contains("3 | kinetic = der(qq)^2\n"), "{text}");
+}

@@ -99,7 +99,8 @@ pub struct Token {
 pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
     let bytes = source.as_bytes();
     let mut toks = Vec::new();
-    let mut i = 0;
+    // A UTF-8 byte-order mark is skipped (offsets stay those of the file).
+    let mut i = if source.starts_with('\u{feff}') { 3 } else { 0 };
     let mut line_start = true;
     let mut spaced = true;
     // Start of a run of invalid characters, reported as one diagnostic.
