@@ -85,6 +85,13 @@ pub enum DynamicsError {
         /// Time of the evaluation, in seconds.
         t: f64,
     },
+    /// A constant mass matrix, factored once per parameter set, has no Cholesky factor.
+    #[error(
+        "the constant mass matrix is not symmetric positive definite; \
+         check the kinetic energy and the parameter values (densities, lengths, modal \
+         integrals must give a positive kinetic energy)"
+    )]
+    ConstantMassNotPositiveDefinite,
     /// A state, prescribed value or result is NaN or infinite.
     #[error("{what} is not finite at t = {t} s")]
     NonFinite {
@@ -166,4 +173,23 @@ pub trait LinearParametric<const N: usize, const P: usize> {
     fn parametric_stiffness(&self, t: f64, p: &Prescribed<P>) -> SMatrix<f64, N, N>;
     /// The forcing `f(t) = F − N a_p − C`, evaluated at `q = q̇ = 0`.
     fn forcing(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N>;
+}
+
+/// Why a parameter set could not be built from named values.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ParamError {
+    /// Some parameters were given no value.
+    #[error("missing value for parameter(s): {}", names.join(", "))]
+    Missing {
+        /// Every missing name, in declaration order.
+        names: Vec<String>,
+    },
+    /// A name that is not a parameter of the model.
+    #[error("`{name}` is not a parameter of this model; the parameters are: {}", valid.join(", "))]
+    Unknown {
+        /// The name asked for.
+        name: String,
+        /// The model's parameter names.
+        valid: Vec<String>,
+    },
 }
