@@ -166,6 +166,16 @@ fn rejected_models() {
     reject(&format!("{K}param L [m]"), &["duplicate-name"]);
     reject(&format!("{K}param p [furlong]"), &["unknown-unit"]);
     reject(&format!("{K}const c = m"), &["not-exact"]);
+    // Exact arithmetic is bounded: 2^4096 is fine, its 16th power is refused, and so is a
+    // chain of squarings.
+    accept(&format!("{K}const c = 2^4096"));
+    reject(&format!("{K}const c = (2^4096)^16"), &["not-exact"]);
+    reject(
+        &format!(
+            "{K}const c0 = 2^4000\nconst c1 = c0*c0\nconst c2 = c1*c1\nconst c3 = c2*c2\nconst c4 = c3*c3\nconst c5 = c4*c4\nconst c6 = c5*c5"
+        ),
+        &["not-exact"],
+    );
     reject(&format!("{K}index n in 1..0"), &["bad-range"]);
     reject(&format!("{K}index n in 0.5..2"), &["bad-range"]);
     reject(

@@ -39,6 +39,9 @@ pub const RUST_KEYWORDS: &[&str] = &[
 /// Largest exponent magnitude in exact constant arithmetic.
 const MAX_CONST_EXPONENT: u32 = 4096;
 
+/// Largest size, in bits of numerator or denominator, of an exact constant's value.
+const MAX_CONST_BITS: u64 = 1 << 16;
+
 /// What an expression depends on, as far as the checks need to know.
 #[derive(Clone, Debug, Default)]
 struct Info {
@@ -438,6 +441,12 @@ impl<'a> Pass<'a> {
                 let x = self.exact(a, visiting, what);
                 let y = self.exact(b, visiting, what);
                 let (x, y) = (x?, y?);
+                // Keep exact arithmetic cheap: operands beyond the size limit are refused.
+                let size = |v: &BigRational| v.numer().bits().max(v.denom().bits());
+                if size(&x).max(size(&y)) > MAX_CONST_BITS / 2 {
+                    self.diags.push(msg::const_too_large(e.span));
+                    return None;
+                }
                 match op {
                     BinOp::Add => Some(x + y),
                     BinOp::Sub => Some(x - y),
@@ -464,7 +473,7 @@ impl<'a> Pass<'a> {
                                 }
                                 // Guard the size: |numer|, |denom| bits times n.
                                 let bits = x.numer().bits().max(x.denom().bits());
-                                if bits.saturating_mul(n.unsigned_abs()) > 1 << 16 {
+                                if bits.saturating_mul(n.unsigned_abs()) > MAX_CONST_BITS {
                                     self.diags.push(msg::const_too_large(e.span));
                                     return None;
                                 }
