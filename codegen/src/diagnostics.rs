@@ -21,6 +21,8 @@
 
 use std::fmt;
 
+pub mod messages;
+
 pub use crate::syntax::ast::Span;
 
 /// One error, positioned in the model source.

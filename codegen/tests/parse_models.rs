@@ -129,7 +129,7 @@ fn documentation_examples_check() {
         blocks += 1;
     }
     assert!(blocks >= 3, "{blocks} lag blocks");
-    for (code, _) in flexdyn_codegen::syntax::messages::CODES {
+    for (code, _) in flexdyn_codegen::diagnostics::messages::CODES {
         assert!(
             doc.contains(&format!("| `{code}` |")),
             "docs/dsl.md lacks the code {code}"

@@ -3,8 +3,8 @@
 //! the rendered diagnostics are pinned by an insta snapshot per file.
 
 use flexdyn_codegen::check::check;
+use flexdyn_codegen::diagnostics::messages::CODES;
 use flexdyn_codegen::diagnostics::{Diagnostic, render};
-use flexdyn_codegen::syntax::messages::CODES;
 use flexdyn_codegen::syntax::parse_bytes;
 
 fn diagnose(bytes: &[u8]) -> Vec<Diagnostic> {

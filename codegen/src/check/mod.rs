@@ -1,8 +1,8 @@
 //! Name resolution and checking: the AST becomes a [`Checked`] model or a list of
 //! diagnostics. Later passes may assume everything checked here holds.
 //!
-//! The types below are the contract with lowering. The pass (in `pass.rs`, messages in
-//! `msg.rs`) guarantees, when it returns `Ok`:
+//! The types below are the contract with lowering. The pass (in `pass.rs`; its messages are
+//! in [`crate::diagnostics::messages`]) guarantees, when it returns `Ok`:
 //!
 //! - every name is declared once, is a valid non-keyword Rust identifier, and is not `t` or
 //!   a builtin; every unit is made of known unit names;
@@ -21,7 +21,6 @@
 //!   basis's interval; exponents are exact constants;
 //! - builtins have the right number of arguments.
 
-mod msg;
 mod pass;
 
 use std::collections::BTreeMap;

@@ -8,10 +8,10 @@ use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
 
 use super::{CheckOptions, Checked, IndexRange, Symbol, SymbolKind};
-use crate::check::msg;
+use crate::diagnostics::messages as msg;
+use crate::diagnostics::messages::nearest;
 use crate::diagnostics::{Diagnostic, Diagnostics, Span};
 use crate::syntax::ast::{BinOp, Decl, Expr, ExprKind, Ident, Item, Model, Unit};
-use crate::syntax::messages::nearest;
 
 /// Elementary functions of one argument.
 pub const MATH_FUNCTIONS: &[&str] = &[

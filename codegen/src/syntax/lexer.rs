@@ -1,8 +1,8 @@
 //! The lexer: source text → tokens with byte spans. It never fails: malformed text becomes
 //! a diagnostic and lexing goes on, so that the parser can report every error of a file.
 
+use crate::diagnostics::messages;
 use crate::diagnostics::{Diagnostic, Diagnostics, Span};
-use crate::syntax::messages;
 
 /// Largest decimal exponent accepted in a number literal (`1e400` is refused), so that the
 /// exact numerator/denominator stay a reasonable size.

@@ -6,11 +6,10 @@
 
 pub mod ast;
 pub mod lexer;
-pub mod messages;
 pub mod parser;
 mod print;
 
-use crate::diagnostics::{Diagnostic, Diagnostics};
+use crate::diagnostics::{Diagnostic, Diagnostics, messages};
 
 /// Stack for the parser's thread: recursive descent in an unoptimised build needs about
 /// 10 KiB per nesting level, so [`parser::MAX_DEPTH`] levels need more than a default

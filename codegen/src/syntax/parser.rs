@@ -5,10 +5,10 @@
 //! parser's recursion and the height of the expression tree), so no input can overflow the
 //! stack of this or of a later pass.
 
+use crate::diagnostics::messages;
 use crate::diagnostics::{Diagnostic, Diagnostics, Span};
 use crate::syntax::ast::{BinOp, Decl, Expr, ExprKind, Ident, Item, Model, Unit};
 use crate::syntax::lexer::{Tok, Token};
-use crate::syntax::messages;
 
 /// Deepest nesting of an expression (parentheses, calls, operators) the parser accepts.
 pub const MAX_DEPTH: usize = 256;

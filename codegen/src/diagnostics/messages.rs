@@ -1,10 +1,350 @@
-//! Stock messages of the checking pass, with their help sentences (codes are listed in
-//! [`crate::syntax::messages::CODES`]).
+//! The stock messages of the front end in one place: the table of diagnostic codes, and
+//! the constructors that the lexer, the parser and the checking pass build their
+//! diagnostics with, each with its help sentence, so the wording is consistent and each code
+//! is defined once (`docs/dsl.md` lists the same table, and a test keeps them in step).
 
+use crate::check::{IndexRange, Symbol};
 use crate::diagnostics::{Diagnostic, Span};
 use crate::syntax::ast::{Decl, Expr, Ident};
+use crate::syntax::lexer::Token;
 
-use super::{IndexRange, Symbol};
+/// Every diagnostic code the front end emits, with a one-line summary; `docs/dsl.md` lists
+/// the same table.
+pub const CODES: &[(&str, &str)] = &[
+    ("invalid-utf8", "the file is not UTF-8 text"),
+    ("invalid-character", "a character that no token starts with"),
+    ("unterminated-comment", "a `/*` comment without `*/`"),
+    ("unterminated-string", "a string without its closing quote"),
+    ("bad-escape", "an unknown `\\` escape in a string"),
+    ("bad-number", "a malformed number literal"),
+    ("syntax", "the text does not follow the grammar"),
+    (
+        "unclosed-delimiter",
+        "a `(` or `[` without its closing partner",
+    ),
+    ("missing-model", "the file does not start with `model name`"),
+    ("duplicate-model", "a second `model` line"),
+    (
+        "unknown-declaration",
+        "a line that starts with no declaration keyword",
+    ),
+    (
+        "reserved-word",
+        "a declaration keyword, builtin or `t` used as a name",
+    ),
+    ("rust-keyword", "a name that is not a valid Rust identifier"),
+    ("too-deep", "expressions nested deeper than the limit"),
+    (
+        "too-many-errors",
+        "the file has so many errors that reporting stopped",
+    ),
+    ("bad-unit", "a malformed unit"),
+    ("unknown-unit", "a unit name flexdyn does not know"),
+    ("unknown-name", "a name that is not declared"),
+    (
+        "unknown-function",
+        "a call of something that is not a function",
+    ),
+    ("duplicate-name", "a name declared twice"),
+    ("duplicate-statement", "a second `kinetic` or `potential`"),
+    (
+        "unbound-index",
+        "an index used outside a sum or declaration that binds it",
+    ),
+    ("not-scalar", "an energy or force with free indices"),
+    ("index-count", "the wrong number of indices"),
+    (
+        "index-range",
+        "an index literal or index outside the declared range",
+    ),
+    (
+        "bad-index",
+        "something other than an index name or literal in `[…]`",
+    ),
+    ("index-as-value", "an index used as a number"),
+    ("not-an-index", "`sum` over something that is not an index"),
+    ("rebound-index", "a sum over an index that is already bound"),
+    (
+        "constant-derivative",
+        "a time derivative of something time-independent",
+    ),
+    (
+        "derivative-outside-integral",
+        "a spatial derivative outside an integral over its variable",
+    ),
+    (
+        "basis-argument",
+        "a basis or field called with the wrong argument",
+    ),
+    (
+        "basis-outside-integral",
+        "a basis used outside an integral over its variable",
+    ),
+    (
+        "integral-bounds",
+        "integral bounds that are not constants or parameters",
+    ),
+    (
+        "integral-interval",
+        "an integral over a basis whose interval differs",
+    ),
+    ("no-coordinates", "a model without generalized coordinates"),
+    ("missing-kinetic", "a model without kinetic energy"),
+    (
+        "not-exact",
+        "a `const` or exponent that is not an exact number",
+    ),
+    (
+        "bad-range",
+        "an index range that is empty or not of integers",
+    ),
+    ("too-many-instances", "index ranges with too many instances"),
+    ("recursive-field", "a field defined in terms of itself"),
+    (
+        "force-target",
+        "a `force` on something that is not a coordinate",
+    ),
+    (
+        "arity",
+        "a builtin called with the wrong number of arguments",
+    ),
+    (
+        "bad-declaration",
+        "a declaration of the wrong shape for its kind",
+    ),
+    ("recursive-const", "a constant defined in terms of itself"),
+    (
+        "derivative-order",
+        "a derivative order that is not a small positive integer",
+    ),
+    (
+        "not-a-variable",
+        "`diff` or `integral` over something that is not a basis variable",
+    ),
+];
+
+/// Did-you-mean: the closest of `candidates` to `name` by Jaro–Winkler similarity, if close.
+pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let mut best: Option<(f64, &str)> = None;
+    for c in candidates {
+        if c == name {
+            continue;
+        }
+        let score = strsim::jaro_winkler(name, c);
+        // Strict `>` and sorted candidates keep the choice deterministic.
+        if score >= 0.8 && best.is_none_or(|(b, bc)| score > b || (score == b && c < bc)) {
+            best = Some((score, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+/// The file is not UTF-8.
+pub(crate) fn invalid_utf8(offset: usize, len: usize) -> Diagnostic {
+    Diagnostic::error(
+        "invalid-utf8",
+        "the model file is not valid UTF-8 text",
+        Span::new(offset, offset + len.max(1)),
+        "invalid UTF-8 here",
+    )
+    .with_help("save the model as UTF-8 text; non-ASCII characters may appear only in comments and strings")
+}
+
+/// A run of characters that start no token.
+pub(crate) fn invalid_character(text: &str, span: Span) -> Diagnostic {
+    let shown: String = text
+        .chars()
+        .take(12)
+        .collect::<String>()
+        .escape_debug()
+        .to_string();
+    let help = if text.starts_with('#') {
+        "raw identifiers and attributes are not part of the language; names are ASCII letters, digits and `_`"
+    } else if text.is_ascii() {
+        "names are ASCII letters, digits and `_`; operators are `+ - * / ^`; comments start with `//`"
+    } else {
+        "names are ASCII letters, digits and `_`; non-ASCII text may appear only in comments and strings"
+    };
+    Diagnostic::error(
+        "invalid-character",
+        format!(
+            "unexpected character{} `{shown}`",
+            if text.chars().count() > 1 { "s" } else { "" }
+        ),
+        span,
+        "not part of the language",
+    )
+    .with_help(help)
+}
+
+/// `/*` with no `*/`.
+pub(crate) fn unterminated_comment(span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "unterminated-comment",
+        "this block comment is never closed",
+        span,
+        "comment starts here",
+    )
+    .with_help("close it with `*/` (block comments nest)")
+}
+
+/// A string with no closing quote on its line.
+pub(crate) fn unterminated_string(span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "unterminated-string",
+        "this string is never closed",
+        span,
+        "string starts here",
+    )
+    .with_help("end the string with `\"` on the same line")
+}
+
+/// A malformed number literal.
+pub(crate) fn bad_number(text: &str, span: Span, help: &str) -> Diagnostic {
+    Diagnostic::error(
+        "bad-number",
+        format!("malformed number `{}`", text.escape_debug()),
+        span,
+        "not a number",
+    )
+    .with_help(help)
+}
+
+/// "expected X, found Y".
+pub(crate) fn expected(what: &str, found: &Token, help: Option<&str>) -> Diagnostic {
+    let d = Diagnostic::error(
+        "syntax",
+        format!("expected {what}, found {}", found.tok.describe()),
+        found.span,
+        format!("expected {what}"),
+    );
+    match help {
+        Some(h) => d.with_help(h),
+        None => d,
+    }
+}
+
+/// `(` or `[` not closed where the list ends.
+pub(crate) fn unclosed(open: &str, close: &str, open_span: Span, found: &Token) -> Diagnostic {
+    Diagnostic::error(
+        "unclosed-delimiter",
+        format!("expected `{close}` or `,`, found {}", found.tok.describe()),
+        found.span,
+        format!("expected `{close}`"),
+    )
+    .with_help(format!("close the `{open}` with `{close}`"))
+    .with_note(open_span, format!("the `{open}` opened here"))
+}
+
+/// A declaration keyword used as a name.
+pub(crate) fn reserved_keyword(name: &str, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "reserved-word",
+        format!("`{name}` is a keyword of the language and cannot be a name"),
+        span,
+        "keyword",
+    )
+    .with_help(format!("rename it, e.g. `{name}_`"))
+}
+
+/// The file does not begin with `model`.
+pub(crate) fn missing_model_header(found: &Token) -> Diagnostic {
+    Diagnostic::error(
+        "missing-model",
+        format!(
+            "a model file must begin with `model name \"description\"`, found {}",
+            found.tok.describe()
+        ),
+        found.span,
+        "expected `model`",
+    )
+    .with_help("start the file with a line like `model my_model \"what it describes\"`")
+}
+
+/// A second `model` line.
+pub(crate) fn second_model_header(span: Span, first: Span) -> Diagnostic {
+    Diagnostic::error(
+        "duplicate-model",
+        "a file holds exactly one model, but this is a second `model` line",
+        span,
+        "second model",
+    )
+    .with_help("put each model in its own `.lag` file")
+    .with_note(first, "the model is named here")
+}
+
+/// A line that starts with an unknown word.
+pub(crate) fn unknown_item(word: &str, span: Span) -> Diagnostic {
+    let d = Diagnostic::error(
+        "unknown-declaration",
+        format!("`{word}` does not begin a declaration"),
+        span,
+        "unknown declaration",
+    );
+    let kws = crate::syntax::parser::ITEM_KEYWORDS.iter().copied();
+    match nearest(word, kws) {
+        Some(k) => d.with_help(format!("did you mean `{k}`?")),
+        None => d.with_help("a declaration starts with `const`, `index`, `param`, `coord`, `prescribed`, `basis`, `field`, `kinetic`, `potential` or `force`"),
+    }
+}
+
+/// Too many errors.
+pub(crate) fn too_many_errors(limit: usize, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "too-many-errors",
+        format!("more than {limit} errors; stopping here"),
+        span,
+        "stopped here",
+    )
+    .with_help("fix the errors above (is this a model file at all?) and run again")
+}
+
+/// Nesting beyond the limit.
+pub(crate) fn too_deep(limit: usize, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "too-deep",
+        format!("expression nested more than {limit} levels deep"),
+        span,
+        "too deep",
+    )
+    .with_help("split the expression with `field` definitions")
+}
+
+/// Two `/` in a unit.
+pub(crate) fn unit_two_slashes(span: Span, first: Span) -> Diagnostic {
+    Diagnostic::error(
+        "bad-unit",
+        "a unit may have only one `/`",
+        span,
+        "second `/`",
+    )
+    .with_help("everything after the `/` is in the denominator: write `[kg / m s]` or use negative exponents `[kg m^-1 s^-1]`")
+    .with_note(first, "the first `/`")
+}
+
+/// A unit exponent that is not an integer.
+pub(crate) fn unit_exponent(span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "bad-unit",
+        "a unit exponent must be an integer",
+        span,
+        "expected an integer",
+    )
+    .with_help("write e.g. `m^2` or `s^-1`")
+}
+
+/// A comma inside a unit, usually indices written after a space.
+pub(crate) fn unit_comma(span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "bad-unit",
+        "unexpected `,` in a unit",
+        span,
+        "`,` in a unit",
+    )
+    .with_help("index brackets must touch the name, as in `delta[i, j] [m]`; a bracket after a space is read as the unit")
+}
+
+// ---- the checking pass ------------------------------------------------------------------
 
 fn did_you_mean(d: Diagnostic, s: Option<&str>, otherwise: &str) -> Diagnostic {
     match s {
@@ -36,7 +376,7 @@ fn list(names: &[String]) -> String {
         .join(", ")
 }
 
-pub fn raw_identifier(id: &Ident, rest: &str) -> Diagnostic {
+pub(crate) fn raw_identifier(id: &Ident, rest: &str) -> Diagnostic {
     Diagnostic::error(
         "rust-keyword",
         format!("raw identifier `{}` cannot be a name", id.name),
@@ -48,7 +388,7 @@ pub fn raw_identifier(id: &Ident, rest: &str) -> Diagnostic {
     ))
 }
 
-pub fn rust_keyword(id: &Ident) -> Diagnostic {
+pub(crate) fn rust_keyword(id: &Ident) -> Diagnostic {
     Diagnostic::error(
         "rust-keyword",
         format!("`{}` is a Rust keyword and cannot be a name", id.name),
@@ -61,7 +401,7 @@ pub fn rust_keyword(id: &Ident) -> Diagnostic {
     ))
 }
 
-pub fn reserved_name(id: &Ident) -> Diagnostic {
+pub(crate) fn reserved_name(id: &Ident) -> Diagnostic {
     let what = if id.name == "t" {
         "the time"
     } else {
@@ -76,7 +416,7 @@ pub fn reserved_name(id: &Ident) -> Diagnostic {
     .with_help(format!("rename it, e.g. `{}_`", id.name))
 }
 
-pub fn duplicate_name(id: &Ident, first: Span) -> Diagnostic {
+pub(crate) fn duplicate_name(id: &Ident, first: Span) -> Diagnostic {
     Diagnostic::error(
         "duplicate-name",
         format!("`{}` is declared more than once", id.name),
@@ -87,7 +427,7 @@ pub fn duplicate_name(id: &Ident, first: Span) -> Diagnostic {
     .with_note(first, "first declared here")
 }
 
-pub fn conflicting_interval(var: &Ident, span: Span, first: Span) -> Diagnostic {
+pub(crate) fn conflicting_interval(var: &Ident, span: Span, first: Span) -> Diagnostic {
     Diagnostic::error(
         "bad-declaration",
         format!(
@@ -101,7 +441,7 @@ pub fn conflicting_interval(var: &Ident, span: Span, first: Span) -> Diagnostic 
     .with_note(first, "first interval given here")
 }
 
-pub fn recursive_const(name: &str, span: Span) -> Diagnostic {
+pub(crate) fn recursive_const(name: &str, span: Span) -> Diagnostic {
     Diagnostic::error(
         "recursive-const",
         format!("the constant `{name}` is defined in terms of itself"),
@@ -111,7 +451,7 @@ pub fn recursive_const(name: &str, span: Span) -> Diagnostic {
     .with_help("give the constant a value that does not depend on itself")
 }
 
-pub fn not_exact(span: Span, what: &str, name: &str, kind: Option<&str>) -> Diagnostic {
+pub(crate) fn not_exact(span: Span, what: &str, name: &str, kind: Option<&str>) -> Diagnostic {
     let is = match kind {
         Some(k) => format!("`{name}` is {k}"),
         None => format!("`{name}` is not a declared constant"),
@@ -125,7 +465,7 @@ pub fn not_exact(span: Span, what: &str, name: &str, kind: Option<&str>) -> Diag
     .with_help("use numbers and `const` names only, e.g. `const modes = 3`; parameters are known only at run time")
 }
 
-pub fn division_by_zero(span: Span) -> Diagnostic {
+pub(crate) fn division_by_zero(span: Span) -> Diagnostic {
     Diagnostic::error(
         "not-exact",
         "division by zero in an exact constant",
@@ -135,7 +475,7 @@ pub fn division_by_zero(span: Span) -> Diagnostic {
     .with_help("change the constant expression so that it does not divide by zero")
 }
 
-pub fn const_too_large(span: Span) -> Diagnostic {
+pub(crate) fn const_too_large(span: Span) -> Diagnostic {
     Diagnostic::error(
         "not-exact",
         "this exact power is too large to compute",
@@ -145,7 +485,7 @@ pub fn const_too_large(span: Span) -> Diagnostic {
     .with_help("use a smaller base or exponent")
 }
 
-pub fn const_exponent(span: Span, max: u32) -> Diagnostic {
+pub(crate) fn const_exponent(span: Span, max: u32) -> Diagnostic {
     Diagnostic::error(
         "not-exact",
         "an exponent in an exact constant must be an integer",
@@ -155,7 +495,7 @@ pub fn const_exponent(span: Span, max: u32) -> Diagnostic {
     .with_help(format!("use an integer exponent between -{max} and {max}"))
 }
 
-pub fn range_not_integer(span: Span) -> Diagnostic {
+pub(crate) fn range_not_integer(span: Span) -> Diagnostic {
     Diagnostic::error(
         "bad-range",
         "index bounds must be integers",
@@ -165,7 +505,7 @@ pub fn range_not_integer(span: Span) -> Diagnostic {
     .with_help("write integer bounds such as `1..3` or `1..modes` with an integer `const`")
 }
 
-pub fn empty_range(span: Span, lo: i64, hi: i64) -> Diagnostic {
+pub(crate) fn empty_range(span: Span, lo: i64, hi: i64) -> Diagnostic {
     Diagnostic::error(
         "bad-range",
         format!("the index range {lo}..{hi} is empty"),
@@ -175,7 +515,7 @@ pub fn empty_range(span: Span, lo: i64, hi: i64) -> Diagnostic {
     .with_help("ranges are inclusive and need `lo <= hi`, e.g. `1..3`")
 }
 
-pub fn too_many_instances(span: Span, n: u128, max: usize, what: &str) -> Diagnostic {
+pub(crate) fn too_many_instances(span: Span, n: u128, max: usize, what: &str) -> Diagnostic {
     Diagnostic::error(
         "too-many-instances",
         format!("{what} {n} instances, more than the limit of {max}"),
@@ -187,7 +527,7 @@ pub fn too_many_instances(span: Span, n: u128, max: usize, what: &str) -> Diagno
     ))
 }
 
-pub fn unknown_unit(f: &Ident, s: Option<&str>) -> Diagnostic {
+pub(crate) fn unknown_unit(f: &Ident, s: Option<&str>) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-unit",
         format!("unknown unit `{}`", f.name),
@@ -201,7 +541,7 @@ pub fn unknown_unit(f: &Ident, s: Option<&str>) -> Diagnostic {
     }
 }
 
-pub fn repeated_in_decl(id: &Ident, first: Span, what: &str) -> Diagnostic {
+pub(crate) fn repeated_in_decl(id: &Ident, first: Span, what: &str) -> Diagnostic {
     Diagnostic::error(
         "bad-declaration",
         format!("the {what} `{}` appears twice in one declaration", id.name),
@@ -212,7 +552,7 @@ pub fn repeated_in_decl(id: &Ident, first: Span, what: &str) -> Diagnostic {
     .with_note(first, "first here")
 }
 
-pub fn unknown_index(id: &Ident, s: Option<&str>) -> Diagnostic {
+pub(crate) fn unknown_index(id: &Ident, s: Option<&str>) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-name",
         format!("unknown index `{}`", id.name),
@@ -226,7 +566,7 @@ pub fn unknown_index(id: &Ident, s: Option<&str>) -> Diagnostic {
     )
 }
 
-pub fn args_not_allowed(decl: &Decl, arg: &Ident, what: &str) -> Diagnostic {
+pub(crate) fn args_not_allowed(decl: &Decl, arg: &Ident, what: &str) -> Diagnostic {
     Diagnostic::error(
         "bad-declaration",
         format!("`{}` is {what} and cannot have arguments", decl.name.name),
@@ -238,7 +578,7 @@ pub fn args_not_allowed(decl: &Decl, arg: &Ident, what: &str) -> Diagnostic {
     ))
 }
 
-pub fn basis_decl_args(decl: &Decl, var: &Ident) -> Diagnostic {
+pub(crate) fn basis_decl_args(decl: &Decl, var: &Ident) -> Diagnostic {
     Diagnostic::error(
         "basis-argument",
         format!(
@@ -271,7 +611,7 @@ pub fn basis_decl_args(decl: &Decl, var: &Ident) -> Diagnostic {
     )
 }
 
-pub fn field_arg_not_var(a: &Ident, vars: Vec<String>) -> Diagnostic {
+pub(crate) fn field_arg_not_var(a: &Ident, vars: Vec<String>) -> Diagnostic {
     Diagnostic::error(
         "basis-argument",
         format!(
@@ -287,7 +627,7 @@ pub fn field_arg_not_var(a: &Ident, vars: Vec<String>) -> Diagnostic {
     ))
 }
 
-pub fn no_coordinates(name: &Ident) -> Diagnostic {
+pub(crate) fn no_coordinates(name: &Ident) -> Diagnostic {
     Diagnostic::error(
         "no-coordinates",
         format!("the model `{}` has no generalized coordinates", name.name),
@@ -297,7 +637,7 @@ pub fn no_coordinates(name: &Ident) -> Diagnostic {
     .with_help("declare at least one, e.g. `coord q [m]`")
 }
 
-pub fn missing_kinetic(name: &Ident) -> Diagnostic {
+pub(crate) fn missing_kinetic(name: &Ident) -> Diagnostic {
     Diagnostic::error(
         "missing-kinetic",
         format!("the model `{}` has no kinetic energy", name.name),
@@ -307,7 +647,7 @@ pub fn missing_kinetic(name: &Ident) -> Diagnostic {
     .with_help("add a line `kinetic = …`; without it the mass matrix is zero")
 }
 
-pub fn duplicate_statement(what: &str, span: Span, first: Span) -> Diagnostic {
+pub(crate) fn duplicate_statement(what: &str, span: Span, first: Span) -> Diagnostic {
     Diagnostic::error(
         "duplicate-statement",
         format!("the {what} energy is given twice"),
@@ -318,7 +658,7 @@ pub fn duplicate_statement(what: &str, span: Span, first: Span) -> Diagnostic {
     .with_note(first, "first given here")
 }
 
-pub fn bad_bound(span: Span, what: &str, name: &str, kind: Option<&str>) -> Diagnostic {
+pub(crate) fn bad_bound(span: Span, what: &str, name: &str, kind: Option<&str>) -> Diagnostic {
     let is = match kind {
         Some(k) => format!("`{name}` is {k}"),
         None => format!("`{name}` is not a constant or parameter"),
@@ -332,7 +672,7 @@ pub fn bad_bound(span: Span, what: &str, name: &str, kind: Option<&str>) -> Diag
     .with_help("modal integrals are evaluated once per parameter set; use numbers, `const`s and unindexed `param`s")
 }
 
-pub fn recursive_field(name: &str, dep: &str, span: Span, decl: Span) -> Diagnostic {
+pub(crate) fn recursive_field(name: &str, dep: &str, span: Span, decl: Span) -> Diagnostic {
     let msg = if name == dep {
         format!("the field `{name}` is defined in terms of itself")
     } else {
@@ -345,7 +685,7 @@ pub fn recursive_field(name: &str, dep: &str, span: Span, decl: Span) -> Diagnos
         .with_note(decl, format!("`{dep}` is declared here"))
 }
 
-pub fn unknown_name(id: &Ident, s: Option<String>) -> Diagnostic {
+pub(crate) fn unknown_name(id: &Ident, s: Option<String>) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-name",
         format!("unknown name `{}`", id.name),
@@ -362,7 +702,7 @@ pub fn unknown_name(id: &Ident, s: Option<String>) -> Diagnostic {
     )
 }
 
-pub fn force_target(id: &Ident, kind: &str, decl: Span) -> Diagnostic {
+pub(crate) fn force_target(id: &Ident, kind: &str, decl: Span) -> Diagnostic {
     Diagnostic::error(
         "force-target",
         format!(
@@ -376,7 +716,7 @@ pub fn force_target(id: &Ident, kind: &str, decl: Span) -> Diagnostic {
     .with_note(decl, "declared here")
 }
 
-pub fn index_count(span: Span, sym: &Symbol) -> Diagnostic {
+pub(crate) fn index_count(span: Span, sym: &Symbol) -> Diagnostic {
     let n = sym.indices.len();
     Diagnostic::error(
         "index-count",
@@ -398,7 +738,7 @@ pub fn index_count(span: Span, sym: &Symbol) -> Diagnostic {
     .with_note(sym.span, "declared here")
 }
 
-pub fn rebound_index(id: &Ident) -> Diagnostic {
+pub(crate) fn rebound_index(id: &Ident) -> Diagnostic {
     Diagnostic::error(
         "rebound-index",
         format!("the index `{}` is already bound here", id.name),
@@ -411,7 +751,7 @@ pub fn rebound_index(id: &Ident) -> Diagnostic {
     ))
 }
 
-pub fn index_range_mismatch(
+pub(crate) fn index_range_mismatch(
     span: Span,
     iname: &str,
     r: IndexRange,
@@ -439,7 +779,13 @@ pub fn index_range_mismatch(
     ))
 }
 
-pub fn index_out_of_range(span: Span, v: i64, sym: &Symbol, k: usize, d: IndexRange) -> Diagnostic {
+pub(crate) fn index_out_of_range(
+    span: Span,
+    v: i64,
+    sym: &Symbol,
+    k: usize,
+    d: IndexRange,
+) -> Diagnostic {
     Diagnostic::error(
         "index-range",
         format!(
@@ -455,7 +801,7 @@ pub fn index_out_of_range(span: Span, v: i64, sym: &Symbol, k: usize, d: IndexRa
     .with_help(format!("use a value from {} to {}", d.lo, d.hi))
 }
 
-pub fn bad_index(span: Span, is_const: bool) -> Diagnostic {
+pub(crate) fn bad_index(span: Span, is_const: bool) -> Diagnostic {
     let d = Diagnostic::error(
         "bad-index",
         "an index must be an index name or an integer literal",
@@ -469,7 +815,7 @@ pub fn bad_index(span: Span, is_const: bool) -> Diagnostic {
     }
 }
 
-pub fn not_scalar(id: &Ident, what: &str) -> Diagnostic {
+pub(crate) fn not_scalar(id: &Ident, what: &str) -> Diagnostic {
     Diagnostic::error(
         "not-scalar",
         format!(
@@ -482,7 +828,7 @@ pub fn not_scalar(id: &Ident, what: &str) -> Diagnostic {
     .with_help(format!("sum over it: `sum({}, …)`", id.name))
 }
 
-pub fn unbound_index(id: &Ident, what: &str, help: &str) -> Diagnostic {
+pub(crate) fn unbound_index(id: &Ident, what: &str, help: &str) -> Diagnostic {
     Diagnostic::error(
         "unbound-index",
         format!("the index `{}` is not bound in {what}", id.name),
@@ -492,7 +838,7 @@ pub fn unbound_index(id: &Ident, what: &str, help: &str) -> Diagnostic {
     .with_help(help.to_string())
 }
 
-pub fn indexed_scalar(span: Span, what: &str) -> Diagnostic {
+pub(crate) fn indexed_scalar(span: Span, what: &str) -> Diagnostic {
     Diagnostic::error(
         "index-count",
         format!("{what} takes no indices"),
@@ -502,7 +848,7 @@ pub fn indexed_scalar(span: Span, what: &str) -> Diagnostic {
     .with_help("remove the `[…]`")
 }
 
-pub fn index_as_value(id: &Ident) -> Diagnostic {
+pub(crate) fn index_as_value(id: &Ident) -> Diagnostic {
     Diagnostic::error(
         "index-as-value",
         format!("the index `{}` is used as a value", id.name),
@@ -515,7 +861,7 @@ pub fn index_as_value(id: &Ident) -> Diagnostic {
     ))
 }
 
-pub fn function_without_args(span: Span, sym: &Symbol) -> Diagnostic {
+pub(crate) fn function_without_args(span: Span, sym: &Symbol) -> Diagnostic {
     Diagnostic::error(
         "basis-argument",
         format!(
@@ -529,7 +875,7 @@ pub fn function_without_args(span: Span, sym: &Symbol) -> Diagnostic {
     .with_help(format!("write `{}`", shape(sym)))
 }
 
-pub fn var_outside_integral(id: &Ident) -> Diagnostic {
+pub(crate) fn var_outside_integral(id: &Ident) -> Diagnostic {
     Diagnostic::error(
         "basis-outside-integral",
         format!(
@@ -542,7 +888,7 @@ pub fn var_outside_integral(id: &Ident) -> Diagnostic {
     .with_help(format!("use it inside `integral({}, a, b, …)`", id.name))
 }
 
-pub fn arity(span: Span, name: &str, n: usize, usage: &str) -> Diagnostic {
+pub(crate) fn arity(span: Span, name: &str, n: usize, usage: &str) -> Diagnostic {
     Diagnostic::error(
         "arity",
         format!(
@@ -555,7 +901,12 @@ pub fn arity(span: Span, name: &str, n: usize, usage: &str) -> Diagnostic {
     .with_help(format!("call it as {usage}"))
 }
 
-pub fn not_a_var(span: Span, what: &str, hint: Option<&str>, vars: Vec<String>) -> Diagnostic {
+pub(crate) fn not_a_var(
+    span: Span,
+    what: &str,
+    hint: Option<&str>,
+    vars: Vec<String>,
+) -> Diagnostic {
     let d = Diagnostic::error(
         "not-a-variable",
         format!("{what} needs a basis variable here"),
@@ -571,7 +922,7 @@ pub fn not_a_var(span: Span, what: &str, hint: Option<&str>, vars: Vec<String>) 
     }
 }
 
-pub fn derivative_order(span: Span) -> Diagnostic {
+pub(crate) fn derivative_order(span: Span) -> Diagnostic {
     Diagnostic::error(
         "derivative-order",
         "the order of a derivative must be an integer literal from 1 to 16",
@@ -581,7 +932,7 @@ pub fn derivative_order(span: Span) -> Diagnostic {
     .with_help("write e.g. `der(q, 2)` for the second time derivative")
 }
 
-pub fn constant_derivative(span: Span) -> Diagnostic {
+pub(crate) fn constant_derivative(span: Span) -> Diagnostic {
     Diagnostic::error(
         "constant-derivative",
         "time derivative of an expression that does not depend on time",
@@ -591,7 +942,7 @@ pub fn constant_derivative(span: Span) -> Diagnostic {
     .with_help("`der` applies to expressions of coordinates, prescribed coordinates, fields of them, or `t`; its value here would be 0")
 }
 
-pub fn unknown_function(id: &Ident, s: Option<String>, vars: &[String]) -> Diagnostic {
+pub(crate) fn unknown_function(id: &Ident, s: Option<String>, vars: &[String]) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-function",
         format!("unknown function `{}`", id.name),
@@ -611,7 +962,7 @@ pub fn unknown_function(id: &Ident, s: Option<String>, vars: &[String]) -> Diagn
     }
 }
 
-pub fn not_a_function(id: &Ident, sym: &Symbol, kind: &str) -> Diagnostic {
+pub(crate) fn not_a_function(id: &Ident, sym: &Symbol, kind: &str) -> Diagnostic {
     Diagnostic::error(
         "unknown-function",
         format!("`{}` is {kind}, not a function", id.name),
@@ -622,7 +973,7 @@ pub fn not_a_function(id: &Ident, sym: &Symbol, kind: &str) -> Diagnostic {
     .with_note(sym.span, "declared here")
 }
 
-pub fn basis_argument(span: Span, sym: &Symbol, vars: &[String]) -> Diagnostic {
+pub(crate) fn basis_argument(span: Span, sym: &Symbol, vars: &[String]) -> Diagnostic {
     Diagnostic::error(
         "basis-argument",
         format!(
@@ -640,7 +991,7 @@ pub fn basis_argument(span: Span, sym: &Symbol, vars: &[String]) -> Diagnostic {
     ))
 }
 
-pub fn basis_outside_integral(span: Span, name: &str, var: &str) -> Diagnostic {
+pub(crate) fn basis_outside_integral(span: Span, name: &str, var: &str) -> Diagnostic {
     Diagnostic::error(
         "basis-outside-integral",
         format!("`{name}` is a function of `{var}` used outside an integral over `{var}`"),
@@ -650,7 +1001,7 @@ pub fn basis_outside_integral(span: Span, name: &str, var: &str) -> Diagnostic {
     .with_help(format!("put the term inside `integral({var}, a, b, …)`"))
 }
 
-pub fn derivative_outside_integral(span: Span, var: &str) -> Diagnostic {
+pub(crate) fn derivative_outside_integral(span: Span, var: &str) -> Diagnostic {
     Diagnostic::error(
         "derivative-outside-integral",
         format!("derivative with respect to `{var}` outside an integral over `{var}`"),
@@ -660,7 +1011,7 @@ pub fn derivative_outside_integral(span: Span, var: &str) -> Diagnostic {
     .with_help(format!("put the term inside `integral({var}, a, b, …)`"))
 }
 
-pub fn nested_integral(span: Span, var: &str) -> Diagnostic {
+pub(crate) fn nested_integral(span: Span, var: &str) -> Diagnostic {
     Diagnostic::error(
         "not-a-variable",
         format!("an integral over `{var}` inside another integral over `{var}`"),
@@ -674,7 +1025,13 @@ fn show(e: &Expr) -> String {
     e.to_string()
 }
 
-pub fn integral_interval(span: Span, var: &str, lo: &Expr, hi: &Expr, decl: Span) -> Diagnostic {
+pub(crate) fn integral_interval(
+    span: Span,
+    var: &str,
+    lo: &Expr,
+    hi: &Expr,
+    decl: Span,
+) -> Diagnostic {
     Diagnostic::error(
         "integral-interval",
         format!(
@@ -693,7 +1050,7 @@ pub fn integral_interval(span: Span, var: &str, lo: &Expr, hi: &Expr, decl: Span
     .with_note(decl, "the interval is declared here")
 }
 
-pub fn not_an_index(span: Span, what: Option<&str>, s: Option<&str>) -> Diagnostic {
+pub(crate) fn not_an_index(span: Span, what: Option<&str>, s: Option<&str>) -> Diagnostic {
     let msg = match what {
         Some(k) => format!("`sum` runs over an index, but this is {k}"),
         None => "`sum` runs over an index, but this is not one".to_string(),
