@@ -203,41 +203,49 @@ fn locate(source: &str, offset: usize) -> Position<'_> {
     }
 }
 
-/// The echoed form of one char: tabs become four spaces, control characters `?`.
-fn cells(c: char) -> &'static str {
-    match c {
-        '\t' => "    ",
-        c if c.is_control() => "?",
-        _ => "",
+/// Terminal cells a char takes: 0 for combining marks, 2 for East Asian wide and emoji
+/// blocks, 1 otherwise (a compact approximation of Unicode's East Asian Width).
+fn cell_width(c: char) -> usize {
+    let u = u32::from(c);
+    let combining = matches!(u, 0x0300..=0x036F | 0x1AB0..=0x1AFF | 0x1DC0..=0x1DFF
+        | 0x20D0..=0x20FF | 0xFE20..=0xFE2F | 0x200B..=0x200F);
+    let wide = matches!(u, 0x1100..=0x115F | 0x2E80..=0x303E | 0x3041..=0x33FF
+        | 0x3400..=0x4DBF | 0x4E00..=0x9FFF | 0xA000..=0xA4CF | 0xAC00..=0xD7A3
+        | 0xF900..=0xFAFF | 0xFE30..=0xFE4F | 0xFF00..=0xFF60 | 0xFFE0..=0xFFE6
+        | 0x1F300..=0x1F64F | 0x1F900..=0x1F9FF | 0x20000..=0x3FFFD);
+    if combining {
+        0
+    } else if wide {
+        2
+    } else {
+        1
     }
 }
 
-/// The echoed line as display cells (one char each), with tabs expanded.
-fn echo(text: &str) -> Vec<char> {
+/// The echoed units of one char, each with its cell width: a tab becomes four spaces and a
+/// control character `?`.
+fn units(c: char, out: &mut Vec<(char, usize)>) {
+    match c {
+        '\t' => out.extend([(' ', 1); 4]),
+        c if c.is_control() => out.push(('?', 1)),
+        c => out.push((c, cell_width(c))),
+    }
+}
+
+fn echo(text: &str) -> Vec<(char, usize)> {
     let mut out = Vec::with_capacity(text.len());
     for c in text.chars() {
-        match cells(c) {
-            "" => out.push(c),
-            s => out.extend(s.chars()),
-        }
+        units(c, &mut out);
     }
     out
 }
 
-/// Display cells taken by `text` when echoed.
-fn width(text: &str) -> usize {
-    text.chars()
-        .map(|c| match cells(c) {
-            "" => 1,
-            s => s.len(),
-        })
-        .sum()
-}
-
-/// The widest source excerpt echoed; longer lines show a window around the span.
+/// The widest source excerpt echoed, in chars; longer lines show a window around the span.
 const MAX_ECHO: usize = 120;
 
-/// Writes the `--> path:line:col`, the source line and the caret line for `span`.
+/// Writes the `--> path:line:col`, the source line and the caret line for `span`. The caret
+/// line is aligned in terminal cells, so tabs, combining marks and wide characters before
+/// the span do not shift it.
 fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, mark: char) {
     let pos = locate(source, span.start);
     let gutter = pos.line.to_string().len();
@@ -248,12 +256,12 @@ fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, 
     let end = floor_boundary(source, span.end.max(span.start));
     let line_end = pos.line_start + pos.text.len();
     let start_in_line = start.min(line_end);
-    let before = width(&source[pos.line_start..start_in_line]);
-    // Underline to the end of the span or of the line, whichever comes first; at least one.
+    // Underline to the end of the span or of the line, whichever comes first.
     let under_end = end.min(line_end).max(start_in_line);
-    let mut under = width(&source[start_in_line..under_end]).max(1);
     let line = echo(pos.text);
-    // Window: the whole line if it fits, otherwise MAX_ECHO cells from a little before the
+    let before = echo(&source[pos.line_start..start_in_line]).len();
+    let inside = echo(&source[start_in_line..under_end]).len();
+    // Window: the whole line if it fits, otherwise MAX_ECHO units from a little before the
     // span, with `…` marking what is cut.
     let first = if line.len() <= MAX_ECHO || before < MAX_ECHO / 2 {
         0
@@ -261,17 +269,22 @@ fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, 
         before - MAX_ECHO / 4
     };
     let last = (first + MAX_ECHO).min(line.len());
-    let mut shown: String = String::new();
-    let mut offset = before - first;
+    let mut shown = String::new();
+    let mut offset: usize = line[first..before.min(last)].iter().map(|u| u.1).sum();
     if first > 0 {
         shown.push('…');
         offset += 1;
     }
-    shown.extend(&line[first..last]);
+    shown.extend(line[first..last].iter().map(|u| u.0));
     if last < line.len() {
         shown.push('…');
     }
-    under = under.min((last + 1).saturating_sub(before).max(1));
+    let under_to = (before + inside).min(last).max(before.min(last));
+    let under: usize = line[before.min(last)..under_to]
+        .iter()
+        .map(|u| u.1)
+        .sum::<usize>()
+        .max(1);
     out.push_str(format!("{} | {}", pos.line, shown).trim_end());
     out.push('\n');
     let label = if label.is_empty() {
@@ -342,6 +355,20 @@ mod tests {
             start,
             start + 3,
             "error[test]: msg\n --> f.lag:1:6\n  |\n1 |     µ = bad\n  |         ^^^ here\n  |\n  = help: do it\n",
+        );
+    }
+
+    #[test]
+    fn caret_after_combining_and_wide_characters() {
+        // θ̇ is θ plus a combining dot (one cell); 角 is wide (two cells). Columns still
+        // count characters: `bad` is the 7th character of the line.
+        let src = "θ̇ 角 bad";
+        let start = src.find("bad").unwrap_or_default();
+        check(
+            src,
+            start,
+            start + 3,
+            "error[test]: msg\n --> f.lag:1:6\n  |\n1 | θ̇ 角 bad\n  |      ^^^ here\n  |\n  = help: do it\n",
         );
     }
 
