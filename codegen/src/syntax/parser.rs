@@ -1,4 +1,4 @@
-//! Hand-written recursive-descent parser: tokens → [`ast::Model`].
+//! Hand-written recursive-descent parser: tokens → [`crate::syntax::ast::Model`].
 //!
 //! It collects every syntax error of a file: after an error it skips to the next declaration
 //! keyword that starts a line and goes on. Nesting is limited to [`MAX_DEPTH`] (both the
