@@ -288,3 +288,48 @@ fn crlf_and_byte_order_mark() {
     assert!(text.contains("m.lag:3:15"), "{text}");
     assert!(text.contains("3 | kinetic = der(qq)^2\n"), "{text}");
 }
+
+/// The span of an expression covers exactly its text (parentheses included).
+fn span_text(src: &str) -> String {
+    let text = format!("model m\nkinetic = {src}   \n");
+    match parse(&text) {
+        Ok(m) => match &m.items[..] {
+            [Item::Kinetic { value, span }] => {
+                format!(
+                    "{}|{}",
+                    &text[value.span.start..value.span.end],
+                    &text[span.start..span.end]
+                )
+            }
+            _ => "?".into(),
+        },
+        Err(d) => format!("error {}", d[0].code),
+    }
+}
+
+#[test]
+fn spans_cover_the_text() {
+    for src in [
+        "a + b",
+        "(a + b)",
+        "-x^2",
+        "delta[i, j]",
+        "sin(x) * (y)",
+        "sum(i, u[i])",
+        "x^-2",
+        "1.5e3",
+    ] {
+        assert_eq!(span_text(src), format!("{src}|kinetic = {src}"), "{src}");
+    }
+    // Sub-expressions too: the operands of a binary node.
+    let text = "model m\nkinetic = (a + b) * c[1]\n";
+    let m = model(text);
+    let [Item::Kinetic { value, .. }] = &m.items[..] else {
+        panic!()
+    };
+    let flexdyn_codegen::syntax::ast::ExprKind::Binary(_, l, r) = &value.kind else {
+        panic!()
+    };
+    assert_eq!(&text[l.span.start..l.span.end], "(a + b)");
+    assert_eq!(&text[r.span.start..r.span.end], "c[1]");
+}

@@ -197,3 +197,54 @@ fn the_unmutated_seeds_are_accepted() {
         assert!(m.as_ref().is_ok_and(|m| check(m).is_ok()), "{m:?}");
     }
 }
+
+/// Random expression text from the grammar.
+fn expr_text() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        "[a-z][a-z0-9_]{0,3}",
+        "[0-9]{1,3}",
+        "[0-9]{1,2}\\.[0-9]{1,2}(e-?[0-9])?",
+        "[a-z]\\[[ij], [0-9]\\]",
+    ];
+    leaf.prop_recursive(6, 64, 4, |inner| {
+        prop_oneof![
+            (
+                inner.clone(),
+                prop::sample::select(vec!["+", "-", "*", "/", "^"]),
+                inner.clone()
+            )
+                .prop_map(|(a, op, b)| format!("{a} {op} {b}")),
+            inner.clone().prop_map(|a| format!("-{a}")),
+            inner.clone().prop_map(|a| format!("({a})")),
+            (
+                prop::sample::select(vec!["sin", "der", "sum"]),
+                prop::collection::vec(inner, 1..3)
+            )
+                .prop_map(|(f, args)| format!("{f}({})", args.join(", "))),
+        ]
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// Printing a parsed expression gives text that parses to the same printed form.
+    #[test]
+    fn printing_round_trips(src in expr_text()) {
+        let first = parse(&format!("model m\nkinetic = {src}\n"));
+        // The strategy writes only grammatical text, so every case must parse.
+        prop_assert!(first.is_ok(), "{src} did not parse: {:?}", first.as_ref().err());
+        if let Ok(m) = first {
+            let printed = match &m.items[..] {
+                [flexdyn_codegen::syntax::ast::Item::Kinetic { value, .. }] => value.to_string(),
+                _ => return Err(TestCaseError::fail("one kinetic item expected")),
+            };
+            let again = parse(&format!("model m\nkinetic = {printed}\n"));
+            let reprinted = match again.as_ref().map(|m| &m.items[..]) {
+                Ok([flexdyn_codegen::syntax::ast::Item::Kinetic { value, .. }]) => value.to_string(),
+                other => return Err(TestCaseError::fail(format!("{printed} did not reparse: {other:?}"))),
+            };
+            prop_assert_eq!(reprinted, printed);
+        }
+    }
+}
