@@ -166,6 +166,20 @@ fn rejected_models() {
     reject(&format!("{K}param L [m]"), &["duplicate-name"]);
     reject(&format!("{K}param p [furlong]"), &["unknown-unit"]);
     reject(&format!("{K}const c = m"), &["not-exact"]);
+    // Chains of definitions are limited like nesting: 300 fields or constants each defined
+    // by the next.
+    let fields: String = (0..300)
+        .map(|k| format!("field f{k} = f{} + q\n", k + 1))
+        .collect();
+    reject(&format!("{K}{fields}field f300 = q"), &["too-deep"]);
+    let consts: String = (0..300)
+        .map(|k| format!("const c{k} = c{} + 1\n", k + 1))
+        .collect();
+    reject(&format!("{K}{consts}const c300 = 0"), &["too-deep"]);
+    let short: String = (0..100)
+        .map(|k| format!("field f{k} = f{} + q\n", k + 1))
+        .collect();
+    accept(&format!("{K}{short}field f100 = q\npotential = f0"));
     // Exact arithmetic is bounded: 2^4096 is fine, its 16th power is refused, and so is a
     // chain of squarings.
     accept(&format!("{K}const c = 2^4096"));

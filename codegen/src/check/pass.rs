@@ -12,6 +12,7 @@ use crate::diagnostics::messages as msg;
 use crate::diagnostics::messages::nearest;
 use crate::diagnostics::{Diagnostic, Diagnostics, Span};
 use crate::syntax::ast::{BinOp, Decl, Expr, ExprKind, Ident, Item, Model, Unit};
+use crate::syntax::parser::MAX_DEPTH;
 
 /// Elementary functions of one argument.
 pub const MATH_FUNCTIONS: &[&str] = &[
@@ -392,6 +393,13 @@ impl<'a> Pass<'a> {
         if visiting.iter().any(|v| v == name) {
             let span = self.first.get(name).copied().unwrap_or_default();
             self.diags.push(msg::recursive_const(name, span));
+            self.const_values.insert(name.to_string(), None);
+            return None;
+        }
+        if visiting.len() > MAX_DEPTH {
+            let span = self.first.get(name).copied().unwrap_or_default();
+            self.diags
+                .push(crate::diagnostics::messages::too_deep(MAX_DEPTH, span));
             self.const_values.insert(name.to_string(), None);
             return None;
         }
@@ -831,7 +839,7 @@ impl<'a> Pass<'a> {
         let mut order: Vec<String> = Vec::new();
         let mut recursive: BTreeSet<String> = BTreeSet::new();
         for (name, _) in &fields {
-            self.visit_field(name, &deps, &mut colour, &mut order, &mut recursive);
+            self.visit_field(name, &deps, &mut colour, &mut order, &mut recursive, 0);
         }
         // The bodies as they sit in the tree (the scope borrows from it).
         let model = self.model;
@@ -887,11 +895,23 @@ impl<'a> Pass<'a> {
         colour: &mut BTreeMap<String, u8>,
         order: &mut Vec<String>,
         recursive: &mut BTreeSet<String>,
+        depth: usize,
     ) {
-        match colour.get(name) {
-            Some(2) => return,
-            Some(_) => return,
-            None => {}
+        if colour.contains_key(name) {
+            return;
+        }
+        if depth > MAX_DEPTH {
+            // Substituting fields this deep would overflow later passes; treat the chain
+            // like a recursive one so that its uses do not cascade.
+            let span = self
+                .symbols
+                .get(name)
+                .map_or_else(Span::default, |s| s.span);
+            self.diags
+                .push(crate::diagnostics::messages::too_deep(MAX_DEPTH, span));
+            recursive.insert(name.to_string());
+            colour.insert(name.to_string(), 2);
+            return;
         }
         colour.insert(name.to_string(), 1);
         for (dep, span) in deps.get(name).into_iter().flatten() {
@@ -910,7 +930,7 @@ impl<'a> Pass<'a> {
                     }
                 }
                 None => {
-                    self.visit_field(dep, deps, colour, order, recursive);
+                    self.visit_field(dep, deps, colour, order, recursive, depth + 1);
                     if recursive.contains(dep) {
                         recursive.insert(name.to_string());
                     }
