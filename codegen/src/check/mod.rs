@@ -12,7 +12,10 @@
 //! - every use of a name has the declared number of indices, each an index bound by an
 //!   enclosing `sum` (or by the field / force target declaring it) whose range fits, or an
 //!   integer literal in range; indices are never used as values;
-//! - energies are scalars; forces act on coordinates; fields are not recursive;
+//! - energies are scalars; forces act on coordinates; fields are not recursive, and no
+//!   chain of field (or constant) definitions is deeper than
+//!   [`crate::syntax::parser::MAX_DEPTH`], nor is any expression tree (the parser's limit),
+//!   so recursive passes over the tree with fields substituted stay shallow;
 //! - `der` applies to time-dependent expressions, with an order 1..=16; `diff`/`d<x>` and
 //!   bases and fields of `x` appear only inside `integral(x, …)` (or inside a field that
 //!   is a function of `x`), bases and fields are called with exactly their variables;
