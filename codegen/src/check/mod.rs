@@ -15,7 +15,8 @@
 //! - energies are scalars; forces act on coordinates; fields are not recursive, and no
 //!   chain of field (or constant) definitions is deeper than
 //!   [`crate::syntax::parser::MAX_DEPTH`], nor is any expression tree (the parser's limit),
-//!   so recursive passes over the tree with fields substituted stay shallow;
+//!   so a recursive pass over a tree with its fields substituted goes at most about
+//!   `MAX_DEPTH²` levels deep;
 //! - `der` applies to time-dependent expressions, with an order 1..=16; `diff`/`d<x>` and
 //!   bases and fields of `x` appear only inside `integral(x, …)` (or inside a field that
 //!   is a function of `x`), bases and fields are called with exactly their variables;
