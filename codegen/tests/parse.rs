@@ -269,3 +269,67 @@ fn printed_expressions_parse_back() {
         assert_eq!(expr(&once), once, "{src}");
     }
 }
+
+#[test]
+fn crlf_and_byte_order_mark() {
+    let text = "\u{feff}model m\r\ncoord q [m]\r\nkinetic = der(q)^2\r\n";
+    assert!(parse(text).is_ok());
+    assert!(parse_bytes(text.as_bytes()).is_ok());
+    // Columns after CRLF lines are still right, and the echoed line has no `\r`.
+    let bad = "model m\r\ncoord q [m]\r\nkinetic = der(qq)^2\r\n";
+    let model = parse(bad).map_err(|d| d[0].code);
+    let Ok(model) = model else {
+        panic!("{model:?}")
+    };
+    let diags = flexdyn_codegen::check::check(&model)
+        .err()
+        .unwrap_or_default();
+    let text = flexdyn_codegen::diagnostics::render(&diags, "m.lag", bad);
+    assert!(text.contains("m.lag:3:15"), "{text}");
+    assert!(text.contains("3 | kinetic = der(qq)^2\n"), "{text}");
+}
+
+/// The span of an expression covers exactly its text (parentheses included).
+fn span_text(src: &str) -> String {
+    let text = format!("model m\nkinetic = {src}   \n");
+    match parse(&text) {
+        Ok(m) => match &m.items[..] {
+            [Item::Kinetic { value, span }] => {
+                format!(
+                    "{}|{}",
+                    &text[value.span.start..value.span.end],
+                    &text[span.start..span.end]
+                )
+            }
+            _ => "?".into(),
+        },
+        Err(d) => format!("error {}", d[0].code),
+    }
+}
+
+#[test]
+fn spans_cover_the_text() {
+    for src in [
+        "a + b",
+        "(a + b)",
+        "-x^2",
+        "delta[i, j]",
+        "sin(x) * (y)",
+        "sum(i, u[i])",
+        "x^-2",
+        "1.5e3",
+    ] {
+        assert_eq!(span_text(src), format!("{src}|kinetic = {src}"), "{src}");
+    }
+    // Sub-expressions too: the operands of a binary node.
+    let text = "model m\nkinetic = (a + b) * c[1]\n";
+    let m = model(text);
+    let [Item::Kinetic { value, .. }] = &m.items[..] else {
+        panic!()
+    };
+    let flexdyn_codegen::syntax::ast::ExprKind::Binary(_, l, r) = &value.kind else {
+        panic!()
+    };
+    assert_eq!(&text[l.span.start..l.span.end], "(a + b)");
+    assert_eq!(&text[r.span.start..r.span.end], "c[1]");
+}

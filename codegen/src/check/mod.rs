@@ -1,8 +1,8 @@
 //! Name resolution and checking: the AST becomes a [`Checked`] model or a list of
 //! diagnostics. Later passes may assume everything checked here holds.
 //!
-//! The types below are the contract with lowering. The pass (in `pass.rs`, messages in
-//! `msg.rs`) guarantees, when it returns `Ok`:
+//! The types below are the contract with lowering. The pass (in `pass.rs`; its messages are
+//! in [`crate::diagnostics::messages`]) guarantees, when it returns `Ok`:
 //!
 //! - every name is declared once, is a valid non-keyword Rust identifier, and is not `t` or
 //!   a builtin; every unit is made of known unit names;
@@ -12,7 +12,11 @@
 //! - every use of a name has the declared number of indices, each an index bound by an
 //!   enclosing `sum` (or by the field / force target declaring it) whose range fits, or an
 //!   integer literal in range; indices are never used as values;
-//! - energies are scalars; forces act on coordinates; fields are not recursive;
+//! - energies are scalars; forces act on coordinates; fields are not recursive, and no
+//!   chain of field (or constant) definitions is deeper than
+//!   [`crate::syntax::parser::MAX_DEPTH`], nor is any expression tree (the parser's limit),
+//!   so a recursive pass over a tree with its fields substituted goes at most about
+//!   `MAX_DEPTH²` levels deep;
 //! - `der` applies to time-dependent expressions, with an order 1..=16; `diff`/`d<x>` and
 //!   bases and fields of `x` appear only inside `integral(x, …)` (or inside a field that
 //!   is a function of `x`), bases and fields are called with exactly their variables;
@@ -21,7 +25,6 @@
 //!   basis's interval; exponents are exact constants;
 //! - builtins have the right number of arguments.
 
-mod msg;
 mod pass;
 
 use std::collections::BTreeMap;
