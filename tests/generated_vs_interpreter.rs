@@ -107,7 +107,7 @@ macro_rules! compare {
                     &LinkProperties::table1(),
                     theory,
                     modes,
-                    Normalisation::MaxAbs,
+                    Normalisation::MaxPhi,
                 )
                 .expect("basis");
                 m::Integrals::compute(&params, &basis).expect("integrals")

@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod check;
 mod emit;
+mod eval;
 mod hinge;
 mod modes;
 
@@ -19,6 +20,8 @@ pub struct Cli {
 enum Command {
     /// Report every diagnostic of a model (no code is generated).
     Check(check::Args),
+    /// Evaluate a model's equations at one point through the interpreter (no rebuild).
+    Eval(eval::Args),
     /// Print the generated Rust module of a model (the bytes build.rs writes).
     Emit(emit::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
@@ -34,6 +37,7 @@ pub fn run(cli: Cli) -> miette::Result<()> {
     match cli.command {
         Command::Check(args) => check::run(args),
         Command::Emit(args) => emit::run(args),
+        Command::Eval(args) => eval::run(args),
         Command::Modes(args) => modes::run(args),
         Command::Hinge(args) => hinge::run(args),
         Command::Reproduce => Err(miette::miette!(
@@ -61,4 +65,28 @@ pub fn load_model(path: &std::path::Path) -> miette::Result<(String, String)> {
             Err(Reported.into())
         }
     }
+}
+
+/// Splits a `NAME=VALUE` argument; the value must be a finite number.
+pub fn parse_assignment(arg: &str) -> miette::Result<(String, f64)> {
+    let Some((name, value)) = arg.split_once('=') else {
+        return Err(miette::miette!(
+            "`{arg}` is not of the form NAME=VALUE (for example `--set m=1.5`)"
+        ));
+    };
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(miette::miette!("`{arg}` has no name before `=`"));
+    }
+    let v: f64 = value.trim().parse().map_err(|_| {
+        miette::miette!(
+            "the value of `{name}`, `{value}`, is not a number (for example `{name}=1.5e-3`)"
+        )
+    })?;
+    if !v.is_finite() {
+        return Err(miette::miette!(
+            "the value of `{name}` must be finite, not `{value}`"
+        ));
+    }
+    Ok((name.to_string(), v))
 }

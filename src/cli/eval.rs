@@ -1,0 +1,107 @@
+//! `flexdyn eval FILE --set NAME=VALUE … [--json]`: the mass matrix, the right-hand side and
+//! the accelerations at one point, through the generator's interpreter (no rebuild).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use super::{Reported, load_model, parse_assignment};
+
+/// Options of `flexdyn eval`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The model file (`.lag`).
+    pub file: PathBuf,
+    /// A value by name: a parameter (`m=1.5`), a coordinate (`theta=0.1`), a velocity
+    /// (`theta_dot=0`), a prescribed value or derivative (`u_1`, `u_1_dot`, `u_1_ddot`), a
+    /// modal integral by its table name (see `flexdyn derive`), or the time `t`. Repeat for
+    /// each value.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Every name `--set` accepts for a model, in a stable order.
+fn settable(d: &flexdyn_codegen::Derived) -> Vec<String> {
+    let mut v: Vec<String> = d.params.iter().map(|p| p.name.clone()).collect();
+    for c in &d.coords {
+        v.push(c.name.clone());
+        v.push(format!("{}_dot", c.name));
+    }
+    for p in &d.prescribed {
+        v.push(p.name.clone());
+        v.push(format!("{}_dot", p.name));
+        v.push(format!("{}_ddot", p.name));
+    }
+    v.extend(d.integrals.iter().map(|i| i.name.clone()));
+    v.push("t".into());
+    v
+}
+
+/// Evaluates and prints.
+pub fn run(args: Args) -> miette::Result<()> {
+    let (shown, source) = load_model(&args.file)?;
+    let d = match flexdyn_codegen::derive(&shown, &source, &Default::default()) {
+        Ok(d) => d,
+        Err(failure) => {
+            eprint!("{}", failure.rendered);
+            return Err(Reported.into());
+        }
+    };
+    let valid = settable(&d);
+    let mut values = BTreeMap::new();
+    for a in &args.set {
+        let (name, value) = parse_assignment(a)?;
+        if !valid.iter().any(|v| v == &name) {
+            let hint = match flexdyn_codegen::diagnostics::messages::nearest(
+                &name,
+                valid.iter().map(String::as_str),
+            ) {
+                Some(n) => format!("did you mean `{n}`?"),
+                None => format!("the names are: {}", valid.join(", ")),
+            };
+            return Err(miette::miette!(
+                "`{name}` is not a value of model `{}`; {hint}",
+                d.name
+            ));
+        }
+        values.insert(name, value);
+    }
+    // Values the equations do not need default to nothing; those they need must be given.
+    let ev = flexdyn_codegen::interp::evaluate(&d, &values).map_err(|e| miette::miette!("{e}"))?;
+    if args.json {
+        let mut json = ev.to_json();
+        json["model"] = serde_json::json!(d.name);
+        json["coordinates"] =
+            serde_json::json!(d.coords.iter().map(|c| &c.name).collect::<Vec<_>>());
+        json["prescribed"] =
+            serde_json::json!(d.prescribed.iter().map(|c| &c.name).collect::<Vec<_>>());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json).map_err(|e| miette::miette!("{e}"))?
+        );
+        return Ok(());
+    }
+    let names: Vec<&str> = d.coords.iter().map(|c| c.name.as_str()).collect();
+    let width = names.iter().map(|n| n.len()).max().unwrap_or(1).max(6);
+    println!("model `{}` ({} coordinates)", d.name, names.len());
+    println!("\nmass matrix M:");
+    for (i, n) in names.iter().enumerate() {
+        let row: Vec<String> = (0..names.len())
+            .map(|j| format!("{:>13.6e}", ev.mass[(i, j)]))
+            .collect();
+        println!("  {n:<width$} [{}]", row.join(" "));
+    }
+    println!(
+        "\nright-hand side f (M q̈ = f), and accelerations q̈ ({:?}):",
+        ev.solver
+    );
+    for (i, n) in names.iter().enumerate() {
+        println!(
+            "  {n:<width$} f = {:>14.7e}   q̈ = {:>14.7e}",
+            ev.rhs[i], ev.qddot[i]
+        );
+    }
+    Ok(())
+}
