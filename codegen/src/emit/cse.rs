@@ -52,26 +52,23 @@ impl Deps {
 }
 
 /// Memoised dependency analysis over one context.
-pub struct Analysis<'a> {
-    ctx: &'a Ctx,
+#[derive(Default)]
+pub struct Analysis {
     memo: HashMap<ExprId, Deps>,
 }
 
-impl<'a> Analysis<'a> {
-    /// An analysis of expressions in `ctx`.
-    pub fn new(ctx: &'a Ctx) -> Self {
-        Self {
-            ctx,
-            memo: HashMap::new(),
-        }
+impl Analysis {
+    /// An empty analysis (the context is passed to each query: emission grows it).
+    pub fn new() -> Self {
+        Self::default()
     }
 
     /// What `id` depends on.
-    pub fn deps(&mut self, id: ExprId) -> Deps {
+    pub fn deps(&mut self, ctx: &Ctx, id: ExprId) -> Deps {
         if let Some(d) = self.memo.get(&id) {
             return *d;
         }
-        let d = match self.ctx.node(id) {
+        let d = match ctx.node(id) {
             Node::Num(_) => Deps::default(),
             Node::Atom(a) => match a {
                 Atom::Param(_) | Atom::ModalIntegral(_) => Deps::default(),
@@ -101,11 +98,11 @@ impl<'a> Analysis<'a> {
             Node::Add(xs) | Node::Mul(xs) => {
                 let xs = xs.clone();
                 xs.iter()
-                    .fold(Deps::default(), |acc, &x| acc.union(self.deps(x)))
+                    .fold(Deps::default(), |acc, &x| acc.union(self.deps(ctx, x)))
             }
             Node::Pow(b, _) | Node::Func(_, b) => {
                 let b = *b;
-                self.deps(b)
+                self.deps(ctx, b)
             }
         };
         self.memo.insert(id, d);
@@ -152,13 +149,7 @@ pub struct Plan {
 /// Plans a body computing `roots`. With `hoist`, maximal constant interior subexpressions
 /// go to `pool` (for varying code); without, everything is computed in place (the
 /// constructor, which computes the pool itself).
-pub fn plan(
-    ctx: &Ctx,
-    an: &mut Analysis<'_>,
-    roots: &[ExprId],
-    pool: &mut Pool,
-    hoist: bool,
-) -> Plan {
+pub fn plan(ctx: &Ctx, an: &mut Analysis, roots: &[ExprId], pool: &mut Pool, hoist: bool) -> Plan {
     // Use counts over the DAG restricted to what is not hoisted.
     let mut uses: HashMap<ExprId, usize> = HashMap::new();
     let mut hoisted: HashMap<ExprId, usize> = HashMap::new();
@@ -201,7 +192,7 @@ pub fn plan(
 #[allow(clippy::too_many_arguments)]
 fn visit(
     ctx: &Ctx,
-    an: &mut Analysis<'_>,
+    an: &mut Analysis,
     id: ExprId,
     hoist: bool,
     pool: &mut Pool,
@@ -213,7 +204,7 @@ fn visit(
     if visited.insert(id, ()).is_some() {
         return;
     }
-    if hoist && !is_leaf(ctx, id) && an.deps(id).is_constant() {
+    if hoist && !is_leaf(ctx, id) && an.deps(ctx, id).is_constant() {
         hoisted.insert(id, pool.slot(id));
         return;
     }

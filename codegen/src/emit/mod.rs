@@ -78,9 +78,13 @@ enum Prec {
 
 struct Emitter<'d> {
     d: &'d Derived,
-    ctx: &'d Ctx,
-    an: Analysis<'d>,
+    /// A copy of the model's context: emission adds the grouped constant factors and terms
+    /// it hoists (`ρ₁ ∫φ₁²` out of `ρ₁ β̇² ∫φ₁² δ`) as nodes of their own.
+    ctx: Ctx,
+    an: Analysis,
     pool: Pool,
+    /// Grouped constant products and sums made during rendering, by their pool slot.
+    grouped: std::collections::HashMap<ExprId, usize>,
     err: Option<String>,
 }
 
@@ -94,9 +98,10 @@ impl<'d> Emitter<'d> {
     fn new(d: &'d Derived) -> Self {
         Self {
             d,
-            ctx: &d.ctx,
-            an: Analysis::new(&d.ctx),
+            ctx: d.ctx.clone(),
+            an: Analysis::new(),
             pool: Pool::default(),
+            grouped: Default::default(),
             err: None,
         }
     }
@@ -180,7 +185,12 @@ impl<'d> Emitter<'d> {
             let v = format_ident!("t{}", k);
             return (quote!(#v), Prec::Atom);
         }
-        if let Some(&k) = b.plan.hoisted.get(&id) {
+        let grouped = if b.mode == Mode::Method {
+            self.grouped.get(&id)
+        } else {
+            None
+        };
+        if let Some(&k) = b.plan.hoisted.get(&id).or(grouped) {
             let k = Literal::usize_unsuffixed(k);
             return (quote!(self.c[#k]), Prec::Atom);
         }
@@ -189,8 +199,8 @@ impl<'d> Emitter<'d> {
 
     /// Renders the node itself (ignoring whether it is a temporary).
     fn node(&mut self, id: ExprId, b: &Body<'_>) -> (TokenStream, Prec) {
-        let ctx = self.ctx;
-        match ctx.node(id) {
+        let node = self.ctx.node(id).clone();
+        match &node {
             Node::Num(r) => {
                 let prec = if r.is_negative() {
                     Prec::Unary
@@ -201,6 +211,7 @@ impl<'d> Emitter<'d> {
             }
             Node::Atom(a) => (self.atom(a, b.mode), Prec::Atom),
             Node::Add(terms) => {
+                let terms = self.group_constant_terms(terms, b);
                 let mut out = TokenStream::new();
                 for (n, &term) in terms.iter().enumerate() {
                     let (neg, toks) = self.signed_term(term, b);
@@ -290,31 +301,32 @@ impl<'d> Emitter<'d> {
     /// [`Self::signed_term`] of the node itself, even when it is a temporary (used to define
     /// the temporary).
     fn signed_term_inline(&mut self, id: ExprId, b: &Body<'_>) -> (bool, TokenStream) {
-        let ctx = self.ctx;
-        match ctx.node(id) {
+        let node = self.ctx.node(id).clone();
+        match &node {
             Node::Num(r) => {
                 let lit = self.num_lit(&r.abs());
                 (r.is_negative(), lit)
             }
             Node::Mul(factors) => {
+                let factors = self.group_constant_factors(factors, b);
                 let mut neg = false;
                 let mut coef: Option<TokenStream> = None;
                 let mut num: Vec<TokenStream> = Vec::new();
                 let mut den: Vec<TokenStream> = Vec::new();
-                for &f in factors {
-                    match ctx.node(f) {
-                        Node::Num(r) if !b.plan.temp_of.contains_key(&f) => {
+                for &f in &factors {
+                    let fnode = self.ctx.node(f).clone();
+                    let named = b.plan.temp_of.contains_key(&f)
+                        || b.plan.hoisted.contains_key(&f)
+                        || (b.mode == Mode::Method && self.grouped.contains_key(&f));
+                    match &fnode {
+                        Node::Num(r) if !named => {
                             neg ^= r.is_negative();
                             let m = r.abs();
                             if m != num_rational::BigRational::from_integer(1.into()) {
                                 coef = Some(self.num_lit(&m));
                             }
                         }
-                        Node::Pow(base, n)
-                            if *n < 0
-                                && !b.plan.temp_of.contains_key(&f)
-                                && !b.plan.hoisted.contains_key(&f) =>
-                        {
+                        Node::Pow(base, n) if *n < 0 && !named => {
                             let (bt, bp) = self.expr(*base, b);
                             if *n == -1 {
                                 den.push(Self::wrap(bt, bp, Prec::Atom));
@@ -373,6 +385,63 @@ impl<'d> Emitter<'d> {
         }
     }
 
+    /// In varying code, the constant factors of a product (numbers, parameters, integrals,
+    /// hoisted subexpressions) are multiplied once, in `Model::new`: `[c, ρ₁, β̇², ∫φ₁²]`
+    /// becomes `[self.c[k], β̇²]`.
+    fn group_constant_factors(&mut self, factors: &[ExprId], b: &Body<'_>) -> Vec<ExprId> {
+        self.group_constants(factors, b, true)
+    }
+
+    /// The same for the constant terms of a sum.
+    fn group_constant_terms(&mut self, terms: &[ExprId], b: &Body<'_>) -> Vec<ExprId> {
+        self.group_constants(terms, b, false)
+    }
+
+    fn group_constants(&mut self, xs: &[ExprId], b: &Body<'_>, product: bool) -> Vec<ExprId> {
+        if b.mode != Mode::Method {
+            return xs.to_vec();
+        }
+        let (consts, rest): (Vec<ExprId>, Vec<ExprId>) = xs
+            .iter()
+            .partition(|&&x| self.an.deps(&self.ctx, x).is_constant());
+        // A lone number stays a literal; group only what saves work at run time.
+        let worth = consts.len() >= 2 && !rest.is_empty();
+        if !worth {
+            return xs.to_vec();
+        }
+        let mut magnitude = consts.clone();
+        let mut sign_flip = false;
+        if product {
+            // Keep the sign outside so `-` renders as subtraction.
+            let negative =
+                magnitude
+                    .iter()
+                    .enumerate()
+                    .find_map(|(i, &x)| match self.ctx.node(x) {
+                        Node::Num(r) if r.is_negative() => Some((i, -r.clone())),
+                        _ => None,
+                    });
+            if let Some((pos, r)) = negative {
+                magnitude[pos] = self.ctx.num(r);
+                sign_flip = true;
+            }
+        }
+        let grouped = if product {
+            self.ctx.mul(magnitude)
+        } else {
+            self.ctx.add(magnitude)
+        };
+        let slot = self.pool.slot(grouped);
+        self.grouped.insert(grouped, slot);
+        let mut out = Vec::with_capacity(rest.len() + 2);
+        if sign_flip {
+            out.push(self.ctx.int(-1));
+        }
+        out.push(grouped);
+        out.extend(rest);
+        out
+    }
+
     /// `let tK = …;` for every temporary of a plan, in order.
     fn temps(&mut self, b: &Body<'_>) -> TokenStream {
         let mut out = TokenStream::new();
@@ -391,7 +460,7 @@ impl<'d> Emitter<'d> {
             .filter(|&r| !self.is_zero(r))
             .collect();
         cse::plan(
-            self.ctx,
+            &self.ctx,
             &mut self.an,
             &roots,
             &mut self.pool,
@@ -638,7 +707,7 @@ impl<'d> Emitter<'d> {
         let mut mass_constant = true;
         for e in &d.equations {
             for &m in &e.mass {
-                if !self.an.deps(m).is_constant() {
+                if !self.an.deps(&self.ctx, m).is_constant() {
                     mass_constant = false;
                 }
             }
@@ -652,19 +721,26 @@ impl<'d> Emitter<'d> {
             if reason.is_some() {
                 break;
             }
-            if e.coupling.iter().any(|&c| !self.an.deps(c).is_state_free()) {
+            if e.coupling
+                .iter()
+                .any(|&c| !self.an.deps(&self.ctx, c).is_state_free())
+            {
                 reason = Some(format!(
                     "in the equation of `{coord}`, the coupling to prescribed accelerations depends on the state"
                 ));
-            } else if !self.an.deps(e.coriolis).is_state_free() {
+            } else if !self.an.deps(&self.ctx, e.coriolis).is_state_free() {
                 reason = Some(format!(
                     "in the equation of `{coord}`, the Coriolis terms depend on the velocities or coordinates"
                 ));
-            } else if !self.an.deps(e.forcing).is_state_free() {
+            } else if !self.an.deps(&self.ctx, e.forcing).is_state_free() {
                 reason = Some(format!(
                     "in the equation of `{coord}`, the forcing depends on the state (nonlinear or velocity-dependent terms)"
                 ));
-            } else if e.kt.iter().any(|&k| !self.an.deps(k).is_state_free()) {
+            } else if e
+                .kt
+                .iter()
+                .any(|&k| !self.an.deps(&self.ctx, k).is_state_free())
+            {
                 reason = Some(format!(
                     "in the equation of `{coord}`, the parametric stiffness depends on the state"
                 ));
