@@ -1,0 +1,415 @@
+//! First-order views of generated models, and [`simulate`].
+
+use std::cell::RefCell;
+use std::fmt;
+
+use nalgebra::allocator::Allocator;
+use nalgebra::{DVector, DefaultAllocator, Dim, OVector, SVector};
+use ode_solvers::dop_shared::{IntegrationError, OutputType};
+use ode_solvers::{Dop853, Dopri5, System};
+
+use super::{OdeError, Rkf45Options, Stats, Tolerances, rkf45, validate_times};
+use crate::dynamics::{Dynamics, DynamicsError, Prescription};
+
+/// The integration method of [`simulate`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Method {
+    /// flexdyn's own Runge–Kutta–Fehlberg 4(5), the paper's method.
+    Rkf45,
+    /// `ode_solvers`' Dormand–Prince 5(4), a cross-check.
+    Dopri5,
+    /// `ode_solvers`' Dormand–Prince 8(5,3), the high-accuracy cross-check.
+    Dop853,
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Method::Rkf45 => "RKF45",
+            Method::Dopri5 => "Dopri5",
+            Method::Dop853 => "Dop853",
+        })
+    }
+}
+
+/// A [`Dynamics`] model driven by a [`Prescription`], seen as the first-order system
+/// `y = [q; q̇]`, `y' = [q̇; q̈(t, q, q̇)]` of `2 N` components.
+///
+/// It implements [`ode_solvers::System`] for any nalgebra vector `OVector<f64, D>` of length
+/// `2 N` (a `DVector`, or an `SVector<f64, S>` with `S = 2 N`), by value and by reference, so
+/// it runs under [`rkf45`] and under `ode_solvers`' `Dopri5`/`Dop853`. The evaluation itself
+/// copies into fixed-size vectors and allocates nothing.
+///
+/// `System::system` cannot fail, so the first model error (singular mass, non-finite
+/// acceleration or prescribed value, wrong state length) is recorded with its time, the
+/// derivative is frozen at zero from then on, and `solout` returns `true` to stop the
+/// integration; [`FirstOrder::error`] then reports it. A non-finite *state* (a trial stage
+/// of a too-long step) is not recorded: the derivative is NaN and the solver rejects the step.
+pub struct FirstOrder<'a, S, Pr, const N: usize, const P: usize> {
+    sys: &'a S,
+    prescription: &'a Pr,
+    error: RefCell<Option<OdeError>>,
+}
+
+impl<'a, S, Pr, const N: usize, const P: usize> FirstOrder<'a, S, Pr, N, P>
+where
+    S: Dynamics<N, P>,
+    Pr: Prescription<P>,
+{
+    /// The first-order view of `sys` driven by `prescription`.
+    pub fn new(sys: &'a S, prescription: &'a Pr) -> Self {
+        Self {
+            sys,
+            prescription,
+            error: RefCell::new(None),
+        }
+    }
+
+    /// The state `[q; q̇]` as a `DVector` of length `2 N`.
+    pub fn state(q: &SVector<f64, N>, qd: &SVector<f64, N>) -> DVector<f64> {
+        DVector::from_iterator(2 * N, q.iter().chain(qd.iter()).copied())
+    }
+
+    /// Splits a state `[q; q̇]` into `q` and `q̇`.
+    ///
+    /// # Errors
+    /// [`OdeError::StateLength`] when `y` does not have `2 N` components.
+    pub fn split<D: Dim>(
+        y: &OVector<f64, D>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), OdeError>
+    where
+        DefaultAllocator: Allocator<D>,
+    {
+        if y.len() != 2 * N {
+            return Err(OdeError::StateLength {
+                len: y.len(),
+                expected: 2 * N,
+            });
+        }
+        Ok(split_slice::<N>(y.as_slice()))
+    }
+
+    /// The first error the model raised during an integration, if any.
+    pub fn error(&self) -> Option<OdeError> {
+        self.error.borrow().clone()
+    }
+
+    /// Forgets a recorded error, so the adapter can be used for another integration.
+    pub fn clear_error(&self) {
+        *self.error.borrow_mut() = None;
+    }
+
+    fn record(&self, e: OdeError) {
+        let mut slot = self.error.borrow_mut();
+        if slot.is_none() {
+            *slot = Some(e);
+        }
+    }
+
+    fn eval<D: Dim>(&self, t: f64, y: &OVector<f64, D>, dy: &mut OVector<f64, D>)
+    where
+        DefaultAllocator: Allocator<D>,
+    {
+        if self.error.borrow().is_some() {
+            dy.fill(0.0);
+            return;
+        }
+        let (q, qd) = match Self::split(y) {
+            Ok(v) => v,
+            Err(e) => {
+                self.record(e);
+                dy.fill(0.0);
+                return;
+            }
+        };
+        if y.iter().any(|v| !v.is_finite()) || !t.is_finite() {
+            dy.fill(f64::NAN);
+            return;
+        }
+        let p = self.prescription.at(t);
+        let bad_p = (0..P).find(|&i| {
+            !(p.value[i].is_finite() && p.rate[i].is_finite() && p.accel[i].is_finite())
+        });
+        if let Some(i) = bad_p {
+            self.record(OdeError::Dynamics {
+                t,
+                source: DynamicsError::NonFinite {
+                    t,
+                    what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
+                },
+            });
+            dy.fill(0.0);
+            return;
+        }
+        match self.sys.accelerations(t, &q, &qd, &p) {
+            Ok(a) => {
+                if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+                    self.record(OdeError::Dynamics {
+                        t,
+                        source: DynamicsError::NonFinite {
+                            t,
+                            what: format!("the acceleration of {}", S::COORDINATES[i]),
+                        },
+                    });
+                    dy.fill(0.0);
+                    return;
+                }
+                for i in 0..N {
+                    dy[i] = qd[i];
+                    dy[N + i] = a[i];
+                }
+            }
+            Err(source) => {
+                self.record(OdeError::Dynamics { t, source });
+                dy.fill(0.0);
+            }
+        }
+    }
+}
+
+impl<S, Pr, D, const N: usize, const P: usize> System<f64, OVector<f64, D>>
+    for FirstOrder<'_, S, Pr, N, P>
+where
+    S: Dynamics<N, P>,
+    Pr: Prescription<P>,
+    D: Dim,
+    DefaultAllocator: Allocator<D>,
+{
+    fn system(&self, t: f64, y: &OVector<f64, D>, dy: &mut OVector<f64, D>) {
+        self.eval(t, y, dy);
+    }
+
+    fn solout(&mut self, _t: f64, _y: &OVector<f64, D>, _dy: &OVector<f64, D>) -> bool {
+        self.error.borrow().is_some()
+    }
+}
+
+impl<S, Pr, D, const N: usize, const P: usize> System<f64, OVector<f64, D>>
+    for &FirstOrder<'_, S, Pr, N, P>
+where
+    S: Dynamics<N, P>,
+    Pr: Prescription<P>,
+    D: Dim,
+    DefaultAllocator: Allocator<D>,
+{
+    fn system(&self, t: f64, y: &OVector<f64, D>, dy: &mut OVector<f64, D>) {
+        self.eval(t, y, dy);
+    }
+
+    fn solout(&mut self, _t: f64, _y: &OVector<f64, D>, _dy: &OVector<f64, D>) -> bool {
+        self.error.borrow().is_some()
+    }
+}
+
+/// `[q; q̇]` from a slice of length `2 N` (kept outside the generic `D` bounds, which would
+/// otherwise hide nalgebra's allocator for `Const<N>`).
+fn split_slice<const N: usize>(y: &[f64]) -> (SVector<f64, N>, SVector<f64, N>) {
+    let q = SVector::<f64, N>::from_column_slice(&y[..N]);
+    let qd = SVector::<f64, N>::from_column_slice(&y[N..2 * N]);
+    (q, qd)
+}
+
+/// Coordinates and velocities of a model at the requested times.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Solution<const N: usize> {
+    /// The requested times, in seconds (the first is the initial time).
+    pub times: Vec<f64>,
+    /// `q` at each time.
+    pub q: Vec<SVector<f64, N>>,
+    /// `q̇` at each time.
+    pub qd: Vec<SVector<f64, N>>,
+    /// Cost of the integration.
+    pub stats: Stats,
+    /// The method used.
+    pub method: Method,
+}
+
+/// Integrates a model from `q(times[0]) = q0`, `q̇(times[0]) = qd0` and returns `q`, `q̇` at
+/// every time of `times` (non-decreasing; the first is the initial time).
+///
+/// Default step settings ([`Rkf45Options::default`]) with the given tolerances; see
+/// [`simulate_with`] for the rest.
+///
+/// # Errors
+/// See [`simulate_with`].
+pub fn simulate<S, Pr, const N: usize, const P: usize>(
+    sys: &S,
+    prescription: &Pr,
+    q0: &SVector<f64, N>,
+    qd0: &SVector<f64, N>,
+    times: &[f64],
+    method: Method,
+    tolerances: Tolerances,
+) -> Result<Solution<N>, OdeError>
+where
+    S: Dynamics<N, P>,
+    Pr: Prescription<P>,
+{
+    let options = Rkf45Options {
+        tolerances,
+        ..Rkf45Options::default()
+    };
+    simulate_with(sys, prescription, q0, qd0, times, method, &options)
+}
+
+/// [`simulate`] with every step setting.
+///
+/// For `Dopri5` and `Dop853` (run with `Sparse` output: in ode_solvers 0.6.2 Dop853's `Dense`
+/// output returns wrong values) the tolerances must be scalars; `h_max` and `max_steps` are passed
+/// on (the step budget applies per output interval, as the integration is restarted at each
+/// output time so that their outputs, too, are steps onto the requested times rather than
+/// interpolations); the other settings are theirs.
+///
+/// # Errors
+/// [`OdeError::InvalidTimes`] for an empty, unsorted or non-finite `times`; the integrator's
+/// errors; [`OdeError::Dynamics`] with the time when the model fails.
+pub fn simulate_with<S, Pr, const N: usize, const P: usize>(
+    sys: &S,
+    prescription: &Pr,
+    q0: &SVector<f64, N>,
+    qd0: &SVector<f64, N>,
+    times: &[f64],
+    method: Method,
+    options: &Rkf45Options,
+) -> Result<Solution<N>, OdeError>
+where
+    S: Dynamics<N, P>,
+    Pr: Prescription<P>,
+{
+    let Some(&t0) = times.first() else {
+        return Err(OdeError::InvalidTimes {
+            reason: "no output times: the first one is the initial time".into(),
+        });
+    };
+    validate_times(t0, times)?;
+    let adapter = FirstOrder::<S, Pr, N, P>::new(sys, prescription);
+    let y0 = FirstOrder::<S, Pr, N, P>::state(q0, qd0);
+    let (states, stats) = match method {
+        Method::Rkf45 => {
+            let mut by_ref = &adapter;
+            let out = rkf45(&mut by_ref, t0, &y0, times, options);
+            if let Some(e) = adapter.error() {
+                return Err(e);
+            }
+            let out = out?;
+            if let Some(t) = out.stopped_at {
+                return Err(OdeError::Stopped { t });
+            }
+            (out.states, out.stats)
+        }
+        Method::Dopri5 | Method::Dop853 => {
+            options.tolerances.validate(2 * N)?;
+            let (Some(rtol), Some(atol)) = (
+                options.tolerances.rtol.scalar(),
+                options.tolerances.atol.scalar(),
+            ) else {
+                return Err(OdeError::ScalarToleranceRequired { method });
+            };
+            run_dormand_prince(&adapter, method, &y0, times, rtol, atol, options)?
+        }
+    };
+    let mut q = Vec::with_capacity(states.len());
+    let mut qd = Vec::with_capacity(states.len());
+    for y in &states {
+        let (a, b) = FirstOrder::<S, Pr, N, P>::split(y)?;
+        q.push(a);
+        qd.push(b);
+    }
+    Ok(Solution {
+        times: times.to_vec(),
+        q,
+        qd,
+        stats,
+        method,
+    })
+}
+
+fn map_external(method: Method, e: IntegrationError, max_steps: usize) -> OdeError {
+    match e {
+        IntegrationError::MaxNumStepReached { x, .. } => OdeError::TooManySteps { t: x, max_steps },
+        IntegrationError::StepSizeUnderflow { x } => OdeError::StepSizeUnderflow {
+            t: x,
+            h: 10.0 * f64::EPSILON * x.abs(),
+            h_min: 10.0 * f64::EPSILON * x.abs(),
+        },
+        IntegrationError::StiffnessDetected { x } => OdeError::StiffnessDetected { method, t: x },
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_dormand_prince<S, Pr, const N: usize, const P: usize>(
+    adapter: &FirstOrder<'_, S, Pr, N, P>,
+    method: Method,
+    y0: &DVector<f64>,
+    times: &[f64],
+    rtol: f64,
+    atol: f64,
+    options: &Rkf45Options,
+) -> Result<(Vec<DVector<f64>>, Stats), OdeError>
+where
+    S: Dynamics<N, P>,
+    Pr: Prescription<P>,
+{
+    let n_max = u32::try_from(options.max_steps).unwrap_or(u32::MAX);
+    let mut stats = Stats::default();
+    let mut states = Vec::with_capacity(times.len());
+    let mut y = y0.clone();
+    states.push(y.clone());
+    for w in times.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if b > a {
+            let h_max = options.h_max.min(b - a);
+            let (result, last) = if method == Method::Dopri5 {
+                let mut st = Dopri5::from_param(
+                    adapter,
+                    a,
+                    b,
+                    b - a,
+                    y.clone(),
+                    rtol,
+                    atol,
+                    0.9,
+                    0.04,
+                    0.2,
+                    10.0,
+                    h_max,
+                    0.0,
+                    n_max,
+                    1000,
+                    OutputType::Sparse,
+                );
+                let r = st.integrate();
+                (r, st.y_out().last().cloned())
+            } else {
+                let mut st = Dop853::from_param(
+                    adapter,
+                    a,
+                    b,
+                    b - a,
+                    y.clone(),
+                    rtol,
+                    atol,
+                    0.9,
+                    0.0,
+                    0.333,
+                    6.0,
+                    h_max,
+                    0.0,
+                    n_max,
+                    1000,
+                    OutputType::Sparse,
+                );
+                let r = st.integrate();
+                (r, st.y_out().last().cloned())
+            };
+            if let Some(e) = adapter.error() {
+                return Err(e);
+            }
+            let s = result.map_err(|e| map_external(method, e, options.max_steps))?;
+            stats.add(s.into());
+            y = last.ok_or(OdeError::Stopped { t: a })?;
+        }
+        states.push(y.clone());
+    }
+    Ok((states, stats))
+}

@@ -1,0 +1,296 @@
+//! Explicit Runge–Kutta integration: RKF45, and first-order views of generated models.
+//!
+//! - [`rkf45`] integrates anything that implements [`ode_solvers::System`] with the
+//!   Fehlberg 4(5) pair ([`Rkf45Options`] sets tolerances, step limits, step budget), stepping
+//!   exactly onto every requested output time.
+//! - [`FirstOrder`] turns a [`Dynamics`](crate::Dynamics) model and a
+//!   [`Prescription`](crate::Prescription) into the first-order system `y = [q; q̇]`, so the
+//!   same model runs under [`rkf45`] and under `ode_solvers`' `Dopri5` and `Dop853`.
+//! - [`simulate`] does both in one call and returns `q`, `q̇` at the requested times.
+//!
+//! Every failure is an [`OdeError`] that says where (the time) and why.
+
+mod adapter;
+mod rkf45;
+
+pub use adapter::{FirstOrder, Method, Solution, simulate, simulate_with};
+pub use rkf45::{FEHLBERG, OdeOutput, Propagate, Rkf45Options, Tableau, rkf45};
+
+use crate::dynamics::DynamicsError;
+
+/// A relative or absolute tolerance: one value for every component, or one per component.
+///
+/// Per-component tolerances let one state hold quantities of very different size (metres of
+/// deflection next to metres per second of velocity).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Tolerance {
+    /// The same tolerance for every component.
+    Scalar(f64),
+    /// One tolerance per component of the state, in state order.
+    PerComponent(Vec<f64>),
+}
+
+impl Tolerance {
+    /// The tolerance of component `i` (callers have checked the length).
+    #[inline]
+    pub fn at(&self, i: usize) -> f64 {
+        match self {
+            Tolerance::Scalar(v) => *v,
+            Tolerance::PerComponent(v) => v[i],
+        }
+    }
+
+    /// The single value, if this tolerance is a scalar.
+    pub fn scalar(&self) -> Option<f64> {
+        match self {
+            Tolerance::Scalar(v) => Some(*v),
+            Tolerance::PerComponent(_) => None,
+        }
+    }
+
+    /// Checks every value is finite and non-negative and that a vector has `dim` entries.
+    pub(crate) fn validate(&self, name: &'static str, dim: usize) -> Result<(), OdeError> {
+        let check = |v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(OdeError::InvalidOption {
+                    name,
+                    value: v,
+                    expected: "a finite value >= 0",
+                })
+            }
+        };
+        match self {
+            Tolerance::Scalar(v) => check(*v),
+            Tolerance::PerComponent(vs) => {
+                if vs.len() != dim {
+                    return Err(OdeError::ToleranceLength {
+                        name,
+                        len: vs.len(),
+                        dim,
+                    });
+                }
+                vs.iter().try_for_each(|v| check(*v))
+            }
+        }
+    }
+}
+
+impl From<f64> for Tolerance {
+    fn from(v: f64) -> Self {
+        Tolerance::Scalar(v)
+    }
+}
+
+impl From<Vec<f64>> for Tolerance {
+    fn from(v: Vec<f64>) -> Self {
+        Tolerance::PerComponent(v)
+    }
+}
+
+/// Relative and absolute tolerances of the local error: a step is accepted when the RMS over
+/// components of `err_i / (atol_i + rtol_i · max(|y_i|, |y_new_i|))` is at most 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tolerances {
+    /// Relative tolerance.
+    pub rtol: Tolerance,
+    /// Absolute tolerance, in the units of each component.
+    pub atol: Tolerance,
+}
+
+impl Tolerances {
+    /// Scalar tolerances, the common case.
+    pub fn new(rtol: f64, atol: f64) -> Self {
+        Self {
+            rtol: Tolerance::Scalar(rtol),
+            atol: Tolerance::Scalar(atol),
+        }
+    }
+
+    /// Checks both tolerances against a state of `dim` components; at least one of `rtol_i`,
+    /// `atol_i` must be positive for every component, or no error could ever pass.
+    pub(crate) fn validate(&self, dim: usize) -> Result<(), OdeError> {
+        self.rtol.validate("rtol", dim)?;
+        self.atol.validate("atol", dim)?;
+        for i in 0..dim {
+            if self.rtol.at(i) == 0.0 && self.atol.at(i) == 0.0 {
+                return Err(OdeError::InvalidOption {
+                    name: "rtol + atol",
+                    value: 0.0,
+                    expected: "rtol or atol > 0 for every component",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Default for Tolerances {
+    /// `rtol = 1e-6`, `atol = 1e-12`: absolute errors matter only for components much smaller
+    /// than the micrometre-scale deflections flexdyn's models produce.
+    fn default() -> Self {
+        Self::new(1e-6, 1e-12)
+    }
+}
+
+/// What an integration cost: the numbers to compare methods and tolerances by.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Steps whose error passed the test.
+    pub accepted: usize,
+    /// Steps whose error failed the test and were retried with a smaller step.
+    pub rejected: usize,
+    /// Evaluations of the right-hand side (including those for the initial step).
+    pub evaluations: usize,
+}
+
+impl Stats {
+    /// Adds another run's counts (used when an integration is done in pieces).
+    pub fn add(&mut self, other: Stats) {
+        self.accepted += other.accepted;
+        self.rejected += other.rejected;
+        self.evaluations += other.evaluations;
+    }
+}
+
+impl From<ode_solvers::dop_shared::Stats> for Stats {
+    fn from(s: ode_solvers::dop_shared::Stats) -> Self {
+        Stats {
+            accepted: s.accepted_steps as usize,
+            rejected: s.rejected_steps as usize,
+            evaluations: s.num_eval as usize,
+        }
+    }
+}
+
+/// Why an integration failed, with the time at which it did.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OdeError {
+    /// The step size controller asked for a step too small to make progress.
+    #[error(
+        "step size underflow at t = {t} s: the step {h:e} s fell below {h_min:e} s; the \
+         solution may blow up there, or the tolerances are too tight for f64"
+    )]
+    StepSizeUnderflow {
+        /// Time reached, in seconds.
+        t: f64,
+        /// The step the controller asked for.
+        h: f64,
+        /// The smallest step allowed there (`h_min`, or the f64 resolution of `t`).
+        h_min: f64,
+    },
+    /// The step budget ran out.
+    #[error(
+        "too many steps at t = {t} s: the limit of {max_steps} steps (accepted and rejected) \
+         was reached; raise max_steps or loosen the tolerances"
+    )]
+    TooManySteps {
+        /// Time reached, in seconds.
+        t: f64,
+        /// The budget.
+        max_steps: usize,
+    },
+    /// The right-hand side returned NaN or an infinity that smaller steps did not avoid.
+    #[error(
+        "the derivative is not finite at t = {t} s (state component {component}); check the \
+         model and its parameters near that time"
+    )]
+    NonFiniteDerivative {
+        /// Time of the evaluation, in seconds.
+        t: f64,
+        /// Index of the first non-finite component.
+        component: usize,
+    },
+    /// `ode_solvers` reported stiffness (its Dopri5/Dop853 test), so an explicit method is a
+    /// poor choice there.
+    #[error("{method} detected stiffness at t = {t} s; an explicit method is a poor choice here")]
+    StiffnessDetected {
+        /// The method that gave up.
+        method: Method,
+        /// Time reached, in seconds.
+        t: f64,
+    },
+    /// An option is out of its valid range.
+    #[error("invalid {name} = {value}: expected {expected}")]
+    InvalidOption {
+        /// The option.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The valid range, in words.
+        expected: &'static str,
+    },
+    /// A per-component tolerance has the wrong length.
+    #[error("{name} has {len} components but the state has {dim}")]
+    ToleranceLength {
+        /// `rtol` or `atol`.
+        name: &'static str,
+        /// Its length.
+        len: usize,
+        /// The state's length.
+        dim: usize,
+    },
+    /// `Dopri5` and `Dop853` accept only scalar tolerances.
+    #[error("{method} accepts only scalar tolerances; use Method::Rkf45 for per-component ones")]
+    ScalarToleranceRequired {
+        /// The method asked for.
+        method: Method,
+    },
+    /// The output times are not usable.
+    #[error("invalid output times: {reason}")]
+    InvalidTimes {
+        /// What is wrong with them.
+        reason: String,
+    },
+    /// The initial state does not fit the model.
+    #[error("the initial state has {len} components but the system needs {expected}")]
+    StateLength {
+        /// Components given.
+        len: usize,
+        /// Components needed (`2 N` for a first-order view of `N` coordinates).
+        expected: usize,
+    },
+    /// The model itself failed (singular mass, non-finite values) during the integration.
+    #[error("the model failed at t = {t} s: {source}")]
+    Dynamics {
+        /// Time of the failing evaluation, in seconds.
+        t: f64,
+        /// The model's error.
+        #[source]
+        source: DynamicsError,
+    },
+    /// The system's `solout` asked to stop before the last output time.
+    #[error("the system stopped the integration at t = {t} s, before the last output time")]
+    Stopped {
+        /// Time of the stop, in seconds.
+        t: f64,
+    },
+}
+
+/// Checks output times: finite, non-decreasing, none before `t0`.
+pub(crate) fn validate_times(t0: f64, times: &[f64]) -> Result<(), OdeError> {
+    if !t0.is_finite() {
+        return Err(OdeError::InvalidTimes {
+            reason: format!("the initial time {t0} is not finite"),
+        });
+    }
+    let mut prev = t0;
+    for (i, &t) in times.iter().enumerate() {
+        if !t.is_finite() {
+            return Err(OdeError::InvalidTimes {
+                reason: format!("times[{i}] = {t} is not finite"),
+            });
+        }
+        if t < prev {
+            return Err(OdeError::InvalidTimes {
+                reason: format!(
+                    "times[{i}] = {t} is before {prev}; output times must be non-decreasing and \
+                     not before the initial time (integration runs forward only)"
+                ),
+            });
+        }
+        prev = t;
+    }
+    Ok(())
+}
