@@ -110,22 +110,31 @@ where
     where
         DefaultAllocator: Allocator<D>,
     {
-        if self.error.borrow().is_some() {
+        self.eval_slices(t, y.as_slice(), dy.as_mut_slice());
+    }
+
+    fn has_error(&self) -> bool {
+        self.error.borrow().is_some()
+    }
+
+    fn eval_slices(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        if self.has_error() {
             dy.fill(0.0);
             return;
         }
-        let (q, qd) = match Self::split(y) {
-            Ok(v) => v,
-            Err(e) => {
-                self.record(e);
-                dy.fill(0.0);
-                return;
-            }
-        };
+        if y.len() != 2 * N || dy.len() != 2 * N {
+            self.record(OdeError::StateLength {
+                len: y.len(),
+                expected: 2 * N,
+            });
+            dy.fill(0.0);
+            return;
+        }
         if y.iter().any(|v| !v.is_finite()) || !t.is_finite() {
             dy.fill(f64::NAN);
             return;
         }
+        let (q, qd) = split_slice::<N>(y);
         let p = self.prescription.at(t);
         let bad_p = (0..P).find(|&i| {
             !(p.value[i].is_finite() && p.rate[i].is_finite() && p.accel[i].is_finite())
@@ -154,16 +163,42 @@ where
                     dy.fill(0.0);
                     return;
                 }
-                for i in 0..N {
-                    dy[i] = qd[i];
-                    dy[N + i] = a[i];
-                }
+                dy[..N].copy_from_slice(qd.as_slice());
+                dy[N..].copy_from_slice(a.as_slice());
             }
             Err(source) => {
                 self.record(OdeError::Dynamics { t, source });
                 dy.fill(0.0);
             }
         }
+    }
+}
+
+/// The system made autonomous, `[y; τ]' = [f(τ, y); 1]`, for ode_solvers' Dop853: in
+/// ode_solvers 0.6.2 its node `c12` is 0 instead of 1, so the 12th stage is evaluated at the
+/// wrong time and non-autonomous problems go wrong (y' = cos t fails with a spurious stiffness
+/// error). With time carried in the state the stage times come from the coupling
+/// coefficients, which are right.
+struct Autonomous<'b, 'a, S, Pr, const N: usize, const P: usize>(&'b FirstOrder<'a, S, Pr, N, P>);
+
+impl<S, Pr, const N: usize, const P: usize> System<f64, DVector<f64>>
+    for Autonomous<'_, '_, S, Pr, N, P>
+where
+    S: Dynamics<N, P>,
+    Pr: Prescription<P>,
+{
+    fn system(&self, _x: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+        let n = y.len().saturating_sub(1);
+        let tau = y.as_slice().get(n).copied().unwrap_or(f64::NAN);
+        self.0
+            .eval_slices(tau, &y.as_slice()[..n], &mut dy.as_mut_slice()[..n]);
+        if let Some(last) = dy.as_mut_slice().get_mut(n) {
+            *last = 1.0;
+        }
+    }
+
+    fn solout(&mut self, _x: f64, _y: &DVector<f64>, _dy: &DVector<f64>) -> bool {
+        self.0.has_error()
     }
 }
 
@@ -180,7 +215,7 @@ where
     }
 
     fn solout(&mut self, _t: f64, _y: &OVector<f64, D>, _dy: &OVector<f64, D>) -> bool {
-        self.error.borrow().is_some()
+        self.has_error()
     }
 }
 
@@ -197,7 +232,7 @@ where
     }
 
     fn solout(&mut self, _t: f64, _y: &OVector<f64, D>, _dy: &OVector<f64, D>) -> bool {
-        self.error.borrow().is_some()
+        self.has_error()
     }
 }
 
@@ -381,12 +416,13 @@ where
                 let r = st.integrate();
                 (r, st.y_out().last().cloned())
             } else {
+                let y_aug = y.clone().insert_row(y.len(), a);
                 let mut st = Dop853::from_param(
-                    adapter,
+                    Autonomous(adapter),
                     a,
                     b,
                     b - a,
-                    y.clone(),
+                    y_aug,
                     rtol,
                     atol,
                     0.9,
@@ -400,7 +436,8 @@ where
                     OutputType::Sparse,
                 );
                 let r = st.integrate();
-                (r, st.y_out().last().cloned())
+                let n = y.len();
+                (r, st.y_out().last().map(|v| v.rows(0, n).into_owned()))
             };
             if let Some(e) = adapter.error() {
                 return Err(e);
