@@ -1,0 +1,672 @@
+//! The perturbation solver against closed forms, against RKF45, and on what it must refuse.
+
+use flexdyn_runtime::dynamics::{
+    Dynamics, LinearParametric, NotLinearParametric, Prescribed, Prescription,
+};
+use flexdyn_runtime::nalgebra::{DMatrix, DVector, Matrix2, SMatrix, SVector, Vector1, Vector2};
+use flexdyn_runtime::ode::{Method, Rkf45Options, rkf45, simulate};
+use flexdyn_runtime::perturbation::{
+    PerturbationError, PerturbationOptions, solve, solve_dynamics, solve_matrices,
+};
+use ode_solvers::System;
+
+fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+        .collect()
+}
+
+fn m1(v: f64) -> DMatrix<f64> {
+    DMatrix::from_element(1, 1, v)
+}
+
+fn v1(v: f64) -> DVector<f64> {
+    DVector::from_element(1, v)
+}
+
+fn opts(steps_per_period: usize) -> PerturbationOptions {
+    PerturbationOptions {
+        steps_per_period,
+        ..PerturbationOptions::default()
+    }
+}
+
+/// Max over times of |q − exact(t)|, for a 1-DOF problem without parametric stiffness.
+fn oscillator_error(
+    omega: f64,
+    f: &dyn Fn(f64) -> DVector<f64>,
+    q0: f64,
+    qd0: f64,
+    exact: &dyn Fn(f64) -> (f64, f64),
+    times: &[f64],
+    o: &PerturbationOptions,
+) -> f64 {
+    let sol = solve_matrices(
+        &m1(2.0),
+        &m1(2.0 * omega * omega),
+        &|_| m1(0.0),
+        &|t| f(t) * 2.0,
+        &v1(q0),
+        &v1(qd0),
+        times,
+        o,
+    )
+    .unwrap();
+    assert_eq!(sol.epsilon, 0.0);
+    assert_eq!(sol.order, 1);
+    assert_eq!(sol.truncation, 0.0);
+    assert!((sol.frequencies[0] - omega).abs() < 1e-12 * omega);
+    times
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| {
+            let (q, qd) = exact(t);
+            (sol.q[i][0] - q)
+                .abs()
+                .max((sol.qd[i][0] - qd).abs() / omega.max(1.0))
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn linear_forcing_is_integrated_exactly_even_on_a_coarse_grid() {
+    // q̈ + ω² q = a + b t: the interpolation is exact, so 8 steps per period suffice.
+    let (w, a, b, q0, v0) = (3.0_f64, 0.7, -0.4, 0.2, -1.1);
+    let exact = |t: f64| {
+        let (s, c) = (w * t).sin_cos();
+        (
+            q0 * c + v0 / w * s + a / (w * w) * (1.0 - c) + b / (w * w) * (t - s / w),
+            -q0 * w * s + v0 * c + a / w * s + b / (w * w) * (1.0 - c),
+        )
+    };
+    let times = linspace(0.0, 7.0, 15);
+    let err = oscillator_error(w, &|t| v1(a + b * t), q0, v0, &exact, &times, &opts(8));
+    println!("linear forcing, 8 steps per period: max error {err:.2e}");
+    assert!(err < 1e-13, "{err:e}");
+    // Low frequencies take the series branch of the step coefficients: still exact. The
+    // reference is the exact solution's power series in ω² (the closed form above would lose
+    // eight digits to cancellation here); its first omitted term is below 1e-20.
+    let w: f64 = 1e-3;
+    let w2 = w * w;
+    let exact = |t: f64| {
+        let p = |k: i32| t.powi(k);
+        (
+            a * (p(2) / 2.0 - w2 * p(4) / 24.0 + w2 * w2 * p(6) / 720.0)
+                + b * (p(3) / 6.0 - w2 * p(5) / 120.0 + w2 * w2 * p(7) / 5040.0),
+            a * (t - w2 * p(3) / 6.0 + w2 * w2 * p(5) / 120.0)
+                + b * (p(2) / 2.0 - w2 * p(4) / 24.0 + w2 * w2 * p(6) / 720.0),
+        )
+    };
+    let err = oscillator_error(w, &|t| v1(a + b * t), 0.0, 0.0, &exact, &times, &opts(8));
+    println!("ω = 1e-3: max error {err:.2e} on a solution of size ~17");
+    assert!(err < 1e-13, "low frequency: {err:e}");
+}
+
+#[test]
+fn harmonic_forcing_converges_at_second_order_in_the_grid_step() {
+    // q̈ + ω² q = F sin νt from rest: q = F/(ω² − ν²) (sin νt − (ν/ω) sin ωt).
+    let (w, nu, force) = (2.0_f64, 3.3_f64, 1.5);
+    let amp = force / (w * w - nu * nu);
+    let exact = |t: f64| {
+        (
+            amp * ((nu * t).sin() - nu / w * (w * t).sin()),
+            amp * nu * ((nu * t).cos() - (w * t).cos()),
+        )
+    };
+    let times = linspace(0.0, 10.0, 11);
+    let f = |t: f64| v1(force * (nu * t).sin());
+    let mut errs = Vec::new();
+    println!("steps per period, max error, ratio");
+    for spp in [40, 80, 160, 320, 640] {
+        let e = oscillator_error(w, &f, 0.0, 0.0, &exact, &times, &opts(spp));
+        let ratio = errs.last().map(|p: &f64| p / e).unwrap_or(f64::NAN);
+        println!("  {spp:4} {e:.3e} {ratio:.3}");
+        errs.push(e);
+    }
+    for p in errs.windows(2) {
+        let order = (p[0] / p[1]).log2();
+        assert!((order - 2.0).abs() < 0.1, "observed order {order}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Mathieu: q̈ + ω²(1 + ε cos Ωt) q = f(t), against RKF45 at rtol 1e-11.
+
+const W: f64 = 1.0;
+const BIG_OMEGA: f64 = 1.45;
+
+struct Mathieu {
+    eps: f64,
+}
+
+impl Mathieu {
+    fn force(t: f64) -> f64 {
+        0.3 * (0.5 * t).sin()
+    }
+}
+
+impl System<f64, Vector2<f64>> for Mathieu {
+    fn system(&self, t: f64, y: &Vector2<f64>, dy: &mut Vector2<f64>) {
+        dy[0] = y[1];
+        dy[1] = Self::force(t) - W * W * (1.0 + self.eps * (BIG_OMEGA * t).cos()) * y[0];
+    }
+}
+
+#[test]
+fn mathieu_error_falls_geometrically_with_the_order() {
+    let times = linspace(0.0, 12.0, 25);
+    let (q0, qd0) = (0.5, 0.0);
+    for eps in [0.01, 0.1, 0.3] {
+        let reference = rkf45(
+            &mut Mathieu { eps },
+            0.0,
+            &Vector2::new(q0, qd0),
+            &times,
+            &Rkf45Options::with_tolerances(1e-11, 1e-13),
+        )
+        .unwrap();
+        let k_t = move |t: f64| m1(W * W * eps * (BIG_OMEGA * t).cos());
+        let f = |t: f64| v1(Mathieu::force(t));
+        let error_at = |order: usize| {
+            let o = PerturbationOptions {
+                fixed_order: Some(order),
+                steps_per_period: 20_000,
+                ..PerturbationOptions::default()
+            };
+            let sol = solve_matrices(
+                &m1(1.0),
+                &m1(W * W),
+                &k_t,
+                &f,
+                &v1(q0),
+                &v1(qd0),
+                &times,
+                &o,
+            )
+            .unwrap();
+            assert!(
+                (sol.epsilon - eps).abs() < 1e-12 * eps,
+                "ε = {}",
+                sol.epsilon
+            );
+            assert_eq!(sol.order, order);
+            let err = sol
+                .q
+                .iter()
+                .zip(&reference.states)
+                .map(|(a, b)| (a[0] - b[0]).abs())
+                .fold(0.0, f64::max);
+            (err, sol.terms[order])
+        };
+        println!("ε = {eps}: order, max |q − q_RKF45|, size of the last term, error ratio");
+        let mut errs = Vec::new();
+        // The grid floor: interpolation error at 20000 steps per period is ~1e-9 here.
+        let floor = 1e-8;
+        for order in 0..12 {
+            let (err, term) = error_at(order);
+            let ratio = errs.last().map(|p: &f64| err / p).unwrap_or(f64::NAN);
+            println!("  {order:2} {err:.3e} {term:.3e} {ratio:.3}");
+            errs.push(err);
+            if err < floor {
+                break;
+            }
+        }
+        // Geometric decrease: every ratio above the floor is below a bound proportional to ε
+        // (measured: at most 1.14 ε over this horizon).
+        let above: Vec<f64> = errs
+            .iter()
+            .copied()
+            .take_while(|&e| e > 10.0 * floor)
+            .collect();
+        assert!(
+            above.len() >= 2,
+            "ε = {eps}: too few orders above the floor"
+        );
+        for p in above.windows(2) {
+            let ratio = p[1] / p[0];
+            assert!(ratio < 2.0 * eps, "ε = {eps}: ratio {ratio}");
+        }
+        // And the automatic stop meets the RKF45 reference to the grid accuracy.
+        let o = PerturbationOptions {
+            tol: 1e-10,
+            steps_per_period: 20_000,
+            ..PerturbationOptions::default()
+        };
+        let sol = solve_matrices(
+            &m1(1.0),
+            &m1(W * W),
+            &k_t,
+            &f,
+            &v1(q0),
+            &v1(qd0),
+            &times,
+            &o,
+        )
+        .unwrap();
+        let err = sol
+            .q
+            .iter()
+            .zip(&reference.states)
+            .map(|(a, b)| (a[0] - b[0]).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "  automatic: order {}, truncation {:.2e}, error {err:.2e}",
+            sol.order, sol.truncation
+        );
+        assert!(err < 1e-8, "ε = {eps}: {err:e}");
+        assert!(sol.truncation <= 1e-10 * sol.scale);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Two degrees of freedom, non-diagonal mass, through the traits, against RKF45.
+
+struct TwoDof {
+    eps: f64,
+}
+
+impl TwoDof {
+    fn m() -> Matrix2<f64> {
+        Matrix2::new(2.0, 0.5, 0.5, 1.0)
+    }
+    fn k0() -> Matrix2<f64> {
+        Matrix2::new(30.0, -10.0, -10.0, 10.0)
+    }
+    fn kt(&self, p: &Prescribed<1>) -> Matrix2<f64> {
+        // K(t) from the prescribed "angle" p: a modulated, coupled stiffness.
+        Matrix2::new(3.0, 1.0, 1.0, 2.0) * (self.eps * p.value[0].cos())
+    }
+    fn f(p: &Prescribed<1>) -> Vector2<f64> {
+        Vector2::new(p.accel[0], -0.5 * p.rate[0])
+    }
+}
+
+impl LinearParametric<2, 1> for TwoDof {
+    fn mass_matrix(&self) -> Matrix2<f64> {
+        Self::m()
+    }
+    fn stiffness(&self) -> Matrix2<f64> {
+        Self::k0()
+    }
+    fn parametric_stiffness(&self, _t: f64, p: &Prescribed<1>) -> Matrix2<f64> {
+        self.kt(p)
+    }
+    fn forcing(&self, _t: f64, p: &Prescribed<1>) -> Vector2<f64> {
+        Self::f(p)
+    }
+}
+
+impl Dynamics<2, 1> for TwoDof {
+    const COORDINATES: [&'static str; 2] = ["a", "b"];
+    const PRESCRIBED: [&'static str; 1] = ["theta"];
+    fn mass(&self, _t: f64, _q: &Vector2<f64>, _p: &Prescribed<1>) -> Matrix2<f64> {
+        Self::m()
+    }
+    fn rhs(
+        &self,
+        _t: f64,
+        q: &Vector2<f64>,
+        _qd: &Vector2<f64>,
+        p: &Prescribed<1>,
+    ) -> Vector2<f64> {
+        Self::f(p) - Self::k0() * q - self.kt(p) * q
+    }
+    fn energy(
+        &self,
+        _t: f64,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        _p: &Prescribed<1>,
+    ) -> (f64, f64) {
+        (
+            0.5 * qd.dot(&(Self::m() * qd)),
+            0.5 * q.dot(&(Self::k0() * q)),
+        )
+    }
+    fn linear_parametric(&self) -> Result<&dyn LinearParametric<2, 1>, NotLinearParametric> {
+        Ok(self)
+    }
+}
+
+fn drive(t: f64) -> Prescribed<1> {
+    Prescribed {
+        value: SVector::<f64, 1>::new(1.7 * t + 0.3 * (2.1 * t).sin()),
+        rate: SVector::<f64, 1>::new(1.7 + 0.63 * (2.1 * t).cos()),
+        accel: SVector::<f64, 1>::new(-1.323 * (2.1 * t).sin()),
+    }
+}
+
+#[test]
+fn two_dof_non_diagonal_mass_matches_rkf45() {
+    let sys = TwoDof { eps: 0.1 };
+    let times = linspace(0.0, 6.0, 31);
+    let q0 = Vector2::new(0.01, -0.02);
+    let qd0 = Vector2::new(0.0, 0.05);
+    let reference = simulate(
+        &sys,
+        &drive,
+        &q0,
+        &qd0,
+        &times,
+        Method::Rkf45,
+        flexdyn_runtime::ode::Tolerances::new(1e-11, 1e-14),
+    )
+    .unwrap();
+    let o = PerturbationOptions {
+        tol: 1e-10,
+        steps_per_period: 4000,
+        ..PerturbationOptions::default()
+    };
+    let sol = solve(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
+    let via_dynamics = solve_dynamics(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
+    assert_eq!(sol, via_dynamics);
+    let scale = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
+    let err_q = sol
+        .q
+        .iter()
+        .zip(&reference.q)
+        .map(|(a, b)| (a - b).amax())
+        .fold(0.0, f64::max);
+    let vscale = reference.qd.iter().map(|q| q.amax()).fold(0.0, f64::max);
+    let err_v = sol
+        .qd
+        .iter()
+        .zip(&reference.qd)
+        .map(|(a, b)| (a - b).amax())
+        .fold(0.0, f64::max);
+    println!(
+        "2-DOF: ε = {:.4}, order {}, terms {:?}, frequencies {:?}",
+        sol.epsilon, sol.order, sol.terms, sol.frequencies
+    );
+    println!(
+        "  relative error q {:.2e}, q̇ {:.2e}",
+        err_q / scale,
+        err_v / vscale
+    );
+    assert!(err_q < 1e-6 * scale, "{:e}", err_q / scale);
+    assert!(err_v < 1e-6 * vscale, "{:e}", err_v / vscale);
+    // The frequencies are those of (K0, M): det(K0 − ω² M) = 0.
+    for w in &sol.frequencies {
+        let d = (TwoDof::k0() - TwoDof::m() * (w * w)).determinant();
+        assert!(d.abs() < 1e-9 * TwoDof::k0().norm_squared(), "det {d}");
+    }
+    // ε is the largest relative modal perturbation: check against the generalized eigenvalues
+    // of (K(t), K0) — for this K(t) ∝ cos, max |λ(Ω⁻¹ΦᵀKΦΩ⁻¹)| = max |λ(K, K0)|.
+    let k0_chol = TwoDof::k0().cholesky().unwrap();
+    let li = k0_chol.l().try_inverse().unwrap();
+    let base = li * Matrix2::new(3.0, 1.0, 1.0, 2.0) * li.transpose();
+    let expected = 0.1 * base.symmetric_eigenvalues().amax();
+    assert!(
+        (sol.epsilon - expected).abs() < 1e-3 * expected,
+        "ε {} vs {expected}",
+        sol.epsilon
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Refusals and failures.
+
+fn run(
+    m: DMatrix<f64>,
+    k0: DMatrix<f64>,
+    kt: &dyn Fn(f64) -> DMatrix<f64>,
+    f: &dyn Fn(f64) -> DVector<f64>,
+    t_end: f64,
+) -> Result<(), PerturbationError> {
+    let n = m.nrows();
+    solve_matrices(
+        &m,
+        &k0,
+        kt,
+        f,
+        &DVector::from_element(n, 0.1),
+        &DVector::zeros(n),
+        &linspace(0.0, t_end, 5),
+        &opts(64),
+    )
+    .map(|_| ())
+}
+
+#[test]
+fn a_mass_that_is_not_spd_is_refused() {
+    let m = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+    let err = run(
+        m,
+        DMatrix::identity(2, 2),
+        &|_| DMatrix::zeros(2, 2),
+        &|_| DVector::zeros(2),
+        1.0,
+    )
+    .unwrap_err();
+    assert_eq!(err, PerturbationError::MassNotPositiveDefinite);
+    let m = DMatrix::from_row_slice(2, 2, &[1.0, 0.1, 0.0, 1.0]);
+    let err = run(
+        m,
+        DMatrix::identity(2, 2),
+        &|_| DMatrix::zeros(2, 2),
+        &|_| DVector::zeros(2),
+        1.0,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, PerturbationError::NotSymmetric { which: "mass", .. }),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn a_stiffness_without_a_positive_mode_is_refused_naming_the_mode() {
+    // K0 = [[1, −1], [−1, 1]]: a rigid-body mode, the first in ascending order.
+    let k0 = DMatrix::from_row_slice(2, 2, &[1.0, -1.0, -1.0, 1.0]);
+    let err = run(
+        DMatrix::identity(2, 2),
+        k0,
+        &|_| DMatrix::zeros(2, 2),
+        &|_| DVector::zeros(2),
+        1.0,
+    )
+    .unwrap_err();
+    match &err {
+        PerturbationError::NonPositiveStiffness { mode, largest, .. } => {
+            assert_eq!(*mode, 1);
+            assert!((largest - 2.0).abs() < 1e-12);
+        }
+        other => panic!("expected NonPositiveStiffness, got {other:?}"),
+    }
+    assert!(err.to_string().contains("mode 1"), "{err}");
+}
+
+#[test]
+fn a_large_perturbation_is_reported_as_not_converged() {
+    // ε = 3 over 40 time units: the Neumann series of this Volterra problem converges only
+    // in the factorial limit, far beyond max_order.
+    let err = run(
+        m1(1.0),
+        m1(1.0),
+        &|t| m1(3.0 * (1.45 * t).cos()),
+        &|_| v1(1.0),
+        40.0,
+    )
+    .unwrap_err();
+    match &err {
+        PerturbationError::NotConverged {
+            order,
+            term,
+            scale,
+            epsilon,
+            ..
+        } => {
+            assert!(*order >= 2 && *order <= 30, "order {order}");
+            assert!(term > &(1e-8 * scale));
+            assert!((epsilon - 3.0).abs() < 1e-9);
+        }
+        other => panic!("expected NotConverged, got {other:?}"),
+    }
+    println!("{err}");
+}
+
+#[test]
+fn non_finite_forcing_and_stiffness_are_reported_with_their_time() {
+    let f = |t: f64| v1(if t > 1.0 { f64::NAN } else { 1.0 });
+    match run(m1(1.0), m1(1.0), &|_| m1(0.1), &f, 2.0).unwrap_err() {
+        PerturbationError::NonFiniteForcing { t, coordinate } => {
+            assert_eq!(coordinate, 0);
+            assert!(t > 1.0 && t < 1.0 + 0.1, "t = {t}");
+        }
+        other => panic!("expected NonFiniteForcing, got {other:?}"),
+    }
+    let kt = |t: f64| m1(if t > 1.5 { f64::INFINITY } else { 0.1 });
+    match run(m1(1.0), m1(1.0), &kt, &|_| v1(1.0), 2.0).unwrap_err() {
+        PerturbationError::NonFiniteStiffness { t } => assert!(t > 1.5 && t < 1.6, "t = {t}"),
+        other => panic!("expected NonFiniteStiffness, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_sizes_times_and_options_are_typed_errors() {
+    let check = |r: Result<(), PerturbationError>, expected: &str| {
+        let msg = r.unwrap_err().to_string();
+        assert!(
+            msg.contains(expected),
+            "`{msg}` should mention `{expected}`"
+        );
+    };
+    check(
+        run(
+            m1(1.0),
+            DMatrix::identity(2, 2),
+            &|_| m1(0.0),
+            &|_| v1(0.0),
+            1.0,
+        ),
+        "the stiffness matrix K0 has size 2×2, expected 1×1",
+    );
+    check(
+        run(
+            m1(1.0),
+            m1(1.0),
+            &|_| DMatrix::zeros(2, 2),
+            &|_| v1(0.0),
+            1.0,
+        ),
+        "K(t) has size 2×2",
+    );
+    check(
+        run(m1(1.0), m1(1.0), &|_| m1(0.0), &|_| DVector::zeros(3), 1.0),
+        "the forcing f(t) has size 3×1",
+    );
+    let solve1 = |times: &[f64], o: &PerturbationOptions| {
+        solve_matrices(
+            &m1(1.0),
+            &m1(1.0),
+            &|_| m1(0.0),
+            &|_| v1(0.0),
+            &v1(0.0),
+            &v1(0.0),
+            times,
+            o,
+        )
+        .map(|_| ())
+    };
+    let d = PerturbationOptions::default;
+    check(solve1(&[], &d()), "no output times");
+    check(solve1(&[0.0, 2.0, 1.0], &d()), "times[2] = 1 is before");
+    check(solve1(&[0.0, f64::NAN], &d()), "not finite");
+    check(
+        solve1(&[0.0, 1.0], &PerturbationOptions { tol: 0.0, ..d() }),
+        "tol",
+    );
+    check(
+        solve1(
+            &[0.0, 1.0],
+            &PerturbationOptions {
+                steps_per_period: 2,
+                ..d()
+            },
+        ),
+        "steps_per_period",
+    );
+    check(
+        solve1(
+            &[0.0, 1.0],
+            &PerturbationOptions {
+                max_step: Some(-1.0),
+                ..d()
+            },
+        ),
+        "max_step",
+    );
+    check(
+        solve1(
+            &[0.0, 1e9],
+            &PerturbationOptions {
+                max_grid_points: 1000,
+                ..d()
+            },
+        ),
+        "max_grid_points",
+    );
+    let nan_q0 = solve_matrices(
+        &m1(1.0),
+        &m1(1.0),
+        &|_| m1(0.0),
+        &|_| v1(0.0),
+        &v1(f64::NAN),
+        &v1(0.0),
+        &[0.0, 1.0],
+        &d(),
+    );
+    check(nan_q0.map(|_| ()), "q0[0] is not finite");
+}
+
+/// A model that does not offer the linear parametric form.
+struct Nonlinear;
+
+impl Dynamics<1, 0> for Nonlinear {
+    const COORDINATES: [&'static str; 1] = ["x"];
+    const PRESCRIBED: [&'static str; 0] = [];
+    fn mass(&self, _t: f64, _q: &Vector1<f64>, _p: &Prescribed<0>) -> SMatrix<f64, 1, 1> {
+        SMatrix::<f64, 1, 1>::new(1.0)
+    }
+    fn rhs(
+        &self,
+        _t: f64,
+        q: &Vector1<f64>,
+        _qd: &Vector1<f64>,
+        _p: &Prescribed<0>,
+    ) -> Vector1<f64> {
+        Vector1::new(-q[0].powi(3))
+    }
+    fn energy(
+        &self,
+        _t: f64,
+        q: &Vector1<f64>,
+        qd: &Vector1<f64>,
+        _p: &Prescribed<0>,
+    ) -> (f64, f64) {
+        (0.5 * qd[0] * qd[0], 0.25 * q[0].powi(4))
+    }
+}
+
+#[test]
+fn a_model_not_in_linear_parametric_form_is_refused() {
+    let still = |_t: f64| Prescribed::<0>::zero();
+    let _: &dyn Prescription<0> = &still;
+    let err = solve_dynamics(
+        &Nonlinear,
+        &still,
+        &Vector1::new(0.1),
+        &Vector1::zeros(),
+        &[0.0, 1.0],
+        &PerturbationOptions::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, PerturbationError::NotLinearParametric(_)),
+        "{err:?}"
+    );
+    assert!(
+        err.to_string().contains("M q̈ + K0 q + K(t) q = f(t)"),
+        "{err}"
+    );
+}
