@@ -13,7 +13,7 @@
 //! with `Φ` the mass-normalised modes of `(K0, M)` and `Ω` the diagonal of their circular
 //! frequencies: the size of `K(t)` relative to each mode's own stiffness (for the Mathieu
 //! equation `q̈ + ω²(1 + ε cos Ωt) q = f` it is exactly ε). The maximum is taken over the grid
-//! nodes, subsampled to at most 2048 of them.
+//! nodes, subsampled to at most 512 of them.
 //!
 //! **Each order, exactly.** In the modal basis every order is a set of undamped oscillators
 //! `η̈_i + ω_i² η_i = g_i(t)`. The forcing is sampled on a fine grid (every interval between
@@ -29,9 +29,16 @@
 //! solution (the sum would then be ruined by cancellation), the series is reported as not
 //! converged — RKF45 is the tool for such a model.
 
-use nalgebra::{DMatrix, DVector, DVectorView, SMatrix, SVector};
+use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, SMatrix, SVector};
 
 use crate::dynamics::{Dynamics, LinearParametric, NotLinearParametric, Prescription};
+
+/// Largest cache of `Φᵀ K(t_j)` over the grid, in f64 (32 MB); beyond it `K(t)` is
+/// re-evaluated at every order.
+const CACHE_LIMIT: usize = 1 << 22;
+
+/// Number of grid nodes at which ε is evaluated, at most.
+const EPSILON_SAMPLES: usize = 512;
 
 /// Settings of the perturbation solver.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,6 +53,9 @@ pub struct PerturbationOptions {
     pub max_step: Option<f64>,
     /// Refuse grids of more nodes than this (memory: a few vectors of `N` per node).
     pub max_grid_points: usize,
+    /// Keep `Φᵀ K(t_j)` from order 1 for the higher orders instead of re-evaluating `K(t)`
+    /// (memory `nodes · N²` f64; skipped beyond 32 MB).
+    pub cache_parametric: bool,
     /// Sum exactly the orders `0 ..= k` and skip the tolerance test (the paper's Figure 6
     /// uses order 1); `None` adds orders until the tolerance is met.
     pub fixed_order: Option<usize>,
@@ -61,6 +71,7 @@ impl Default for PerturbationOptions {
             steps_per_period: 1000,
             max_step: None,
             max_grid_points: 10_000_000,
+            cache_parametric: true,
             fixed_order: None,
         }
     }
@@ -433,7 +444,7 @@ pub fn solve_matrices(
     let grid_step = steps.iter().map(|s| s.2).fold(0.0, f64::max);
 
     // ε over (a subsample of) the grid.
-    let stride = nodes.div_ceil(2048).max(1);
+    let stride = nodes.div_ceil(EPSILON_SAMPLES).max(1);
     let mut epsilon: f64 = 0.0;
     let inv_omega =
         DMatrix::from_diagonal(&DVector::from_iterator(n, omega.iter().map(|w| 1.0 / w)));
@@ -441,7 +452,12 @@ pub fn solve_matrices(
         let t = node_t[j];
         let kt = eval_parametric(parametric, t, n)?;
         let scaled = &inv_omega * (&phi_t * kt * &phi) * &inv_omega;
-        let norm = scaled.singular_values().max();
+        let asym = (&scaled - scaled.transpose()).amax();
+        let norm = if asym <= 1e-12 * scaled.amax() {
+            scaled.symmetric_eigenvalues().amax()
+        } else {
+            scaled.singular_values().max()
+        };
         epsilon = epsilon.max(norm);
     }
 
@@ -463,11 +479,15 @@ pub fn solve_matrices(
     let mut kq = DVector::zeros(n);
     let mut terms = Vec::new();
 
-    let modal_forcing = |k: usize,
-                         j: usize,
-                         prev: &[f64],
-                         g: &mut DVector<f64>,
-                         kq: &mut DVector<f64>|
+    // Φᵀ K(t_j) at every node, kept from order 1 for the higher orders when it fits.
+    let use_cache = options.cache_parametric && nodes.saturating_mul(n * n) <= CACHE_LIMIT;
+    let mut cache: Vec<f64> = Vec::new();
+    let mut bmat = DMatrix::zeros(n, n);
+    let mut modal_forcing = |k: usize,
+                             j: usize,
+                             prev: &[f64],
+                             g: &mut DVector<f64>,
+                             kq: &mut DVector<f64>|
      -> Result<(), PerturbationError> {
         let t = node_t[j];
         if k == 0 {
@@ -478,10 +498,22 @@ pub fn solve_matrices(
             }
             g.gemv(1.0, &phi_t, &f, 0.0);
         } else {
-            let kt = eval_parametric(parametric, t, n)?;
             let qprev = DVectorView::from_slice(&prev[j * n..(j + 1) * n], n);
-            kq.gemv(1.0, &kt, &qprev, 0.0);
-            g.gemv(-1.0, &phi_t, kq, 0.0);
+            if use_cache && k >= 2 {
+                let b = DMatrixView::from_slice(&cache[j * n * n..(j + 1) * n * n], n, n);
+                g.gemv(-1.0, &b, &qprev, 0.0);
+            } else {
+                let kt = eval_parametric(parametric, t, n)?;
+                if use_cache {
+                    // Order 1 visits the nodes in order, so node j lands at offset j n².
+                    bmat.gemm(1.0, &phi_t, &kt, 0.0);
+                    cache.extend_from_slice(bmat.as_slice());
+                    g.gemv(-1.0, &bmat, &qprev, 0.0);
+                } else {
+                    kq.gemv(1.0, &kt, &qprev, 0.0);
+                    g.gemv(-1.0, &phi_t, kq, 0.0);
+                }
+            }
         }
         Ok(())
     };

@@ -360,6 +360,23 @@ fn two_dof_non_diagonal_mass_matches_rkf45() {
     let sol = solve(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
     let via_dynamics = solve_dynamics(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
     assert_eq!(sol, via_dynamics);
+    // Re-evaluating K(t) at every order instead of caching Φᵀ K changes only rounding.
+    let uncached = solve(
+        &sys,
+        &drive,
+        &q0,
+        &qd0,
+        &times,
+        &PerturbationOptions {
+            cache_parametric: false,
+            ..o.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(uncached.order, sol.order);
+    for (a, b) in sol.q.iter().zip(&uncached.q) {
+        assert!((a - b).amax() < 1e-14, "{:e}", (a - b).amax());
+    }
     let scale = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
     let err_q = sol
         .q
