@@ -21,7 +21,9 @@
 //! period, or `max_step`), interpolated piecewise linearly, and the oscillator is integrated
 //! exactly over each sub-step (the Duhamel integral of a linear forcing, in closed form, with
 //! series for small `ω h` to avoid cancellation). The result is exact for piecewise-linear
-//! forcing and second-order accurate in the grid step otherwise.
+//! forcing and second-order accurate in the grid step otherwise; with
+//! [`PerturbationOptions::richardson`] the solutions on two grids are combined to cancel the
+//! `h²` term (fourth order, measured in the tests).
 //!
 //! **Stopping.** Orders are added until the last one's max norm over the grid is at most
 //! `tol` times the max norm of the sum; the last term's norm is the reported truncation
@@ -56,6 +58,10 @@ pub struct PerturbationOptions {
     /// Keep `Φᵀ K(t_j)` from order 1 for the higher orders instead of re-evaluating `K(t)`
     /// (memory `nodes · N²` f64; skipped beyond 32 MB).
     pub cache_parametric: bool,
+    /// Richardson extrapolation in the grid step: solve on the grid and on one of half the
+    /// step, and combine `(4 q_fine − q_coarse)/3`, which cancels the `h²` error term (fourth
+    /// order; three times the work). The orders are chosen on the fine grid.
+    pub richardson: bool,
     /// Sum exactly the orders `0 ..= k` and skip the tolerance test (the paper's Figure 6
     /// uses order 1); `None` adds orders until the tolerance is met.
     pub fixed_order: Option<usize>,
@@ -72,6 +78,7 @@ impl Default for PerturbationOptions {
             max_step: None,
             max_grid_points: 10_000_000,
             cache_parametric: true,
+            richardson: false,
             fixed_order: None,
         }
     }
@@ -102,6 +109,10 @@ pub struct PerturbationSolution<V> {
     pub grid_step: f64,
     /// Number of grid nodes.
     pub grid_points: usize,
+    /// With Richardson extrapolation: a third of the largest difference between the fine- and
+    /// coarse-grid `q`, the estimated grid error of the fine solution (an upper estimate for
+    /// the extrapolated one). `None` without.
+    pub grid_error: Option<f64>,
 }
 
 /// Why the perturbation solver refused a problem or failed.
@@ -356,6 +367,55 @@ pub fn solve_matrices(
     times: &[f64],
     options: &PerturbationOptions,
 ) -> Result<PerturbationSolution<DVector<f64>>, PerturbationError> {
+    if !options.richardson {
+        return run(
+            mass, stiffness, parametric, forcing, q0, qd0, times, options, 1,
+        );
+    }
+    // Fine grid (half steps) decides the order; the coarse one repeats it.
+    let mut fine = run(
+        mass, stiffness, parametric, forcing, q0, qd0, times, options, 2,
+    )?;
+    let coarse_options = PerturbationOptions {
+        fixed_order: Some(fine.order),
+        ..options.clone()
+    };
+    let coarse = run(
+        mass,
+        stiffness,
+        parametric,
+        forcing,
+        q0,
+        qd0,
+        times,
+        &coarse_options,
+        1,
+    )?;
+    let mut grid_error: f64 = 0.0;
+    for (f, c) in fine.q.iter_mut().zip(&coarse.q) {
+        grid_error = grid_error.max((&*f - c).amax() / 3.0);
+        *f = (&*f * 4.0 - c) / 3.0;
+    }
+    for (f, c) in fine.qd.iter_mut().zip(&coarse.qd) {
+        *f = (&*f * 4.0 - c) / 3.0;
+    }
+    fine.grid_error = Some(grid_error);
+    Ok(fine)
+}
+
+/// The series on a grid of `refine × steps_per_period` steps per shortest period.
+#[allow(clippy::too_many_arguments)]
+fn run(
+    mass: &DMatrix<f64>,
+    stiffness: &DMatrix<f64>,
+    parametric: &dyn Fn(f64) -> DMatrix<f64>,
+    forcing: &dyn Fn(f64) -> DVector<f64>,
+    q0: &DVector<f64>,
+    qd0: &DVector<f64>,
+    times: &[f64],
+    options: &PerturbationOptions,
+    refine: usize,
+) -> Result<PerturbationSolution<DVector<f64>>, PerturbationError> {
     validate_options(options)?;
     validate_times(times)?;
     let n = mass.nrows();
@@ -420,7 +480,7 @@ pub fn solve_matrices(
     for w in times.windows(2) {
         let span = w[1] - w[0];
         if span > 0.0 {
-            let sub = (span / h_target).ceil().max(1.0);
+            let sub = (span / h_target).ceil().max(1.0) * refine as f64;
             if node_t.len() as f64 + sub > options.max_grid_points as f64 {
                 return Err(PerturbationError::InvalidOption {
                     name: "max_grid_points",
@@ -596,6 +656,7 @@ pub fn solve_matrices(
                 frequencies: omega,
                 grid_step,
                 grid_points: nodes,
+                grid_error: None,
             });
         }
         let reason = if options.fixed_order.is_some() {
@@ -674,6 +735,7 @@ pub fn solve<const N: usize, const P: usize>(
         frequencies: sol.frequencies,
         grid_step: sol.grid_step,
         grid_points: sol.grid_points,
+        grid_error: sol.grid_error,
     })
 }
 

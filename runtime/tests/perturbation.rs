@@ -129,6 +129,58 @@ fn harmonic_forcing_converges_at_second_order_in_the_grid_step() {
     }
 }
 
+#[test]
+fn richardson_extrapolation_converges_at_fourth_order() {
+    // The same harmonic problem; with two grids combined the h² term cancels.
+    let (w, nu, force) = (2.0_f64, 3.3_f64, 1.5);
+    let amp = force / (w * w - nu * nu);
+    let exact = |t: f64| {
+        (
+            amp * ((nu * t).sin() - nu / w * (w * t).sin()),
+            amp * nu * ((nu * t).cos() - (w * t).cos()),
+        )
+    };
+    let times = linspace(0.0, 10.0, 11);
+    let f = |t: f64| v1(force * (nu * t).sin());
+    let mut errs = Vec::new();
+    println!("Richardson: steps per period, max error, grid-error estimate of the fine grid");
+    for spp in [40, 80, 160, 320] {
+        let o = PerturbationOptions {
+            richardson: true,
+            ..opts(spp)
+        };
+        let sol = solve_matrices(
+            &m1(1.0),
+            &m1(w * w),
+            &|_| m1(0.0),
+            &f,
+            &v1(0.0),
+            &v1(0.0),
+            &times,
+            &o,
+        )
+        .unwrap();
+        let err = times
+            .iter()
+            .zip(&sol.q)
+            .map(|(&t, q)| (q[0] - exact(t).0).abs())
+            .fold(0.0, f64::max);
+        let est = sol.grid_error.unwrap();
+        // The estimate is that of the fine (unextrapolated) grid: of the size of its h² error.
+        let plain = oscillator_error(w, &f, 0.0, 0.0, &exact, &times, &opts(2 * spp));
+        println!("  {spp:4} {err:.3e} {est:.3e} (fine grid alone {plain:.3e})");
+        assert!(
+            est > 0.5 * plain && est < 2.0 * plain,
+            "estimate {est:e} vs {plain:e}"
+        );
+        errs.push(err);
+    }
+    for p in errs.windows(2) {
+        let order = (p[0] / p[1]).log2();
+        assert!((order - 4.0).abs() < 0.3, "observed order {order}");
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Mathieu: q̈ + ω²(1 + ε cos Ωt) q = f(t), against RKF45 at rtol 1e-11.
 
@@ -170,7 +222,8 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         let error_at = |order: usize| {
             let o = PerturbationOptions {
                 fixed_order: Some(order),
-                steps_per_period: 20_000,
+                steps_per_period: 1000,
+                richardson: true,
                 ..PerturbationOptions::default()
             };
             let sol = solve_matrices(
@@ -200,8 +253,9 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         };
         println!("ε = {eps}: order, max |q − q_RKF45|, size of the last term, error ratio");
         let mut errs = Vec::new();
-        // The grid floor: interpolation error at 20000 steps per period is ~1e-9 here.
-        let floor = 1e-8;
+        // The floor: RKF45 at rtol 1e-11 and the extrapolated grid (1000 steps per period) are
+        // both good to ~1e-10 here.
+        let floor = 1e-9;
         for order in 0..12 {
             let (err, term) = error_at(order);
             let ratio = errs.last().map(|p: &f64| err / p).unwrap_or(f64::NAN);
@@ -229,7 +283,8 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         // And the automatic stop meets the RKF45 reference to the grid accuracy.
         let o = PerturbationOptions {
             tol: 1e-10,
-            steps_per_period: 20_000,
+            steps_per_period: 1000,
+            richardson: true,
             ..PerturbationOptions::default()
         };
         let sol = solve_matrices(
@@ -253,7 +308,7 @@ fn mathieu_error_falls_geometrically_with_the_order() {
             "  automatic: order {}, truncation {:.2e}, error {err:.2e}",
             sol.order, sol.truncation
         );
-        assert!(err < 1e-8, "ε = {eps}: {err:e}");
+        assert!(err < 1e-9, "ε = {eps}: {err:e}");
         assert!(sol.truncation <= 1e-10 * sol.scale);
     }
 }
