@@ -35,7 +35,7 @@ use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, SMatrix, SVector};
 
 use crate::dynamics::{Dynamics, LinearParametric, NotLinearParametric, Prescription};
 
-/// Largest cache of `Φᵀ K(t_j)` over the grid, in f64 (32 MB); beyond it `K(t)` is
+/// Largest cache of `K(t_j)` over the grid, in f64 (32 MB); beyond it `K(t)` is
 /// re-evaluated at every order.
 const CACHE_LIMIT: usize = 1 << 22;
 
@@ -55,7 +55,7 @@ pub struct PerturbationOptions {
     pub max_step: Option<f64>,
     /// Refuse grids of more nodes than this (memory: a few vectors of `N` per node).
     pub max_grid_points: usize,
-    /// Keep `Φᵀ K(t_j)` from order 1 for the higher orders instead of re-evaluating `K(t)`
+    /// Keep `K(t_j)` from order 1 for the higher orders instead of re-evaluating `K(t)`
     /// (memory `nodes · N²` f64; skipped beyond 32 MB).
     pub cache_parametric: bool,
     /// Richardson extrapolation in the grid step: solve on the grid and on one of half the
@@ -539,10 +539,12 @@ fn run(
     let mut kq = DVector::zeros(n);
     let mut terms = Vec::new();
 
-    // Φᵀ K(t_j) at every node, kept from order 1 for the higher orders when it fits.
+    // K(t_j) at every node, kept from order 1 for the higher orders when it fits.
     let use_cache = options.cache_parametric && nodes.saturating_mul(n * n) <= CACHE_LIMIT;
     let mut cache: Vec<f64> = Vec::new();
-    let mut bmat = DMatrix::zeros(n, n);
+    if use_cache {
+        cache.reserve_exact(nodes * n * n);
+    }
     let mut modal_forcing = |k: usize,
                              j: usize,
                              prev: &[f64],
@@ -560,20 +562,17 @@ fn run(
         } else {
             let qprev = DVectorView::from_slice(&prev[j * n..(j + 1) * n], n);
             if use_cache && k >= 2 {
-                let b = DMatrixView::from_slice(&cache[j * n * n..(j + 1) * n * n], n, n);
-                g.gemv(-1.0, &b, &qprev, 0.0);
+                let kt = DMatrixView::from_slice(&cache[j * n * n..(j + 1) * n * n], n, n);
+                kq.gemv(1.0, &kt, &qprev, 0.0);
             } else {
                 let kt = eval_parametric(parametric, t, n)?;
                 if use_cache {
                     // Order 1 visits the nodes in order, so node j lands at offset j n².
-                    bmat.gemm(1.0, &phi_t, &kt, 0.0);
-                    cache.extend_from_slice(bmat.as_slice());
-                    g.gemv(-1.0, &bmat, &qprev, 0.0);
-                } else {
-                    kq.gemv(1.0, &kt, &qprev, 0.0);
-                    g.gemv(-1.0, &phi_t, kq, 0.0);
+                    cache.extend_from_slice(kt.as_slice());
                 }
+                kq.gemv(1.0, &kt, &qprev, 0.0);
             }
+            g.gemv(-1.0, &phi_t, kq, 0.0);
         }
         Ok(())
     };
@@ -609,10 +608,11 @@ fn run(
                 std::mem::swap(&mut g0, &mut g1);
                 phys.gemv(1.0, &phi, &eta, 0.0);
                 term[(j + 1) * n..(j + 2) * n].copy_from_slice(phys.as_slice());
-                phys.gemv(1.0, &phi, &eta_v, 0.0);
-                for i in 0..n {
-                    total_v[(j + 1) * n + i] += phys[i];
-                }
+            }
+            // Velocities are needed at the output times only, which end each segment.
+            phys.gemv(1.0, &phi, &eta_v, 0.0);
+            for i in 0..n {
+                total_v[last * n + i] += phys[i];
             }
         }
         for (t, d) in total.iter_mut().zip(&term) {
