@@ -206,18 +206,32 @@ fn static_and_dynamic_states_give_the_same_run() {
     let ts = times(11, 2.0);
     let opts = Rkf45Options::with_tolerances(1e-9, 1e-13);
     let mut adapter = FirstOrder::<_, _, 1, 1>::new(&sys, &base_motion);
-    let dynamic = rkf45(
-        &mut adapter,
-        0.0,
-        &FirstOrder::<BaseExcited, fn(f64) -> Prescribed<1>, 1, 1>::state(
-            &Vector1::zeros(),
-            &Vector1::zeros(),
-        ),
-        &ts,
-        &opts,
-    )
-    .unwrap();
+    let y0 = adapter.state(&Vector1::zeros(), &Vector1::zeros());
+    assert_eq!(y0.len(), 2);
+    let dynamic = rkf45(&mut adapter, 0.0, &y0, &ts, &opts).unwrap();
     let fixed = rkf45(&mut adapter, 0.0, &SVector::<f64, 2>::zeros(), &ts, &opts).unwrap();
+    assert!(adapter.error().is_none());
+    // The split is the inverse of the state, and refuses a state of the wrong length.
+    let (q, qd) = adapter.split(&dynamic.states[5]).unwrap();
+    assert_eq!(adapter.state(&q, &qd), dynamic.states[5]);
+    assert_eq!(
+        adapter.split(&SVector::<f64, 3>::zeros()),
+        Err(OdeError::StateLength {
+            len: 3,
+            expected: 2
+        })
+    );
+    // A state of the wrong length given to the integrator is recorded, not a panic.
+    let out = rkf45(&mut adapter, 0.0, &SVector::<f64, 3>::zeros(), &ts, &opts).unwrap();
+    assert!(out.stopped_at.is_some());
+    assert_eq!(
+        adapter.error(),
+        Some(OdeError::StateLength {
+            len: 3,
+            expected: 2
+        })
+    );
+    adapter.clear_error();
     assert!(adapter.error().is_none());
     for (a, b) in dynamic.states.iter().zip(&fixed.states) {
         assert_eq!(a.as_slice(), b.as_slice());

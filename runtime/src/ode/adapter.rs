@@ -66,7 +66,7 @@ where
     }
 
     /// The state `[q; q̇]` as a `DVector` of length `2 N`.
-    pub fn state(q: &SVector<f64, N>, qd: &SVector<f64, N>) -> DVector<f64> {
+    pub fn state(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> DVector<f64> {
         DVector::from_iterator(2 * N, q.iter().chain(qd.iter()).copied())
     }
 
@@ -75,6 +75,7 @@ where
     /// # Errors
     /// [`OdeError::StateLength`] when `y` does not have `2 N` components.
     pub fn split<D: Dim>(
+        &self,
         y: &OVector<f64, D>,
     ) -> Result<(SVector<f64, N>, SVector<f64, N>), OdeError>
     where
@@ -318,7 +319,7 @@ where
     };
     validate_times(t0, times)?;
     let adapter = FirstOrder::<S, Pr, N, P>::new(sys, prescription);
-    let y0 = FirstOrder::<S, Pr, N, P>::state(q0, qd0);
+    let y0 = adapter.state(q0, qd0);
     let (states, stats) = match method {
         Method::Rkf45 => {
             let mut by_ref = &adapter;
@@ -346,7 +347,7 @@ where
     let mut q = Vec::with_capacity(states.len());
     let mut qd = Vec::with_capacity(states.len());
     for y in &states {
-        let (a, b) = FirstOrder::<S, Pr, N, P>::split(y)?;
+        let (a, b) = adapter.split(y)?;
         q.push(a);
         qd.push(b);
     }
