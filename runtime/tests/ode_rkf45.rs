@@ -248,18 +248,36 @@ fn linear_4x4_error_falls_with_the_tolerance_static_and_dynamic_agree() {
 
 #[test]
 fn statistics_are_consistent_and_pinned() {
-    let (_, s) = oscillator_error(1e-8, Propagate::Fifth);
-    // 1 evaluation at t0, 1 for the initial step, 6 per accepted step, 5 per rejected one.
-    assert_eq!(s.evaluations, 2 + 6 * s.accepted + 5 * s.rejected);
-    // Pinned: a change in the controller shows here first.
-    assert_eq!(
-        s,
-        Stats {
-            accepted: 113,
-            rejected: 0,
-            evaluations: 680
+    // Pinned by snapshot: a change in the controller or the initial step shows here first.
+    let mut table =
+        String::from("problem       propagate  tol     accepted rejected evaluations\n");
+    for propagate in [Propagate::Fifth, Propagate::Fourth] {
+        for &tol in &TOLS {
+            let (_, s) = oscillator_error(tol, propagate);
+            // 1 evaluation at t0, 1 for the initial step, 6 per accepted step, 5 per rejected.
+            assert_eq!(s.evaluations, 2 + 6 * s.accepted + 5 * s.rejected);
+            table += &format!(
+                "oscillator    {:<9}  {tol:.0e}  {:8} {:8} {:11}\n",
+                format!("{propagate:?}"),
+                s.accepted,
+                s.rejected,
+                s.evaluations
+            );
         }
-    );
+    }
+    let times = linspace(0.0, 5.0, 11);
+    for &tol in &TOLS {
+        let opts = Rkf45Options::with_tolerances(tol, tol);
+        let s = rkf45(&mut Linear4::new(), 0.0, &Linear4::y0(), &times, &opts)
+            .unwrap()
+            .stats;
+        assert_eq!(s.evaluations, 2 + 6 * s.accepted + 5 * s.rejected);
+        table += &format!(
+            "linear 4x4    Fifth      {tol:.0e}  {:8} {:8} {:11}\n",
+            s.accepted, s.rejected, s.evaluations
+        );
+    }
+    insta::assert_snapshot!(table);
 }
 
 #[test]
