@@ -30,6 +30,29 @@
 //! estimate. If `max_order` is reached first, or a term grows beyond a thousand times the
 //! solution (the sum would then be ruined by cancellation), the series is reported as not
 //! converged — RKF45 is the tool for such a model.
+//!
+//! ```
+//! use flexdyn_runtime::nalgebra::{DMatrix, DVector};
+//! use flexdyn_runtime::perturbation::{PerturbationOptions, solve_matrices};
+//!
+//! // Mathieu: q̈ + (1 + 0.05 cos 1.3t) q = 0 from q = 1.
+//! let one = |v: f64| DMatrix::from_element(1, 1, v);
+//! let times: Vec<f64> = (0..=10).map(|i| i as f64).collect();
+//! let sol = solve_matrices(
+//!     &one(1.0),
+//!     &one(1.0),
+//!     &|t| one(0.05 * (1.3 * t).cos()),
+//!     &|_| DVector::zeros(1),
+//!     &DVector::from_element(1, 1.0),
+//!     &DVector::zeros(1),
+//!     &times,
+//!     &PerturbationOptions::default(),
+//! )?;
+//! assert!((sol.epsilon - 0.05).abs() < 1e-12);
+//! assert!(sol.truncation <= 1e-8 * sol.scale);
+//! println!("{} orders, q(10) = {}", sol.order, sol.q[10][0]);
+//! # Ok::<(), flexdyn_runtime::perturbation::PerturbationError>(())
+//! ```
 
 use nalgebra::{DMatrix, DMatrixView, DVector, DVectorView, SMatrix, SVector};
 

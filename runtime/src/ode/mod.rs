@@ -9,6 +9,26 @@
 //! - [`simulate`] does both in one call and returns `q`, `q̇` at the requested times.
 //!
 //! Every failure is an [`OdeError`] that says where (the time) and why.
+//!
+//! ```
+//! use flexdyn_runtime::nalgebra::Vector2;
+//! use flexdyn_runtime::ode::{Rkf45Options, rkf45};
+//!
+//! // x'' = −x from x = 1, ẋ = 0: x(π) = −1.
+//! struct Oscillator;
+//! impl ode_solvers::System<f64, Vector2<f64>> for Oscillator {
+//!     fn system(&self, _t: f64, y: &Vector2<f64>, dy: &mut Vector2<f64>) {
+//!         dy[0] = y[1];
+//!         dy[1] = -y[0];
+//!     }
+//! }
+//! let times = [0.0, std::f64::consts::PI];
+//! let opts = Rkf45Options::with_tolerances(1e-10, 1e-12);
+//! let out = rkf45(&mut Oscillator, 0.0, &Vector2::new(1.0, 0.0), &times, &opts)?;
+//! assert!((out.states[1][0] + 1.0).abs() < 1e-9);
+//! assert_eq!(out.stats.evaluations, 2 + 6 * out.stats.accepted + 5 * out.stats.rejected);
+//! # Ok::<(), flexdyn_runtime::ode::OdeError>(())
+//! ```
 
 mod adapter;
 mod rkf45;
