@@ -189,13 +189,14 @@ impl From<ode_solvers::dop_shared::Stats> for Stats {
 pub enum OdeError {
     /// The step size controller asked for a step too small to make progress.
     #[error(
-        "step size underflow at t = {t} s: the step {h:e} s fell below {h_min:e} s; the \
-         solution may blow up there, or the tolerances are too tight for f64"
+        "step size underflow at t = {t} s: the step {h:e} s reached the floor {h_min:e} s; \
+         the solution may blow up there, or the tolerances are too tight for f64"
     )]
     StepSizeUnderflow {
         /// Time reached, in seconds.
         t: f64,
-        /// The step the controller asked for.
+        /// The step the controller asked for (for `Dopri5`/`Dop853`, which do not report it,
+        /// the floor itself).
         h: f64,
         /// The smallest step allowed there (`h_min`, or the f64 resolution of `t`).
         h_min: f64,
