@@ -442,6 +442,13 @@ fn run(
     validate_options(options)?;
     validate_times(times)?;
     let n = mass.nrows();
+    if n == 0 {
+        return Err(PerturbationError::Dimension {
+            what: "the mass matrix",
+            got: "0×0".into(),
+            expected: "at least 1×1 (one coordinate)".into(),
+        });
+    }
     check_dim("the mass matrix", mass.shape(), (n, n))?;
     check_dim("the stiffness matrix K0", stiffness.shape(), (n, n))?;
     check_dim("q0", q0.shape(), (n, 1))?;

@@ -627,6 +627,16 @@ fn bad_sizes_times_and_options_are_typed_errors() {
         run(m1(1.0), m1(1.0), &|_| m1(0.0), &|_| DVector::zeros(3), 1.0),
         "the forcing f(t) has size 3×1",
     );
+    check(
+        run(
+            DMatrix::zeros(0, 0),
+            DMatrix::zeros(0, 0),
+            &|_| DMatrix::zeros(0, 0),
+            &|_| DVector::zeros(0),
+            1.0,
+        ),
+        "the mass matrix has size 0×0, expected at least 1×1",
+    );
     let solve1 = |times: &[f64], o: &PerturbationOptions| {
         solve_matrices(
             &m1(1.0),
