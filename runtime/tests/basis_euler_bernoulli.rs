@@ -133,7 +133,10 @@ fn orthogonality_and_errata_3_23() {
     };
     for j in 1..=MODES {
         let q1 = modal_integral(&b, &[f(j, 0), f(j, 0)], 0, 0.0, len).unwrap();
-        assert!((link.rho_a() * q1 - 1.0).abs() < 1e-12, "mode {j}: mass {q1}");
+        assert!(
+            (link.rho_a() * q1 - 1.0).abs() < 1e-12,
+            "mode {j}: mass {q1}"
+        );
         let q2 = modal_integral(&b, &[f(j, 2), f(j, 2)], 0, 0.0, len).unwrap();
         let expected = (b.beta_l(j) / len).powi(4) * q1;
         assert!(((q2 - expected) / expected).abs() < 1e-10, "mode {j}: q²");

@@ -21,14 +21,14 @@ fn lagrange(xi: f64) -> ([f64; 4], [f64; 4]) {
     for a in 0..4 {
         let mut val = 1.0;
         let mut der = 0.0;
-        for b in 0..4 {
+        for (b, &xb) in XI.iter().enumerate() {
             if b == a {
                 continue;
             }
-            let den = XI[a] - XI[b];
+            let den = XI[a] - xb;
             // product rule: d/dξ Π (ξ−ξ_b)/den
-            der = der * (xi - XI[b]) / den + val / den;
-            val *= (xi - XI[b]) / den;
+            der = der * (xi - xb) / den + val / den;
+            val *= (xi - xb) / den;
         }
         n[a] = val;
         dn[a] = der;
@@ -114,7 +114,11 @@ fn check_first_three(g: f64) {
     let exact = timoshenko_p_roots(&link, 3, FrequencyEquation::Full).unwrap();
     let fe = fe_extrapolated(&link, 16, 3);
     for (j, d) in rel(&exact, &fe).iter().enumerate() {
-        assert!(d.abs() < 1e-8, "G = {g}, mode {}: FE differs by {d:e}", j + 1);
+        assert!(
+            d.abs() < 1e-8,
+            "G = {g}, mode {}: FE differs by {d:e}",
+            j + 1
+        );
     }
 }
 
@@ -154,7 +158,11 @@ fn check_32_modes(g: f64) {
     let exact = timoshenko_p_roots(&link, 32, FrequencyEquation::Full).unwrap();
     let fe = fe_p(&link, 64, 32);
     for (j, d) in rel(&exact, &fe).iter().enumerate() {
-        assert!(d.abs() < 1e-4, "G = {g}, mode {}: FE differs by {d:e}", j + 1);
+        assert!(
+            d.abs() < 1e-4,
+            "G = {g}, mode {}: FE differs by {d:e}",
+            j + 1
+        );
     }
     let cutoff_p = 1.0 / (link.r2() * link.b2()).sqrt();
     let above = exact.iter().filter(|&&p| p > cutoff_p).count();

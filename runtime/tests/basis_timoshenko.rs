@@ -79,14 +79,16 @@ fn paper_3_15(p: f64, r2: f64, b2: f64) -> f64 {
     let inner = ((r2 + b2).powi(2) + 4.0 / (p * p)).sqrt();
     let s1 = (-(r2 + b2) / 2.0 + inner / 2.0).sqrt();
     let s2 = ((r2 + b2) / 2.0 + inner / 2.0).sqrt();
-    let coef =
-        p * (3.0 * b2 - r2 + p * p * b2 * b2 * (b2 + r2)) / (2.0 * (1.0 + p * p * b2 * r2));
+    let coef = p * (3.0 * b2 - r2 + p * p * b2 * b2 * (b2 + r2)) / (2.0 * (1.0 + p * p * b2 * r2));
     (p * s1).cosh() * (p * s2).cos() - coef * (p * s1).sinh() * (p * s2).sin() - 1.0
 }
 
 fn check_sign_change(f: impl Fn(f64) -> f64, p: f64, what: &str) {
     let (lo, hi) = (f(p * (1.0 - 1e-10)), f(p * (1.0 + 1e-10)));
-    assert!(lo * hi < 0.0, "{what}: no sign change at p = {p} ({lo}, {hi})");
+    assert!(
+        lo * hi < 0.0,
+        "{what}: no sign change at p = {p} ({lo}, {hi})"
+    );
 }
 
 #[test]
@@ -96,11 +98,19 @@ fn roots_are_roots_of_the_printed_equations() {
         let (r2, b2) = (link.r2(), link.b2());
         let full = timoshenko_p_roots(&link, 10, FrequencyEquation::Full).unwrap();
         for (j, &p) in full.iter().enumerate() {
-            check_sign_change(|p| errata_full(p, r2, b2), p, &format!("full, mode {}", j + 1));
+            check_sign_change(
+                |p| errata_full(p, r2, b2),
+                p,
+                &format!("full, mode {}", j + 1),
+            );
         }
         let trunc = timoshenko_p_roots(&link, 10, FrequencyEquation::Truncated).unwrap();
         for (j, &p) in trunc.iter().enumerate() {
-            check_sign_change(|p| paper_3_15(p, r2, b2), p, &format!("(3.15), mode {}", j + 1));
+            check_sign_change(
+                |p| paper_3_15(p, r2, b2),
+                p,
+                &format!("(3.15), mode {}", j + 1),
+            );
         }
     }
     // Above the cut-off too (G = 2.6e9: modes 20.. lie above p = 640.5).
@@ -146,7 +156,10 @@ fn boundary_conditions_to_1e_10() {
             for j in 1..=MODES {
                 for x in [0.0, len] {
                     // φ is dimensionless with max|φ| = 1; ψ·L is dimensionless.
-                    assert!(b.phi(j, 0, x).abs() < 1e-10, "G {g} {eq:?} mode {j}: φ({x})");
+                    assert!(
+                        b.phi(j, 0, x).abs() < 1e-10,
+                        "G {g} {eq:?} mode {j}: φ({x})"
+                    );
                     assert!(
                         (b.psi(j, 0, x) * len).abs() < 1e-10,
                         "G {g} {eq:?} mode {j}: ψ({x}) = {}",
@@ -179,8 +192,16 @@ fn both_equations_of_b1_hold_at_interior_points() {
                 r2 = r2.max((kag * (f2 - g1) + ra * w2 * f0).abs());
                 s2 = s2.max(kag * (f2.abs() + g1.abs()) + ra * w2 * f0.abs());
             }
-            assert!(r1 < 1e-8 * s1, "G {g} mode {j}: first equation {:e}", r1 / s1);
-            assert!(r2 < 1e-8 * s2, "G {g} mode {j}: second equation {:e}", r2 / s2);
+            assert!(
+                r1 < 1e-8 * s1,
+                "G {g} mode {j}: first equation {:e}",
+                r1 / s1
+            );
+            assert!(
+                r2 < 1e-8 * s2,
+                "G {g} mode {j}: second equation {:e}",
+                r2 / s2
+            );
         }
     }
 }
@@ -198,8 +219,8 @@ fn rayleigh_quotient_5_5_equals_omega_squared() {
             let q2 = i(&[psi(j, 1), psi(j, 1)]);
             let m = i(&[phi(j, 1), psi(j, 0)]);
             let q5 = i(&[phi(j, 1), phi(j, 1)]);
-            let w2 = (link.ei() * q2 + link.kag() * (-2.0 * m + q5 + q1))
-                / (q1_cap + link.rho_i() * q1);
+            let w2 =
+                (link.ei() * q2 + link.kag() * (-2.0 * m + q5 + q1)) / (q1_cap + link.rho_i() * q1);
             let exact = b.omega(j).powi(2);
             assert!(
                 ((w2 - exact) / exact).abs() < 1e-8,
@@ -215,8 +236,8 @@ fn weighted_orthogonality_errata_3_17() {
     let n = 24; // through the cut-off at G = 2.6e9 (between modes 19 and 20)
     for g in GS {
         let link = link_with_g(g);
-        let b = TimoshenkoBasis::new(&link, n, FrequencyEquation::Full, Normalisation::Mass)
-            .unwrap();
+        let b =
+            TimoshenkoBasis::new(&link, n, FrequencyEquation::Full, Normalisation::Mass).unwrap();
         let l = link.length;
         let i = |f: &[Factor]| modal_integral(&b, f, 0, 0.0, l).unwrap();
         let mass = |j, k| {
@@ -225,7 +246,8 @@ fn weighted_orthogonality_errata_3_17() {
         let stiff = |j, k| {
             link.ei() * i(&[psi(j, 1), psi(k, 1)])
                 + link.kag()
-                    * (i(&[phi(j, 1), phi(k, 1)]) - i(&[phi(j, 1), psi(k, 0)])
+                    * (i(&[phi(j, 1), phi(k, 1)])
+                        - i(&[phi(j, 1), psi(k, 0)])
                         - i(&[psi(j, 0), phi(k, 1)])
                         + i(&[psi(j, 0), psi(k, 0)]))
         };
@@ -251,10 +273,7 @@ fn weighted_orthogonality_errata_3_17() {
         let i = |f: &[Factor]| modal_integral(&b, f, 0, 0.0, l).unwrap();
         let c = i(&[phi(1, 0), phi(3, 0)])
             / (i(&[phi(1, 0), phi(1, 0)]) * i(&[phi(3, 0), phi(3, 0)])).sqrt();
-        assert!(
-            (c.abs() - expected).abs() < 0.06 * expected,
-            "G {g}: {c:e}"
-        );
+        assert!((c.abs() - expected).abs() < 0.06 * expected, "G {g}: {c:e}");
     }
 }
 
@@ -290,7 +309,8 @@ fn normalisations_and_sign_convention() {
             }
         }
         let i = |f: &[Factor]| modal_integral(&bs, f, 0, 0.0, len).unwrap();
-        let m = link.rho_a() * i(&[phi(j, 0), phi(j, 0)]) + link.rho_i() * i(&[psi(j, 0), psi(j, 0)]);
+        let m =
+            link.rho_a() * i(&[phi(j, 0), phi(j, 0)]) + link.rho_i() * i(&[psi(j, 0), psi(j, 0)]);
         assert!((m - 1.0).abs() < 1e-12, "mode {j}: modal mass {m}");
     }
 }
@@ -307,7 +327,8 @@ fn derivatives_of_every_order_are_consistent() {
                 for d in 0..6u8 {
                     let fd = (b.shape(fam, j, d, x + h) - b.shape(fam, j, d, x - h)) / (2.0 * h);
                     let exact = b.shape(fam, j, d + 1, x);
-                    let scale = (b.p(j) / len).powi(i32::from(d) + 1) * if fam == 1 { b.p(j) / len } else { 1.0 };
+                    let scale = (b.p(j) / len).powi(i32::from(d) + 1)
+                        * if fam == 1 { b.p(j) / len } else { 1.0 };
                     assert!(
                         (fd - exact).abs() < 1e-5 * scale,
                         "mode {j} family {fam} deriv {d}: {fd} vs {exact}"
@@ -370,7 +391,12 @@ fn invalid_parameters_are_named() {
         Err(BasisError::InvalidParameter { name: "K", .. })
     ));
     assert!(matches!(
-        TimoshenkoBasis::new(&LinkProperties::table1(), 0, FrequencyEquation::Full, Normalisation::MaxPhi),
+        TimoshenkoBasis::new(
+            &LinkProperties::table1(),
+            0,
+            FrequencyEquation::Full,
+            Normalisation::MaxPhi
+        ),
         Err(BasisError::InvalidModeCount { requested: 0 })
     ));
     assert!(matches!(

@@ -28,7 +28,10 @@ fn exact_for_polynomials_up_to_degree_2n_minus_1() {
         // ... and not for degree 2n: the error is the known nonzero remainder.
         let k = 2 * n as i32;
         let err = rule.integrate(|x| x.powi(k), -1.0, 1.0) - monomial(k, -1.0, 1.0);
-        assert!(err.abs() > 1e-3 * monomial(k, -1.0, 1.0) * 0.5f64.powi(k), "n = {n}");
+        assert!(
+            err.abs() > 1e-3 * monomial(k, -1.0, 1.0) * 0.5f64.powi(k),
+            "n = {n}"
+        );
     }
 }
 
@@ -68,9 +71,14 @@ struct Cosines {
 impl ModeShapes for Cosines {
     fn shape(&self, family: usize, mode: usize, deriv: u8, x: f64) -> f64 {
         // Family 1 is the family-0 shape shifted by a quarter period.
-        let shift = if family == 1 { -std::f64::consts::FRAC_PI_2 } else { 0.0 };
+        let shift = if family == 1 {
+            -std::f64::consts::FRAC_PI_2
+        } else {
+            0.0
+        };
         let (k, a) = (self.k[mode - 1], self.alpha[mode - 1] + shift);
-        k.powi(i32::from(deriv)) * (k * x + a + f64::from(deriv) * std::f64::consts::FRAC_PI_2).cos()
+        k.powi(i32::from(deriv))
+            * (k * x + a + f64::from(deriv) * std::f64::consts::FRAC_PI_2).cos()
     }
     fn modes(&self) -> usize {
         self.k.len()
@@ -85,12 +93,21 @@ fn exact_product(s: &Cosines, factors: &[Factor], power: u32, a: f64, b: f64) ->
     let mut terms = vec![(0.0f64, 0.0f64, 1.0f64)]; // (Ω, θ, coefficient)
     for f in factors {
         let k = s.k[f.mode - 1];
-        let shift = if f.family == 1 { -std::f64::consts::FRAC_PI_2 } else { 0.0 };
+        let shift = if f.family == 1 {
+            -std::f64::consts::FRAC_PI_2
+        } else {
+            0.0
+        };
         let th = s.alpha[f.mode - 1] + shift + f64::from(f.deriv) * std::f64::consts::FRAC_PI_2;
         let amp = k.powi(i32::from(f.deriv));
         terms = terms
             .iter()
-            .flat_map(|&(w, t, c)| [(w + k, t + th, 0.5 * c * amp), (w - k, t - th, 0.5 * c * amp)])
+            .flat_map(|&(w, t, c)| {
+                [
+                    (w + k, t + th, 0.5 * c * amp),
+                    (w - k, t - th, 0.5 * c * amp),
+                ]
+            })
             .collect();
     }
     let (m, h) = ((a + b) / 2.0, (b - a) / 2.0);
@@ -99,7 +116,11 @@ fn exact_product(s: &Cosines, factors: &[Factor], power: u32, a: f64, b: f64) ->
         .map(|&(w, t, c)| {
             // ∫_a^b cos(wx + t) = 2h cos(wm + t) sinc(wh), stable as w → 0.
             let wh = w * h;
-            let sinc = if wh.abs() < 1e-4 { 1.0 - wh * wh / 6.0 } else { wh.sin() / wh };
+            let sinc = if wh.abs() < 1e-4 {
+                1.0 - wh * wh / 6.0
+            } else {
+                wh.sin() / wh
+            };
             let s0 = 2.0 * h * (w * m + t).cos() * sinc;
             let v = match power {
                 0 => s0,
@@ -107,8 +128,7 @@ fn exact_product(s: &Cosines, factors: &[Factor], power: u32, a: f64, b: f64) ->
                     // ∫_{-h}^{h} u cos(wu + wm + t) du = −2 sin(wm + t) ∫_0^h u sin(wu) du.
                     let j = if wh.abs() < 0.1 {
                         let z = wh * wh;
-                        w * h.powi(3)
-                            * (1.0 / 3.0 - z / 30.0 + z * z / 840.0 - z * z * z / 45360.0)
+                        w * h.powi(3) * (1.0 / 3.0 - z / 30.0 + z * z / 840.0 - z * z * z / 45360.0)
                     } else {
                         (wh.sin() - wh * wh.cos()) / (w * w)
                     };
@@ -121,15 +141,20 @@ fn exact_product(s: &Cosines, factors: &[Factor], power: u32, a: f64, b: f64) ->
         .sum()
 }
 
+/// (family, mode, deriv) of one factor.
+type Spec = (usize, usize, u8);
+
 #[test]
 fn modal_integral_of_four_factors_up_to_mode_32_to_1e_13() {
     // Wave numbers like a clamped–clamped link's: (j + ½)π/L, up to mode 32.
     let len = 0.05249;
     let s = Cosines {
-        k: (1..=32).map(|j| (j as f64 + 0.5) * std::f64::consts::PI / len).collect(),
+        k: (1..=32)
+            .map(|j| (j as f64 + 0.5) * std::f64::consts::PI / len)
+            .collect(),
         alpha: (1..=32).map(|j| 0.3 * j as f64).collect(),
     };
-    let cases: &[(&[(usize, usize, u8)], u32)] = &[
+    let cases: &[(&[Spec], u32)] = &[
         (&[(0, 1, 0), (0, 1, 0)], 0),
         (&[(0, 32, 0), (0, 32, 0)], 0),
         (&[(0, 32, 2), (1, 31, 1)], 0),
@@ -152,7 +177,10 @@ fn modal_integral_of_four_factors_up_to_mode_32_to_1e_13() {
         let exact = exact_product(&s, &factors, power, 0.0, len);
         // Relative to ∫|integrand| (the integral itself may vanish), bounded by the product of
         // amplitudes × L^{power+1}.
-        let amp: f64 = factors.iter().map(|f| s.k[f.mode - 1].powi(i32::from(f.deriv))).product();
+        let amp: f64 = factors
+            .iter()
+            .map(|f| s.k[f.mode - 1].powi(i32::from(f.deriv)))
+            .product();
         let scale = amp * len.powi(power as i32 + 1);
         assert!(
             (got - exact).abs() < 1e-13 * scale,
@@ -165,8 +193,8 @@ fn modal_integral_of_four_factors_up_to_mode_32_to_1e_13() {
 #[test]
 fn modal_integral_on_a_real_basis_matches_a_finer_rule() {
     let link = LinkProperties::table1();
-    let b = TimoshenkoBasis::new(&link, 32, FrequencyEquation::Full, Normalisation::MaxPhi)
-        .unwrap();
+    let b =
+        TimoshenkoBasis::new(&link, 32, FrequencyEquation::Full, Normalisation::MaxPhi).unwrap();
     let len = link.length;
     let f = |family, mode, deriv| Factor {
         family,
@@ -180,7 +208,12 @@ fn modal_integral_on_a_real_basis_matches_a_finer_rule() {
     ] {
         let got = modal_integral(&b, &factors, 1, 0.0, len).unwrap();
         let reference = composite(
-            |x| x * factors.iter().map(|g| b.shape(g.family, g.mode, g.deriv, x)).product::<f64>(),
+            |x| {
+                x * factors
+                    .iter()
+                    .map(|g| b.shape(g.family, g.mode, g.deriv, x))
+                    .product::<f64>()
+            },
             0.0,
             len,
             40,
@@ -188,7 +221,13 @@ fn modal_integral_on_a_real_basis_matches_a_finer_rule() {
         )
         .unwrap();
         let abs_scale = composite(
-            |x| x * factors.iter().map(|g| b.shape(g.family, g.mode, g.deriv, x)).product::<f64>().abs(),
+            |x| {
+                x * factors
+                    .iter()
+                    .map(|g| b.shape(g.family, g.mode, g.deriv, x))
+                    .product::<f64>()
+                    .abs()
+            },
             0.0,
             len,
             40,

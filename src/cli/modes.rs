@@ -360,6 +360,11 @@ mod tests {
         let r = compute(&a).unwrap();
         let t = render_text(&a, &r).unwrap();
         assert!(t.contains("Timoshenko, full frequency equation"));
-        assert_eq!(t.lines().filter(|l| l.trim_start().starts_with(['1', '2', '3'])).count(), 3);
+        assert_eq!(
+            t.lines()
+                .filter(|l| l.trim_start().starts_with(['1', '2', '3']))
+                .count(),
+            3
+        );
     }
 }

@@ -204,7 +204,10 @@ mod tests {
         assert_eq!(s.roots.len(), 40);
         for (k, r) in s.roots.iter().enumerate() {
             let exact = (k + 1) as f64 * std::f64::consts::PI;
-            assert!((r - exact).abs() < 1e-13 * exact, "root {k}: {r} vs {exact}");
+            assert!(
+                (r - exact).abs() < 1e-13 * exact,
+                "root {k}: {r} vs {exact}"
+            );
         }
     }
 

@@ -183,7 +183,12 @@ fn raw_mode(p: f64, link: &LinkProperties, eq: FrequencyEquation) -> Option<(Com
             0.0,
         )
     };
-    let cols = [col0, col1, [1.0, 0.0, cc, -lam2 * sc], [0.0, lam2, sc, lam2 * cc]];
+    let cols = [
+        col0,
+        col1,
+        [1.0, 0.0, cc, -lam2 * sc],
+        [0.0, lam2, sc, lam2 * cc],
+    ];
     let mut col_scale = [1.0; 4];
     for (j, col) in cols.iter().enumerate() {
         let mx = col.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -211,11 +216,7 @@ fn raw_mode(p: f64, link: &LinkProperties, eq: FrequencyEquation) -> Option<(Com
             length: len,
         };
         (
-            Combo {
-                pair,
-                k,
-                coef: x,
-            },
+            Combo { pair, k, coef: x },
             Combo {
                 pair,
                 k,
@@ -307,7 +308,7 @@ impl TimoshenkoBasis {
                 .into_iter()
                 .chain([g.eval(0, 0.0) / gmax, g.eval(0, len) / gmax])
                 .fold(0.0f64, |a, v| a.max(v.abs()));
-            if !(bc < 1e-8) {
+            if bc.is_nan() || bc >= 1e-8 {
                 return Err(fail(&format!(
                     "the clamped boundary conditions are met only to {bc:e}"
                 )));
