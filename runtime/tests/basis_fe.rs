@@ -21,14 +21,14 @@ fn lagrange(xi: f64) -> ([f64; 4], [f64; 4]) {
     for a in 0..4 {
         let mut val = 1.0;
         let mut der = 0.0;
-        for b in 0..4 {
+        for (b, &xb) in XI.iter().enumerate() {
             if b == a {
                 continue;
             }
-            let den = XI[a] - XI[b];
+            let den = XI[a] - xb;
             // product rule: d/dξ Π (ξ−ξ_b)/den
-            der = der * (xi - XI[b]) / den + val / den;
-            val *= (xi - XI[b]) / den;
+            der = der * (xi - xb) / den + val / den;
+            val *= (xi - xb) / den;
         }
         n[a] = val;
         dn[a] = der;

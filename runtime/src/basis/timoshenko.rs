@@ -308,7 +308,7 @@ impl TimoshenkoBasis {
                 .into_iter()
                 .chain([g.eval(0, 0.0) / gmax, g.eval(0, len) / gmax])
                 .fold(0.0f64, |a, v| a.max(v.abs()));
-            if !(bc < 1e-8) {
+            if bc.is_nan() || bc >= 1e-8 {
                 return Err(fail(&format!(
                     "the clamped boundary conditions are met only to {bc:e}"
                 )));
