@@ -21,6 +21,8 @@
 
 use std::fmt;
 
+pub mod messages;
+
 pub use crate::syntax::ast::Span;
 
 /// One error, positioned in the model source.
@@ -201,45 +203,90 @@ fn locate(source: &str, offset: usize) -> Position<'_> {
     }
 }
 
-/// Display width of a char in the echoed line: tabs become four spaces.
-fn width(c: char) -> usize {
-    if c == '\t' { 4 } else { 1 }
+/// Terminal cells a char takes: 0 for combining marks, 2 for East Asian wide and emoji
+/// blocks, 1 otherwise (a compact approximation of Unicode's East Asian Width).
+fn cell_width(c: char) -> usize {
+    let u = u32::from(c);
+    let combining = matches!(u, 0x0300..=0x036F | 0x1AB0..=0x1AFF | 0x1DC0..=0x1DFF
+        | 0x20D0..=0x20FF | 0xFE20..=0xFE2F | 0x200B..=0x200F);
+    let wide = matches!(u, 0x1100..=0x115F | 0x2E80..=0x303E | 0x3041..=0x33FF
+        | 0x3400..=0x4DBF | 0x4E00..=0x9FFF | 0xA000..=0xA4CF | 0xAC00..=0xD7A3
+        | 0xF900..=0xFAFF | 0xFE30..=0xFE4F | 0xFF00..=0xFF60 | 0xFFE0..=0xFFE6
+        | 0x1F300..=0x1F64F | 0x1F900..=0x1F9FF | 0x20000..=0x3FFFD);
+    if combining {
+        0
+    } else if wide {
+        2
+    } else {
+        1
+    }
 }
 
-/// The echoed line with tabs expanded and control characters shown as `?`.
-fn echo(text: &str) -> String {
-    text.chars()
-        .map(|c| match c {
-            '\t' => "    ".to_string(),
-            c if c.is_control() => "?".to_string(),
-            c => c.to_string(),
-        })
-        .collect()
+/// The echoed units of one char, each with its cell width: a tab becomes four spaces and a
+/// control character `?`.
+fn units(c: char, out: &mut Vec<(char, usize)>) {
+    match c {
+        '\t' => out.extend([(' ', 1); 4]),
+        c if c.is_control() => out.push(('?', 1)),
+        c => out.push((c, cell_width(c))),
+    }
 }
 
-/// Writes the `--> path:line:col`, the source line and the caret line for `span`.
+fn echo(text: &str) -> Vec<(char, usize)> {
+    let mut out = Vec::with_capacity(text.len());
+    for c in text.chars() {
+        units(c, &mut out);
+    }
+    out
+}
+
+/// The widest source excerpt echoed, in chars; longer lines show a window around the span.
+const MAX_ECHO: usize = 120;
+
+/// Writes the `--> path:line:col`, the source line and the caret line for `span`. The caret
+/// line is aligned in terminal cells, so tabs, combining marks and wide characters before
+/// the span do not shift it.
 fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, mark: char) {
     let pos = locate(source, span.start);
     let gutter = pos.line.to_string().len();
     let pad = " ".repeat(gutter);
     out.push_str(&format!("{pad}--> {path}:{}:{}\n", pos.line, pos.column));
     out.push_str(&format!("{pad} |\n"));
-    out.push_str(&format!("{} | {}\n", pos.line, echo(pos.text)));
     let start = floor_boundary(source, span.start);
     let end = floor_boundary(source, span.end.max(span.start));
-    let col_bytes = start - pos.line_start;
-    let before: usize = pos.text[..col_bytes.min(pos.text.len())]
-        .chars()
-        .map(width)
-        .sum();
-    // Underline to the end of the span or of the line, whichever comes first; at least one.
     let line_end = pos.line_start + pos.text.len();
-    let under_end = end.min(line_end).max(start);
-    let under: usize = source[start.min(line_end)..under_end]
-        .chars()
-        .map(width)
+    let start_in_line = start.min(line_end);
+    // Underline to the end of the span or of the line, whichever comes first.
+    let under_end = end.min(line_end).max(start_in_line);
+    let line = echo(pos.text);
+    let before = echo(&source[pos.line_start..start_in_line]).len();
+    let inside = echo(&source[start_in_line..under_end]).len();
+    // Window: the whole line if it fits, otherwise MAX_ECHO units from a little before the
+    // span, with `…` marking what is cut.
+    let first = if line.len() <= MAX_ECHO || before < MAX_ECHO / 2 {
+        0
+    } else {
+        before - MAX_ECHO / 4
+    };
+    let last = (first + MAX_ECHO).min(line.len());
+    let mut shown = String::new();
+    let mut offset: usize = line[first..before.min(last)].iter().map(|u| u.1).sum();
+    if first > 0 {
+        shown.push('…');
+        offset += 1;
+    }
+    shown.extend(line[first..last].iter().map(|u| u.0));
+    if last < line.len() {
+        shown.push('…');
+    }
+    let under_to = (before + inside).min(last).max(before.min(last));
+    let under: usize = line[before.min(last)..under_to]
+        .iter()
+        .map(|u| u.1)
         .sum::<usize>()
         .max(1);
+    out.push_str(format!("{} | {}", pos.line, shown).trim_end());
+    out.push('\n');
     let label = if label.is_empty() {
         String::new()
     } else {
@@ -247,7 +294,7 @@ fn snippet(out: &mut String, source: &str, path: &str, span: Span, label: &str, 
     };
     out.push_str(&format!(
         "{pad} | {}{}{label}\n",
-        " ".repeat(before),
+        " ".repeat(offset),
         mark.to_string().repeat(under)
     ));
 }
@@ -312,6 +359,20 @@ mod tests {
     }
 
     #[test]
+    fn caret_after_combining_and_wide_characters() {
+        // θ̇ is θ plus a combining dot (one cell); 角 is wide (two cells). Columns still
+        // count characters: `bad` is the 7th character of the line.
+        let src = "θ̇ 角 bad";
+        let start = src.find("bad").unwrap_or_default();
+        check(
+            src,
+            start,
+            start + 3,
+            "error[test]: msg\n --> f.lag:1:6\n  |\n1 | θ̇ 角 bad\n  |      ^^^ here\n  |\n  = help: do it\n",
+        );
+    }
+
+    #[test]
     fn span_at_end_of_file_and_out_of_range() {
         check(
             "ab",
@@ -336,6 +397,24 @@ mod tests {
             6,
             "error[test]: msg\n --> f.lag:1:1\n  |\n1 | µx\n  | ^^ here\n  |\n  = help: do it\n",
         );
+    }
+
+    #[test]
+    fn long_lines_show_a_window_around_the_span() {
+        let src = format!("{}BAD{}", "a ".repeat(200), " b".repeat(200));
+        let start = src.find("BAD").unwrap_or_default();
+        let d = Diagnostic::error("test", "msg", Span::new(start, start + 3), "here");
+        let text = render(&[d], "f.lag", &src);
+        let lines: Vec<&str> = text.lines().collect();
+        // The echoed line and the caret line: `…` + 30 cells before, the span under `^^^`.
+        assert!(lines[3].starts_with("1 | …a a "), "{text}");
+        assert!(lines[3].ends_with('…'), "{text}");
+        assert!(lines[3].chars().count() <= 4 + 2 + MAX_ECHO, "{text}");
+        let caret = lines[4].find('^').unwrap_or_default();
+        // Cells, not bytes: `…` is one cell but three bytes.
+        let above: String = lines[3].chars().skip(caret).take(3).collect();
+        assert_eq!(above, "BAD", "{text}");
+        assert!(lines[4].ends_with("^^^ here"), "{text}");
     }
 
     #[test]
@@ -382,5 +461,33 @@ mod tests {
         assert_eq!(d.labels().map(|l| l.count()), Some(1));
         let report = to_report(d, "f.lag", "x");
         assert!(report.source_code().is_some());
+    }
+
+    #[test]
+    fn miette_graphical_output_shows_the_source() {
+        let src = "model m\nkinetic = dleta^2\n";
+        let d = Diagnostic::error(
+            "unknown-name",
+            "unknown name `dleta`",
+            Span::new(18, 23),
+            "not declared",
+        )
+        .with_help("did you mean `delta`?")
+        .with_note(Span::new(6, 7), "model named here");
+        let report = to_report(d, "m.lag", src);
+        let mut out = String::new();
+        let handler =
+            miette::GraphicalReportHandler::new_themed(miette::GraphicalTheme::unicode_nocolor());
+        let rendered = handler.render_report(&mut out, report.as_ref());
+        assert!(rendered.is_ok());
+        for needle in [
+            "unknown-name",
+            "m.lag:2:11",
+            "kinetic = dleta^2",
+            "not declared",
+            "did you mean `delta`?",
+        ] {
+            assert!(out.contains(needle), "missing {needle:?} in\n{out}");
+        }
     }
 }

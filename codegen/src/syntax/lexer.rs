@@ -1,8 +1,8 @@
 //! The lexer: source text → tokens with byte spans. It never fails: malformed text becomes
 //! a diagnostic and lexing goes on, so that the parser can report every error of a file.
 
+use crate::diagnostics::messages;
 use crate::diagnostics::{Diagnostic, Diagnostics, Span};
-use crate::syntax::messages;
 
 /// Largest decimal exponent accepted in a number literal (`1e400` is refused), so that the
 /// exact numerator/denominator stay a reasonable size.
@@ -91,13 +91,16 @@ pub struct Token {
     /// Whether whitespace or a comment separates it from the previous token (`delta[i]`
     /// indexes, `L [m]` gives a unit).
     pub spaced: bool,
+    /// Whether it starts in the first column (an unindented line).
+    pub column0: bool,
 }
 
 /// Splits `source` into tokens, ending with [`Tok::Eof`]; errors go to `diags`.
 pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
     let bytes = source.as_bytes();
     let mut toks = Vec::new();
-    let mut i = 0;
+    // A UTF-8 byte-order mark is skipped (offsets stay those of the file).
+    let mut i = if source.starts_with('\u{feff}') { 3 } else { 0 };
     let mut line_start = true;
     let mut spaced = true;
     // Start of a run of invalid characters, reported as one diagnostic.
@@ -118,6 +121,7 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
                 span: Span::new(start, end),
                 line_start,
                 spaced: true,
+                column0: false,
             });
         }
     };
@@ -244,6 +248,7 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
                 span: Span::new(start, i),
                 line_start,
                 spaced,
+                column0: start == 0 || bytes[start - 1] == b'\n',
             });
         }
         line_start = false;
@@ -255,6 +260,7 @@ pub fn lex(source: &str, diags: &mut Diagnostics) -> Vec<Token> {
         span: Span::new(bytes.len(), bytes.len()),
         line_start: true,
         spaced: true,
+        column0: true,
     });
     toks
 }

@@ -1,14 +1,14 @@
-//! Hand-written recursive-descent parser: tokens → [`ast::Model`].
+//! Hand-written recursive-descent parser: tokens → [`crate::syntax::ast::Model`].
 //!
 //! It collects every syntax error of a file: after an error it skips to the next declaration
 //! keyword that starts a line and goes on. Nesting is limited to [`MAX_DEPTH`] (both the
 //! parser's recursion and the height of the expression tree), so no input can overflow the
 //! stack of this or of a later pass.
 
+use crate::diagnostics::messages;
 use crate::diagnostics::{Diagnostic, Diagnostics, Span};
 use crate::syntax::ast::{BinOp, Decl, Expr, ExprKind, Ident, Item, Model, Unit};
 use crate::syntax::lexer::{Tok, Token};
-use crate::syntax::messages;
 
 /// Deepest nesting of an expression (parentheses, calls, operators) the parser accepts.
 pub const MAX_DEPTH: usize = 256;
@@ -123,7 +123,10 @@ impl Parser<'_> {
         match &t.tok {
             Tok::Ident(name) if ITEM_KEYWORDS.contains(&name.as_str()) && t.line_start => {
                 // Most likely the next declaration: something is missing before it.
-                Err(self.expected(what, None))
+                Err(self.expected(
+                    what,
+                    Some("the line above ends before it is complete; finish it"),
+                ))
             }
             Tok::Ident(name) if ITEM_KEYWORDS.contains(&name.as_str()) => {
                 Err(self.error(messages::reserved_keyword(name, t.span)))
@@ -135,7 +138,10 @@ impl Parser<'_> {
                     span: t.span,
                 })
             }
-            _ => Err(self.expected(what, None)),
+            _ => Err(self.expected(
+                what,
+                Some("names start with a letter or `_` and go on with letters, digits and `_`"),
+            )),
         }
     }
 
@@ -150,9 +156,14 @@ impl Parser<'_> {
         }
     }
 
+    /// A declaration keyword first on its line, or any word at the start of an unindented
+    /// line (probably a misspelt keyword; continuation lines are indented).
     fn at_item_start(&self) -> bool {
         let t = self.peek();
-        t.line_start && matches!(&t.tok, Tok::Ident(s) if ITEM_KEYWORDS.contains(&s.as_str()))
+        match &t.tok {
+            Tok::Ident(s) => t.line_start && (ITEM_KEYWORDS.contains(&s.as_str()) || t.column0),
+            _ => false,
+        }
     }
 
     fn model(&mut self) -> Option<Model> {
@@ -210,12 +221,20 @@ impl Parser<'_> {
                 }
                 continue;
             }
+            let before = self.pos;
             match self.item() {
                 Ok(item) => {
                     items.push(item);
                     self.end_of_item();
                 }
-                Err(Failed) => self.recover(),
+                Err(Failed) => {
+                    self.recover();
+                    // Never stand still: skip at least the token the item failed on.
+                    if self.pos == before {
+                        self.bump();
+                        self.recover();
+                    }
+                }
             }
         }
         if self.diags.len() >= MAX_ERRORS {
@@ -420,7 +439,7 @@ impl Parser<'_> {
                 if self.eat(&Tok::Comma) {
                     continue;
                 }
-                self.expect(&Tok::RBracket, "`,` or `]`", None)?;
+                self.expect(&Tok::RBracket, "`,` or `]`", Some("separate the index names with `,` and close the list with `]`, as in `delta[i, j]`"))?;
                 break;
             }
         }
@@ -432,7 +451,7 @@ impl Parser<'_> {
                 if self.eat(&Tok::Comma) {
                     continue;
                 }
-                self.expect(&Tok::RParen, "`,` or `)`", None)?;
+                self.expect(&Tok::RParen, "`,` or `)`", Some("separate the variables with `,` and close the list with `)`, as in `phi[j](x)`"))?;
                 break;
             }
         }
@@ -461,7 +480,11 @@ impl Parser<'_> {
 
     /// `[kg m^2 / s^2]`, `[N*m]`, `[1/m]`, `[1]`, `[s^-1]`.
     fn unit(&mut self) -> PResult<Unit> {
-        let open = self.expect(&Tok::LBracket, "`[`", None)?;
+        let open = self.expect(
+            &Tok::LBracket,
+            "`[`",
+            Some("write a unit in brackets, e.g. `[kg m^2 / s^2]`"),
+        )?;
         let mut factors: Vec<(Ident, i32)> = Vec::new();
         let mut denominator = false;
         let mut slash: Option<Span> = None;
@@ -686,8 +709,14 @@ impl Parser<'_> {
                     h,
                 ))
             }
+            Tok::Ident(kw) if t.line_start && ITEM_KEYWORDS.contains(&kw.as_str()) => {
+                Err(self.expected(
+                    "an expression",
+                    Some("the statement above ends before its expression is complete"),
+                ))
+            }
             Tok::Ident(_) => {
-                let name = self.ident("a name")?;
+                let name = self.ident("an expression")?;
                 let mut h = 1;
                 let mut indices = Vec::new();
                 if self.at(&Tok::LBracket) {
