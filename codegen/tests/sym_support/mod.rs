@@ -52,8 +52,22 @@ fn symbol(d: &Decl, kind: SymbolKind, order: usize) -> Symbol {
     }
 }
 
-/// Parses `src` and builds its checked model (valid sources only).
+/// Parses and checks `src` with the real checking pass (valid sources only).
 pub fn checked(src: &str) -> Checked {
+    let ast = match flexdyn_codegen::syntax::parse(src) {
+        Ok(m) => m,
+        Err(d) => panic!("parse errors: {d:?}"),
+    };
+    match flexdyn_codegen::check::check(&ast) {
+        Ok(c) => c,
+        Err(d) => panic!("check errors: {d:?}"),
+    }
+}
+
+/// Parses `src` and builds its checked model with a minimal stand-in for the checking pass,
+/// so that the derivation's own diagnostics can be tested on models the checker would
+/// already reject.
+pub fn checked_raw(src: &str) -> Checked {
     let ast = match flexdyn_codegen::syntax::parse(src) {
         Ok(m) => m,
         Err(d) => panic!("parse errors: {d:?}"),
@@ -168,7 +182,7 @@ pub fn derive_src(src: &str) -> Derived {
 
 /// Derivation errors of `src`.
 pub fn derive_err(src: &str, opts: &Options) -> Vec<flexdyn_codegen::diagnostics::Diagnostic> {
-    match derive(&checked(src), opts) {
+    match derive(&checked_raw(src), opts) {
         Ok(_) => panic!("derivation of {src:?} unexpectedly succeeded"),
         Err(e) => e,
     }
