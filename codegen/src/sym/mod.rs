@@ -18,7 +18,7 @@
 //! extraction, integral linearisation ([`integral`]) and text/LaTeX printing ([`print`]).
 
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::{BuildHasherDefault, Hash, Hasher};
 use std::rc::Rc;
 
 use num_bigint::BigInt;
@@ -297,7 +297,11 @@ pub struct Names {
 #[derive(Clone, Debug)]
 pub struct Ctx {
     nodes: Vec<Node>,
-    ids: FxMap<Node, ExprId>,
+    /// Hash of a node → the first node with that hash; `collisions` holds the rest.
+    ids: FxMap<u64, ExprId>,
+    collisions: FxMap<u64, Vec<ExprId>>,
+    /// `Mul` node → the product of its factors after the numeric coefficient.
+    rest_of: FxMap<ExprId, ExprId>,
     expanded: FxMap<ExprId, ExprId>,
     atoms: FxMap<ExprId, Rc<[Atom]>>,
     zero: ExprId,
@@ -320,6 +324,8 @@ impl Ctx {
         let mut ctx = Ctx {
             nodes: Vec::new(),
             ids: FxMap::default(),
+            collisions: FxMap::default(),
+            rest_of: FxMap::default(),
             expanded: FxMap::default(),
             atoms: FxMap::default(),
             zero: ExprId(0),
@@ -355,12 +361,32 @@ impl Ctx {
     }
 
     fn intern(&mut self, node: Node) -> ExprId {
-        if let Some(&id) = self.ids.get(&node) {
+        let mut h = FxHasher::default();
+        node.hash(&mut h);
+        let h = h.finish();
+        if let Some(&id) = self.ids.get(&h) {
+            if self.nodes[id.index()] == node {
+                return id;
+            }
+            if let Some(list) = self.collisions.get(&h) {
+                for &other in list {
+                    if self.nodes[other.index()] == node {
+                        return other;
+                    }
+                }
+            }
+            let id = self.push_node(node);
+            self.collisions.entry(h).or_default().push(id);
             return id;
         }
+        let id = self.push_node(node);
+        self.ids.insert(h, id);
+        id
+    }
+
+    fn push_node(&mut self, node: Node) -> ExprId {
         let id = ExprId(u32::try_from(self.nodes.len()).unwrap_or(u32::MAX));
-        self.nodes.push(node.clone());
-        self.ids.insert(node, id);
+        self.nodes.push(node);
         id
     }
 
@@ -430,12 +456,19 @@ impl Ctx {
             Node::Mul(fs) => {
                 if let Node::Num(c) = self.node(fs[0]) {
                     let c = c.clone();
+                    if let Some(&r) = self.rest_of.get(&id) {
+                        return (c, Some(r));
+                    }
+                    let Node::Mul(fs) = self.node(id) else {
+                        return (c, Some(id));
+                    };
                     let rest: Vec<ExprId> = fs[1..].to_vec();
                     let rest = if rest.len() == 1 {
                         rest[0]
                     } else {
                         self.intern(Node::Mul(rest))
                     };
+                    self.rest_of.insert(id, rest);
                     (c, Some(rest))
                 } else {
                     (BigRational::one(), Some(id))
