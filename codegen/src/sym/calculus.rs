@@ -251,6 +251,8 @@ impl Ctx {
                 }
                 acc.build(self)
             }
+            // a monomial of atoms is already expanded
+            Node::Mul(fs) if fs.iter().all(|&f| self.is_monomial_factor(f)) => e,
             Node::Mul(fs) => {
                 let mut xs = Vec::with_capacity(fs.len());
                 for f in fs {
@@ -288,6 +290,14 @@ impl Ctx {
         self.expanded.insert(e, out);
         self.expanded.insert(out, out);
         Ok(out)
+    }
+
+    fn is_monomial_factor(&self, f: ExprId) -> bool {
+        match self.node(f) {
+            Node::Num(_) | Node::Atom(_) => true,
+            Node::Pow(b, _) => matches!(self.node(*b), Node::Atom(_)),
+            _ => false,
+        }
     }
 
     fn check_size(&self, n: usize) -> Result<(), SymError> {

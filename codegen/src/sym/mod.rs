@@ -154,7 +154,7 @@ impl Atom {
 }
 
 /// One interned node. Children are [`ExprId`]s into the same [`Ctx`].
-#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+#[derive(Clone, PartialEq, Eq, Debug)]
 pub enum Node {
     /// An exact rational number.
     Num(BigRational),
@@ -190,6 +190,56 @@ pub enum Node {
         /// The integrand.
         body: ExprId,
     },
+}
+
+impl Hash for Node {
+    // Written out because `Ratio`'s own hash walks a continued fraction (divisions); the
+    // numbers here are always reduced, so hashing numerator and denominator is consistent
+    // with equality.
+    fn hash<H: Hasher>(&self, h: &mut H) {
+        match self {
+            Node::Num(r) => {
+                0u8.hash(h);
+                r.numer().hash(h);
+                r.denom().hash(h);
+            }
+            Node::Atom(a) => {
+                1u8.hash(h);
+                a.hash(h);
+            }
+            Node::Add(v) => {
+                2u8.hash(h);
+                v.hash(h);
+            }
+            Node::Mul(v) => {
+                3u8.hash(h);
+                v.hash(h);
+            }
+            Node::Pow(b, e) => {
+                4u8.hash(h);
+                b.hash(h);
+                e.hash(h);
+            }
+            Node::Func(f, a) => {
+                5u8.hash(h);
+                f.hash(h);
+                a.hash(h);
+            }
+            Node::Basis {
+                family,
+                mode,
+                deriv,
+                arg,
+            } => {
+                6u8.hash(h);
+                (family, mode, deriv, arg).hash(h);
+            }
+            Node::Integral { var, lo, hi, body } => {
+                7u8.hash(h);
+                (var, lo, hi, body).hash(h);
+            }
+        }
+    }
 }
 
 /// Limits that keep a derivation from exhausting memory.
