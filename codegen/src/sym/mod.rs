@@ -928,8 +928,20 @@ impl TermMap {
             if c.is_one() {
                 out.push(r);
             } else {
+                // `r` is a canonical coefficient-free product or factor: prepend the number.
                 let cn = ctx.num(c);
-                out.push(ctx.mul(vec![cn, r]));
+                let fs = match ctx.node(r) {
+                    Node::Mul(fs) => {
+                        let mut v = Vec::with_capacity(fs.len() + 1);
+                        v.push(cn);
+                        v.extend_from_slice(fs);
+                        v
+                    }
+                    _ => vec![cn, r],
+                };
+                let t = ctx.intern(Node::Mul(fs));
+                ctx.rest_of.insert(t, r);
+                out.push(t);
             }
         }
         match out.len() {
