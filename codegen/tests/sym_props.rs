@@ -152,3 +152,24 @@ proptest! {
         prop_assert_eq!(c.text(m), c2.text(m2));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// The merge-based product of two terms is the canonical product.
+    #[test]
+    fn merged_product_of_terms_is_canonical(a in arb(), b in arb()) {
+        let mut c = Ctx::new();
+        let x = build(&mut c, &a);
+        let y = build(&mut c, &b);
+        let x = c.expand(x).expect("small");
+        let y = c.expand(y).expect("small");
+        for s in c.terms(x) {
+            for t in c.terms(y) {
+                let merged = c.mul_terms(s, t);
+                let general = c.mul(vec![s, t]);
+                prop_assert_eq!(merged, general, "{} * {}", c.text(s), c.text(t));
+            }
+        }
+    }
+}

@@ -331,7 +331,7 @@ impl Ctx {
             let mut map = TermMap::default();
             for &a in &a_terms {
                 for &b in &s_terms {
-                    let p = self.mul(vec![a, b]);
+                    let p = self.mul_terms(a, b);
                     map.push_one(self, p);
                 }
             }

@@ -656,6 +656,67 @@ impl Ctx {
         }
     }
 
+    /// `a * b` for two canonical non-sum terms, by merging their sorted factor lists (the
+    /// hot path of expansion); same result as [`Ctx::mul`].
+    pub fn mul_terms(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        if matches!(self.node(a), Node::Add(_)) || matches!(self.node(b), Node::Add(_)) {
+            return self.mul(vec![a, b]);
+        }
+        let (ca, ra) = self.split_coeff(a);
+        let (cb, rb) = self.split_coeff(b);
+        let c = rmul(&ca, &cb);
+        if c.is_zero() {
+            return self.zero;
+        }
+        let fa = ra.map(|r| self.factors(r)).unwrap_or_default();
+        let fb = rb.map(|r| self.factors(r)).unwrap_or_default();
+        let split = |ctx: &Ctx, f: ExprId| match ctx.node(f) {
+            Node::Pow(b, e) => (*b, *e),
+            _ => (f, 1),
+        };
+        let mut out: Vec<ExprId> = Vec::with_capacity(fa.len() + fb.len() + 1);
+        let (mut i, mut j) = (0, 0);
+        while i < fa.len() && j < fb.len() {
+            let (ba, ea) = split(self, fa[i]);
+            let (bb, eb) = split(self, fb[j]);
+            match self.cmp_base_pub(ba, bb) {
+                std::cmp::Ordering::Less => {
+                    out.push(fa[i]);
+                    i += 1;
+                }
+                std::cmp::Ordering::Greater => {
+                    out.push(fb[j]);
+                    j += 1;
+                }
+                std::cmp::Ordering::Equal => {
+                    if matches!(self.node(ba), Node::Num(_)) {
+                        // only the unevaluated 1/0 has a numeric base: use the general path
+                        let cn = self.num(c);
+                        return self.mul(vec![cn, ra.unwrap_or(self.one), rb.unwrap_or(self.one)]);
+                    }
+                    match ea + eb {
+                        0 => {}
+                        1 => out.push(ba),
+                        e => out.push(self.intern(Node::Pow(ba, e))),
+                    }
+                    i += 1;
+                    j += 1;
+                }
+            }
+        }
+        out.extend_from_slice(&fa[i..]);
+        out.extend_from_slice(&fb[j..]);
+        if !c.is_one() {
+            let cn = self.num(c);
+            out.insert(0, cn);
+        }
+        match out.len() {
+            0 => self.one,
+            1 => out[0],
+            _ => self.intern(Node::Mul(out)),
+        }
+    }
+
     /// `a * b`.
     pub fn mul2(&mut self, a: ExprId, b: ExprId) -> ExprId {
         self.mul(vec![a, b])

@@ -76,6 +76,11 @@ impl Ctx {
         self.cmp_base(ba, bb).then(ea.cmp(&eb))
     }
 
+    /// The order on bases (non-power, non-product nodes), for merging factor lists.
+    pub(crate) fn cmp_base_pub(&self, a: ExprId, b: ExprId) -> Ordering {
+        self.cmp_base(a, b)
+    }
+
     fn cmp_list(&self, a: &[ExprId], b: &[ExprId]) -> Ordering {
         for (x, y) in a.iter().zip(b.iter()) {
             let o = self.cmp_expr(*x, *y);
