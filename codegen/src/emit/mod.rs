@@ -792,6 +792,31 @@ impl<'d> Emitter<'d> {
             .collect();
         let np = Literal::usize_unsuffixed(fields.len());
         let idx: Vec<Literal> = (0..fields.len()).map(Literal::usize_unsuffixed).collect();
+        let unknown = quote! {
+            Err(ParamError::Unknown {
+                name: name.to_string(),
+                valid: Self::NAMES.iter().map(|n| n.to_string()).collect(),
+            })
+        };
+        let (get_body, set_body) = if fields.is_empty() {
+            (quote! { let _ = name; None }, quote! { let _ = value; #unknown })
+        } else {
+            (
+                quote! {
+                    match name {
+                        #(#names => Some(self.#fields),)*
+                        _ => None,
+                    }
+                },
+                quote! {
+                    match name {
+                        #(#names => self.#fields = value,)*
+                        _ => return #unknown,
+                    }
+                    Ok(())
+                },
+            )
+        };
         quote! {
             /// The model's parameters, in SI units as declared in the model.
             #[allow(non_snake_case)]
@@ -823,24 +848,12 @@ impl<'d> Emitter<'d> {
 
                 /// The value of a parameter by name.
                 pub fn get(&self, name: &str) -> Option<f64> {
-                    match name {
-                        #(#names => Some(self.#fields),)*
-                        _ => None,
-                    }
+                    #get_body
                 }
 
                 /// Sets a parameter by name.
                 pub fn set(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-                    match name {
-                        #(#names => self.#fields = value,)*
-                        _ => {
-                            return Err(ParamError::Unknown {
-                                name: name.to_string(),
-                                valid: Self::NAMES.iter().map(|n| n.to_string()).collect(),
-                            })
-                        }
-                    }
-                    Ok(())
+                    #set_body
                 }
             }
         }
@@ -881,6 +894,19 @@ impl<'d> Emitter<'d> {
             let xp = Literal::u32_unsuffixed(m.x_power);
             computes.push(quote!(flexdyn_runtime::quadrature::modal_integral(shapes, &[#(#factors),*], #xp, #lo, #hi)?));
         }
+        let get_body = if fields.is_empty() {
+            quote! {
+                let _ = name;
+                None
+            }
+        } else {
+            quote! {
+                match name {
+                    #(#names => Some(self.#fields),)*
+                    _ => None,
+                }
+            }
+        };
         let uses_params = !plan_roots.is_empty();
         let params_arg = if uses_params {
             quote!(params)
@@ -925,10 +951,7 @@ impl<'d> Emitter<'d> {
 
                 /// The value of an integral by name.
                 pub fn get(&self, name: &str) -> Option<f64> {
-                    match name {
-                        #(#names => Some(self.#fields),)*
-                        _ => None,
-                    }
+                    #get_body
                 }
             }
         }
