@@ -799,7 +799,10 @@ impl<'d> Emitter<'d> {
             })
         };
         let (get_body, set_body) = if fields.is_empty() {
-            (quote! { let _ = name; None }, quote! { let _ = value; #unknown })
+            (
+                quote! { let _ = name; None },
+                quote! { let _ = value; #unknown },
+            )
         } else {
             (
                 quote! {
