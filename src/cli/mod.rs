@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 mod check;
+mod derive;
 mod emit;
 mod eval;
 mod hinge;
@@ -22,6 +23,8 @@ enum Command {
     Check(check::Args),
     /// Evaluate a model's equations at one point through the interpreter (no rebuild).
     Eval(eval::Args),
+    /// Print the derived equations, their classified pieces and the modal-integral table.
+    Derive(derive::Args),
     /// Print the generated Rust module of a model (the bytes build.rs writes).
     Emit(emit::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
@@ -36,6 +39,7 @@ enum Command {
 pub fn run(cli: Cli) -> miette::Result<()> {
     match cli.command {
         Command::Check(args) => check::run(args),
+        Command::Derive(args) => derive::run(args),
         Command::Emit(args) => emit::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Modes(args) => modes::run(args),

@@ -1,0 +1,49 @@
+//! `flexdyn derive FILE [--format text|latex|json]`: the derived equations, their classified
+//! pieces and the modal-integral table, straight from the generator (no rebuild).
+
+use std::path::PathBuf;
+
+use super::{Reported, load_model};
+
+/// Output formats of `flexdyn derive`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Readable text: each equation, its pieces M, K0, K(t), N, C, F, and the integral table.
+    Text,
+    /// LaTeX `align*` environments.
+    Latex,
+    /// A JSON summary (documented in docs/cli.md).
+    Json,
+}
+
+/// Options of `flexdyn derive`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The model file (`.lag`).
+    pub file: PathBuf,
+    /// The output format.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+}
+
+/// Derives and prints.
+pub fn run(args: Args) -> miette::Result<()> {
+    let (shown, source) = load_model(&args.file)?;
+    let d = match flexdyn_codegen::derive(&shown, &source, &Default::default()) {
+        Ok(d) => d,
+        Err(failure) => {
+            eprint!("{}", failure.rendered);
+            return Err(Reported.into());
+        }
+    };
+    match args.format {
+        Format::Text => print!("{}", flexdyn_codegen::classify::render_text(&d)),
+        Format::Latex => print!("{}", flexdyn_codegen::classify::render_latex(&d)),
+        Format::Json => {
+            let s = flexdyn_codegen::classify::summary(&d);
+            let text = serde_json::to_string_pretty(&s).map_err(|e| miette::miette!("{e}"))?;
+            println!("{text}");
+        }
+    }
+    Ok(())
+}
