@@ -5,6 +5,8 @@
 
 pub use flexdyn_runtime as runtime;
 
+pub mod app;
+
 /// The generated models, one module per `models/*.lag` file.
 pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models/index.rs"));

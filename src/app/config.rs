@@ -1,0 +1,823 @@
+//! Configurations: the physical values of Tables 1 and 2, the geometry, the trajectory and the
+//! solver settings, with `--config FILE` and `--set NAME=VALUE` overrides.
+//!
+//! A configuration is a flat set of dotted keys (`link.G`, `hinge.Lf`, `solver.rtol`, …), each
+//! with a unit and a physical range ([`SPECS`]). The defaults of every model are the TOML files
+//! in `models/` (compiled into the program, so it runs from any folder). A `--config` file may
+//! set any subset of keys; `--set` takes a dotted key or, where it is unambiguous, the bare name
+//! (`G` means `link.G`; `b` is ambiguous between `link.b` and `hinge.b`). An unknown name is an
+//! error that suggests the nearest valid one, and a value outside its range is an error that
+//! names the key and the range.
+//!
+//! The model's parameters follow from the physical values ([`Config::model_params`]):
+//! ρ1 = ρA, ρI = ρI, EI = E·I, KAG = K·A·G with A = b·h and I = b·h³/12 of the link's
+//! rectangular section; the hinge stiffnesses from Lobontiu's formulas (A.1, and A.2 as
+//! corrected in ERRATA) unless set explicitly.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+
+use super::AppError;
+
+/// Which generated model a configuration drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ModelKind {
+    /// The paper's equations (3.17) with Timoshenko modes.
+    Timoshenko,
+    /// The Euler–Bernoulli equations (3.20) with Euler–Bernoulli modes.
+    EulerBernoulli,
+    /// (3.17) plus the rotary-inertia terms the paper omits (ERRATA 3.7 item 5).
+    Full,
+}
+
+impl ModelKind {
+    /// Every model, in a fixed order.
+    pub const ALL: [ModelKind; 3] = [Self::Timoshenko, Self::EulerBernoulli, Self::Full];
+
+    /// The model's module name in `flexdyn::models`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Timoshenko => "compliant_3rpr",
+            Self::EulerBernoulli => "compliant_3rpr_eb",
+            Self::Full => "compliant_3rpr_full",
+        }
+    }
+
+    /// Parses a model name, suggesting the nearest one when it is unknown.
+    pub fn parse(s: &str) -> Result<Self, AppError> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| AppError::UnknownName {
+                what: "model",
+                name: s.to_string(),
+                suggestion: nearest(s, Self::ALL.iter().map(|k| k.name())),
+                valid: Self::ALL.iter().map(|k| k.name().to_string()).collect(),
+            })
+    }
+
+    /// Whether the model uses Euler–Bernoulli mode shapes (else Timoshenko).
+    pub fn euler_bernoulli_modes(self) -> bool {
+        matches!(self, Self::EulerBernoulli)
+    }
+
+    /// The default configuration text of this model (the TOML file in `models/`).
+    pub fn default_toml(self) -> &'static str {
+        match self {
+            Self::Timoshenko => include_str!("../../models/compliant_3rpr.toml"),
+            Self::EulerBernoulli => include_str!("../../models/compliant_3rpr_eb.toml"),
+            Self::Full => include_str!("../../models/compliant_3rpr_full.toml"),
+        }
+    }
+}
+
+impl fmt::Display for ModelKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The time integrator (or series solver) of a simulation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum SolverKind {
+    /// flexdyn's Runge–Kutta–Fehlberg 4(5), the paper's reference method.
+    Rkf45,
+    /// The perturbation series of section 4, each order by the Duhamel integral.
+    Perturbation,
+    /// `ode_solvers`' Dormand–Prince 5(4), a cross-check.
+    Dopri5,
+    /// `ode_solvers`' Dormand–Prince 8(5,3), a high-order cross-check.
+    Dop853,
+}
+
+impl SolverKind {
+    /// Every solver, in a fixed order.
+    pub const ALL: [SolverKind; 4] = [Self::Rkf45, Self::Perturbation, Self::Dopri5, Self::Dop853];
+
+    /// The solver's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rkf45 => "rkf45",
+            Self::Perturbation => "perturbation",
+            Self::Dopri5 => "dopri5",
+            Self::Dop853 => "dop853",
+        }
+    }
+
+    /// Parses a solver name, suggesting the nearest one when it is unknown.
+    pub fn parse(s: &str) -> Result<Self, AppError> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| AppError::UnknownName {
+                what: "solver",
+                name: s.to_string(),
+                suggestion: nearest(s, Self::ALL.iter().map(|k| k.name())),
+                valid: Self::ALL.iter().map(|k| k.name().to_string()).collect(),
+            })
+    }
+}
+
+impl fmt::Display for SolverKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One numeric configuration key: its unit, its physical range and what it means.
+#[derive(Clone, Copy, Debug)]
+pub struct Spec {
+    /// The dotted key, `section.name`.
+    pub key: &'static str,
+    /// SI unit, as written in the TOML comments.
+    pub unit: &'static str,
+    /// Smallest valid value.
+    pub min: f64,
+    /// Whether `min` itself is valid (else the range is open there).
+    pub min_inclusive: bool,
+    /// Largest valid value (inclusive).
+    pub max: f64,
+    /// Whether the key may be left out (its value then follows from others).
+    pub optional: bool,
+    /// Whether the value must be a whole number.
+    pub integer: bool,
+    /// What the key means.
+    pub doc: &'static str,
+}
+
+const fn pos(key: &'static str, unit: &'static str, max: f64, doc: &'static str) -> Spec {
+    Spec {
+        key,
+        unit,
+        min: 0.0,
+        min_inclusive: false,
+        max,
+        optional: false,
+        integer: false,
+        doc,
+    }
+}
+
+const fn opt(s: Spec) -> Spec {
+    Spec {
+        optional: true,
+        ..s
+    }
+}
+
+const fn range(
+    key: &'static str,
+    unit: &'static str,
+    min: f64,
+    max: f64,
+    doc: &'static str,
+) -> Spec {
+    Spec {
+        key,
+        unit,
+        min,
+        min_inclusive: true,
+        max,
+        optional: false,
+        integer: false,
+        doc,
+    }
+}
+
+/// Every numeric key, its unit and range. Ranges are physical (a length is positive, a shear
+/// coefficient is at most 1), with generous upper limits that catch unit mistakes.
+pub const SPECS: &[Spec] = &[
+    pos(
+        "link.L",
+        "m",
+        1.0,
+        "length of each intermediate link (Table 1)",
+    ),
+    pos(
+        "link.G",
+        "Pa",
+        1e12,
+        "shear modulus (Table 1 prints 2.6e9; aluminium is about 2.67e10)",
+    ),
+    pos("link.K", "1", 1.0, "Timoshenko shear coefficient (Table 1)"),
+    pos(
+        "link.b",
+        "m",
+        0.1,
+        "width of the link's rectangular section",
+    ),
+    pos(
+        "link.h",
+        "m",
+        0.1,
+        "height (bending depth) of the link's rectangular section",
+    ),
+    pos("link.rho", "kg/m^3", 1e5, "density (Table 1)"),
+    pos("link.E", "Pa", 1e13, "Young's modulus (Table 1)"),
+    pos(
+        "hinge.Lf",
+        "m",
+        0.1,
+        "length of each flexure hinge, l1 = l2 = Lf (Table 2)",
+    ),
+    pos("hinge.b", "m", 0.1, "hinge width, out of plane (Table 2)"),
+    pos("hinge.H", "m", 0.1, "hinge block height (Table 2)"),
+    pos(
+        "hinge.t",
+        "m",
+        0.1,
+        "minimum thickness of the notch (Table 2)",
+    ),
+    pos("hinge.R", "m", 0.1, "notch radius (Table 2)"),
+    opt(pos(
+        "hinge.rho0",
+        "kg/m",
+        1e3,
+        "hinge mass per length (default rho * hinge.b * hinge.H)",
+    )),
+    opt(pos(
+        "hinge.kx",
+        "N/m",
+        1e15,
+        "axial hinge stiffness (default Lobontiu A.2, corrected)",
+    )),
+    opt(pos(
+        "hinge.kth1",
+        "N m/rad",
+        1e9,
+        "first hinge's rotational stiffness (default Lobontiu A.1)",
+    )),
+    opt(pos(
+        "hinge.kth2",
+        "N m/rad",
+        1e9,
+        "second hinge's rotational stiffness (default Lobontiu A.1)",
+    )),
+    pos("platform.mp", "kg", 1e3, "mass of the moving platform"),
+    pos(
+        "platform.Ip",
+        "kg m^2",
+        1e3,
+        "moment of inertia of the platform about P",
+    ),
+    pos(
+        "geometry.Rb",
+        "m",
+        10.0,
+        "radius of the base joints A_i about the base centre",
+    ),
+    range(
+        "trajectory.C1",
+        "m",
+        -10.0,
+        10.0,
+        "x of the home pose (5.4)",
+    ),
+    range(
+        "trajectory.C2",
+        "m",
+        -10.0,
+        10.0,
+        "y of the home pose (5.4)",
+    ),
+    range(
+        "trajectory.xf",
+        "m",
+        -1.0,
+        1.0,
+        "travel along x and y (5.4)",
+    ),
+    pos("trajectory.tf", "s", 1e3, "duration of the motion (5.4)"),
+    range(
+        "trajectory.thp",
+        "rad",
+        -std::f64::consts::PI,
+        std::f64::consts::PI,
+        "constant platform orientation",
+    ),
+    pos(
+        "solver.rtol",
+        "1",
+        1.0,
+        "relative tolerance of the adaptive integrators",
+    ),
+    pos(
+        "solver.atol",
+        "m",
+        1.0,
+        "absolute tolerance on the modal coordinates",
+    ),
+    Spec {
+        integer: true,
+        min: 2.0,
+        min_inclusive: true,
+        ..pos(
+            "solver.samples",
+            "1",
+            1e7,
+            "number of uniformly spaced output times",
+        )
+    },
+    opt(pos(
+        "solver.t_end",
+        "s",
+        1e3,
+        "end of the simulated interval (default trajectory.tf)",
+    )),
+];
+
+/// Keys whose values are words, not numbers.
+pub const TEXT_KEYS: &[&str] = &["model", "solver.method"];
+
+fn spec(key: &str) -> Option<&'static Spec> {
+    SPECS.iter().find(|s| s.key == key)
+}
+
+/// The nearest of `candidates` to `name` (Jaro–Winkler), if any is reasonably close.
+pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+    let mut best: Option<(f64, &str)> = None;
+    for c in candidates {
+        let score = strsim::jaro_winkler(&name.to_lowercase(), &c.to_lowercase());
+        if best.is_none_or(|(s, _)| score > s) {
+            best = Some((score, c));
+        }
+    }
+    best.filter(|(s, _)| *s >= 0.7).map(|(_, c)| c.to_string())
+}
+
+/// A complete configuration: the model, the solver and every numeric value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Config {
+    /// The model the values are for.
+    pub model: ModelKind,
+    /// The default solver of `simulate`.
+    pub method: SolverKind,
+    values: BTreeMap<&'static str, f64>,
+}
+
+impl Config {
+    /// The defaults of a model: its TOML file in `models/`.
+    pub fn defaults(model: ModelKind) -> Result<Self, AppError> {
+        let mut c = Config {
+            model,
+            method: SolverKind::Rkf45,
+            values: BTreeMap::new(),
+        };
+        c.apply_toml(
+            model.default_toml(),
+            &format!("models/{}.toml", model.name()),
+        )?;
+        c.model = model;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Reads a configuration file over a model's defaults. When the file names a `model` and
+    /// `model` is `None`, the file's model supplies the defaults.
+    pub fn from_file(path: &Path, model: Option<ModelKind>) -> Result<Self, AppError> {
+        let text = std::fs::read_to_string(path).map_err(|source| AppError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_over_defaults(&text, &path.display().to_string(), model)
+    }
+
+    /// [`Config::from_file`] on text already read; `origin` names it in errors.
+    pub fn from_toml_over_defaults(
+        text: &str,
+        origin: &str,
+        model: Option<ModelKind>,
+    ) -> Result<Self, AppError> {
+        let table = parse_toml(text, origin)?;
+        let file_model = match table.get("model") {
+            Some(toml::Value::String(s)) => Some(ModelKind::parse(s)?),
+            Some(other) => {
+                return Err(AppError::BadValue {
+                    key: "model".into(),
+                    value: other.to_string(),
+                    expected: "a model name in quotes".into(),
+                });
+            }
+            None => None,
+        };
+        let kind = model.or(file_model).unwrap_or(ModelKind::Timoshenko);
+        let mut c = Self::defaults(kind)?;
+        c.apply_table(&table, origin)?;
+        c.model = kind;
+        c.validate()?;
+        Ok(c)
+    }
+
+    fn apply_toml(&mut self, text: &str, origin: &str) -> Result<(), AppError> {
+        let table = parse_toml(text, origin)?;
+        self.apply_table(&table, origin)
+    }
+
+    fn apply_table(&mut self, table: &toml::Table, origin: &str) -> Result<(), AppError> {
+        let mut flat = Vec::new();
+        flatten("", table, &mut flat);
+        for (key, value) in flat {
+            let text = match &value {
+                toml::Value::String(s) => s.clone(),
+                toml::Value::Integer(i) => i.to_string(),
+                toml::Value::Float(f) => format!("{f:e}"),
+                other => {
+                    return Err(AppError::BadValue {
+                        key,
+                        value: other.to_string(),
+                        expected: format!("a number or a word (in {origin})"),
+                    });
+                }
+            };
+            if key == "model" {
+                self.model = ModelKind::parse(&text)?;
+                continue;
+            }
+            self.set_exact(&key, &text)?;
+        }
+        Ok(())
+    }
+
+    /// Applies one `NAME=VALUE` override; NAME is a dotted key or an unambiguous bare name.
+    pub fn set(&mut self, assignment: &str) -> Result<(), AppError> {
+        let (name, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| AppError::BadValue {
+                key: assignment.to_string(),
+                value: String::new(),
+                expected: "NAME=VALUE, for example G=2.67e10".into(),
+            })?;
+        let key = resolve_key(name.trim())?;
+        self.set_exact(&key, value.trim())?;
+        self.validate()
+    }
+
+    /// Sets a numeric key to a value, checking its range (used by sweeps).
+    pub fn set_value(&mut self, name: &str, value: f64) -> Result<(), AppError> {
+        let key = resolve_key(name)?;
+        let s = spec(&key).ok_or_else(|| AppError::BadValue {
+            key: key.clone(),
+            value: value.to_string(),
+            expected: "a numeric key".into(),
+        })?;
+        check_range(s, value)?;
+        self.values.insert(s.key, value);
+        self.validate()
+    }
+
+    fn set_exact(&mut self, key: &str, value: &str) -> Result<(), AppError> {
+        if key == "solver.method" {
+            self.method = SolverKind::parse(value)?;
+            return Ok(());
+        }
+        if key == "model" {
+            self.model = ModelKind::parse(value)?;
+            return Ok(());
+        }
+        let s = spec(key).ok_or_else(|| unknown_key(key))?;
+        let v: f64 = value.parse().map_err(|_| AppError::BadValue {
+            key: key.to_string(),
+            value: value.to_string(),
+            expected: format!("a number in {}", s.unit),
+        })?;
+        check_range(s, v)?;
+        self.values.insert(s.key, v);
+        Ok(())
+    }
+
+    /// Checks that every required key has a value and that the geometry closes.
+    pub fn validate(&self) -> Result<(), AppError> {
+        let missing: Vec<String> = SPECS
+            .iter()
+            .filter(|s| !s.optional && !self.values.contains_key(s.key))
+            .map(|s| s.key.to_string())
+            .collect();
+        if !missing.is_empty() {
+            return Err(AppError::MissingKeys { keys: missing });
+        }
+        let leg = 2.0 * self.get("hinge.Lf") + self.get("link.L");
+        let rb = self.get("geometry.Rb");
+        if rb <= leg {
+            return Err(AppError::OutOfRange {
+                key: "geometry.Rb".into(),
+                value: rb,
+                range: format!(
+                    "greater than the leg length 2·hinge.Lf + link.L = {leg} m, so that the \
+                     platform radius Rb − leg is positive"
+                ),
+                unit: "m",
+            });
+        }
+        if self.t_end() <= 0.0 {
+            return Err(AppError::OutOfRange {
+                key: "solver.t_end".into(),
+                value: self.t_end(),
+                range: "greater than 0".into(),
+                unit: "s",
+            });
+        }
+        Ok(())
+    }
+
+    /// The value of a numeric key (a required key always has one after validation; an
+    /// optional key without a value reads as NaN — use [`Config::get_opt`] for those).
+    pub fn get(&self, key: &str) -> f64 {
+        self.values.get(key).copied().unwrap_or(f64::NAN)
+    }
+
+    /// The value of a key, if it was given.
+    pub fn get_opt(&self, key: &str) -> Option<f64> {
+        self.values.get(key).copied()
+    }
+
+    /// End of the simulated interval: `solver.t_end`, or the trajectory's `tf`.
+    pub fn t_end(&self) -> f64 {
+        self.get_opt("solver.t_end")
+            .unwrap_or_else(|| self.get("trajectory.tf"))
+    }
+
+    /// Number of output samples.
+    pub fn samples(&self) -> usize {
+        self.get("solver.samples") as usize
+    }
+
+    /// The link's cross-section area A = b·h, in m².
+    pub fn area(&self) -> f64 {
+        self.get("link.b") * self.get("link.h")
+    }
+
+    /// The link's second moment of area I = b·h³/12, in m⁴.
+    pub fn second_moment(&self) -> f64 {
+        self.get("link.b") * self.get("link.h").powi(3) / 12.0
+    }
+
+    /// The hinge stiffnesses `(kx, kth1, kth2)`: given values, else Lobontiu's formulas.
+    pub fn hinge_stiffness(&self) -> (f64, f64, f64) {
+        let (e, b, t, r) = (
+            self.get("link.E"),
+            self.get("hinge.b"),
+            self.get("hinge.t"),
+            self.get("hinge.R"),
+        );
+        let kth = 1.0 / lobontiu_rotational_compliance(e, b, t, r);
+        let kx = 1.0 / lobontiu_axial_compliance(e, b, t, r);
+        (
+            self.get_opt("hinge.kx").unwrap_or(kx),
+            self.get_opt("hinge.kth1").unwrap_or(kth),
+            self.get_opt("hinge.kth2").unwrap_or(kth),
+        )
+    }
+
+    /// The model parameters by name: ρ0, ρ1 = ρA, ρI, EI, KAG, L, Lf, mp, Ip, kx, kth1, kth2.
+    /// A model takes the names it declares from this superset.
+    pub fn model_params(&self) -> BTreeMap<&'static str, f64> {
+        let (a, i) = (self.area(), self.second_moment());
+        let rho = self.get("link.rho");
+        let (kx, kth1, kth2) = self.hinge_stiffness();
+        let rho0 = self
+            .get_opt("hinge.rho0")
+            .unwrap_or_else(|| rho * self.get("hinge.b") * self.get("hinge.H"));
+        BTreeMap::from([
+            ("rho0", rho0),
+            ("rho1", rho * a),
+            ("rhoI", rho * i),
+            ("EI", self.get("link.E") * i),
+            ("KAG", self.get("link.K") * a * self.get("link.G")),
+            ("L", self.get("link.L")),
+            ("Lf", self.get("hinge.Lf")),
+            ("mp", self.get("platform.mp")),
+            ("Ip", self.get("platform.Ip")),
+            ("kx", kx),
+            ("kth1", kth1),
+            ("kth2", kth2),
+        ])
+    }
+
+    /// Every key and its current value, sorted, for summaries.
+    pub fn values(&self) -> &BTreeMap<&'static str, f64> {
+        &self.values
+    }
+}
+
+/// Lobontiu's rotational compliance of a circular notch hinge (A.1), in rad/(N m).
+pub fn lobontiu_rotational_compliance(e: f64, b: f64, t: f64, r: f64) -> f64 {
+    let s = (t * (4.0 * r + t)).sqrt();
+    let bracket = t * (4.0 * r + t) * (6.0 * r * r + 4.0 * r * t + t * t)
+        + 6.0 * r * (2.0 * r + t).powi(2) * s * (1.0 + 4.0 * r / t).sqrt().atan();
+    24.0 * r / (e * b * t.powi(3) * (2.0 * r + t) * (4.0 * r + t).powi(3)) * bracket
+}
+
+/// Lobontiu's axial compliance (A.2) with the bracket as corrected in ERRATA, in m/N.
+pub fn lobontiu_axial_compliance(e: f64, b: f64, t: f64, r: f64) -> f64 {
+    let s = (t * (4.0 * r + t)).sqrt();
+    (2.0 * (2.0 * r + t) / s * (1.0 + 4.0 * r / t).sqrt().atan() - std::f64::consts::FRAC_PI_2)
+        / (e * b)
+}
+
+fn parse_toml(text: &str, origin: &str) -> Result<toml::Table, AppError> {
+    text.parse::<toml::Table>().map_err(|e| AppError::Toml {
+        origin: origin.to_string(),
+        message: e.to_string(),
+    })
+}
+
+fn flatten(prefix: &str, table: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
+    for (k, v) in table {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(t) => flatten(&key, t, out),
+            other => out.push((key, other.clone())),
+        }
+    }
+}
+
+fn all_keys() -> impl Iterator<Item = &'static str> {
+    SPECS.iter().map(|s| s.key).chain(TEXT_KEYS.iter().copied())
+}
+
+fn unknown_key(name: &str) -> AppError {
+    let shorts: Vec<&str> = all_keys().map(short).collect();
+    AppError::UnknownName {
+        what: "configuration key",
+        name: name.to_string(),
+        suggestion: nearest(name, all_keys().chain(shorts.iter().copied())),
+        valid: all_keys().map(str::to_string).collect(),
+    }
+}
+
+fn short(key: &str) -> &str {
+    key.rsplit_once('.').map_or(key, |(_, s)| s)
+}
+
+/// Resolves a dotted key or an unambiguous bare name to its dotted key.
+pub fn resolve_key(name: &str) -> Result<String, AppError> {
+    if all_keys().any(|k| k == name) {
+        return Ok(name.to_string());
+    }
+    let matches: Vec<&str> = all_keys().filter(|k| short(k) == name).collect();
+    match matches.as_slice() {
+        [one] => Ok(one.to_string()),
+        [] => Err(unknown_key(name)),
+        many => Err(AppError::AmbiguousKey {
+            name: name.to_string(),
+            candidates: many.iter().map(|s| s.to_string()).collect(),
+        }),
+    }
+}
+
+fn check_range(s: &Spec, v: f64) -> Result<(), AppError> {
+    let low_ok = if s.min_inclusive {
+        v >= s.min
+    } else {
+        v > s.min
+    };
+    let whole = !s.integer || v.fract() == 0.0;
+    if v.is_finite() && low_ok && v <= s.max && whole {
+        return Ok(());
+    }
+    let open = if s.min_inclusive { "[" } else { "(" };
+    let kind = if s.integer { "a whole number in " } else { "" };
+    Err(AppError::OutOfRange {
+        key: s.key.to_string(),
+        value: v,
+        range: format!("{kind}{open}{}, {}]", s.min, s.max),
+        unit: s.unit,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn base() -> Config {
+        Config::defaults(ModelKind::Timoshenko).unwrap()
+    }
+
+    /// Applies `assignment` to the defaults and returns the error text, or "ok" and the
+    /// resulting value of the assigned key.
+    fn check(assignment: &str, expected: &str) {
+        let mut c = base();
+        let got = match c.set(assignment) {
+            Ok(()) => {
+                let name = assignment.split('=').next().unwrap_or_default().trim();
+                let key = resolve_key(name).unwrap();
+                format!("ok {key}={}", c.get(&key))
+            }
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            got.contains(expected),
+            "`{assignment}`: expected `{expected}` in `{got}`"
+        );
+    }
+
+    #[test]
+    fn overrides() {
+        check("G=2.67e10", "ok link.G=26700000000");
+        check("link.G=2.67e10", "ok link.G=26700000000");
+        check("h=0.002", "ok link.h=0.002");
+        check("hinge.b=0.004", "ok hinge.b=0.004");
+        check("samples=11", "ok solver.samples=11");
+        check("Lf = 0.008", "ok hinge.Lf=0.008");
+        check("b=0.004", "ambiguous");
+        check("b=0.004", "link.b, hinge.b");
+        check("Gg=1", "did you mean `G`");
+        check("link.rhoo=1", "did you mean `link.rho`");
+        check("solver.rtl=1e-6", "did you mean `solver.rtol`");
+        check(
+            "G=-1",
+            "`link.G` = -1 Pa is out of range (0, 1000000000000]",
+        );
+        check("K=1.5", "`link.K` = 1.5 1 is out of range (0, 1]");
+        check("samples=2.5", "a whole number in [2, 10000000]");
+        check("samples=1", "`solver.samples`");
+        check("G=abc", "expected a number in Pa");
+        check("G", "NAME=VALUE");
+        check("Rb=0.05", "geometry.Rb");
+        check("method=dop853", "ok solver.method");
+        check("method=dop85", "did you mean `dop853`");
+    }
+
+    #[test]
+    fn defaults_are_tables_1_and_2() {
+        let c = base();
+        // Table 1: A = 0.18e-4 m², I = 1.35e-11 m⁴ from b = 6 mm, h = 3 mm.
+        assert!((c.area() - 1.8e-5).abs() < 1e-18);
+        assert!((c.second_moment() - 1.35e-11).abs() < 1e-22);
+        assert_eq!(c.get("link.L"), 0.05249);
+        assert_eq!(c.get("link.G"), 2.6e9);
+        assert_eq!(c.get("hinge.Lf"), 0.006);
+        assert_eq!(c.t_end(), 1e-3);
+        assert_eq!(c.samples(), 1001);
+        let p = c.model_params();
+        assert!((p["rho1"] - 2770.0 * 1.8e-5).abs() < 1e-12);
+        assert!((p["EI"] - 7.1e10 * 1.35e-11).abs() < 1e-9);
+        assert!((p["KAG"] - 0.83 * 1.8e-5 * 2.6e9).abs() < 1e-6);
+        for m in ModelKind::ALL {
+            let d = Config::defaults(m).unwrap();
+            assert_eq!(d.model, m);
+            assert_eq!(d.model_params(), p, "{m}: same physical defaults");
+        }
+    }
+
+    #[test]
+    fn lobontiu_thin_limit_matches_paros_weisbord() {
+        // ERRATA A.1: the thin-hinge limit of A.1 is 9πR^{1/2} / (2 E b t^{5/2}).
+        let (e, b, r): (f64, f64, f64) = (7.1e10, 3e-3, 3e-3);
+        let t: f64 = 1e-7;
+        let thin = 9.0 * std::f64::consts::PI * r.sqrt() / (2.0 * e * b * t.powf(2.5));
+        let rel = (lobontiu_rotational_compliance(e, b, t, r) / thin - 1.0).abs();
+        assert!(rel < 1e-3, "{rel}");
+        // A.2 corrected is positive for every geometry.
+        for t in [1e-5, 5e-4, 3e-3] {
+            assert!(lobontiu_axial_compliance(e, b, t, r) > 0.0);
+        }
+    }
+
+    #[test]
+    fn lobontiu_matches_the_exact_notch_integrals() {
+        // 1/kθ = 12/(Eb) ∫ dx / h³ and 1/kx = 1/(Eb) ∫ dx / h with
+        // h = t + 2R − 2√(R² − x²) over [−R, R] (ERRATA A.1, A.2), by a fine midpoint rule.
+        let (e, b, t, r) = (7.1e10, 3e-3, 5e-4, 3e-3);
+        let n = 200_000;
+        let (mut i3, mut i1) = (0.0, 0.0);
+        for k in 0..n {
+            let x = -r + (k as f64 + 0.5) * 2.0 * r / n as f64;
+            let h = t + 2.0 * r - 2.0 * (r * r - x * x).sqrt();
+            i3 += 1.0 / h.powi(3);
+            i1 += 1.0 / h;
+        }
+        let dx = 2.0 * r / n as f64;
+        let ct = 12.0 / (e * b) * i3 * dx;
+        let cx = i1 * dx / (e * b);
+        assert!((lobontiu_rotational_compliance(e, b, t, r) / ct - 1.0).abs() < 1e-6);
+        assert!((lobontiu_axial_compliance(e, b, t, r) / cx - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn config_files_override_defaults_and_name_their_errors() {
+        let c = Config::from_toml_over_defaults(
+            "model = \"compliant_3rpr_eb\"\n[link]\nG = 2.67e10\n[solver]\nmethod = \"dop853\"\nsamples = 21\n",
+            "test.toml",
+            None,
+        )
+        .unwrap();
+        assert_eq!(c.model, ModelKind::EulerBernoulli);
+        assert_eq!(c.get("link.G"), 2.67e10);
+        assert_eq!(c.samples(), 21);
+        assert_eq!(c.method, SolverKind::Dop853);
+        assert_eq!(c.get("link.L"), 0.05249, "untouched keys keep defaults");
+
+        let e = Config::from_toml_over_defaults("[link]\nGG = 1.0\n", "x.toml", None).unwrap_err();
+        assert!(e.to_string().contains("link.G"), "{e}");
+        let e = Config::from_toml_over_defaults("[link\n", "x.toml", None).unwrap_err();
+        assert!(e.to_string().contains("x.toml"), "{e}");
+        let e = Config::from_toml_over_defaults("[link]\nh = 0.0\n", "x.toml", None).unwrap_err();
+        assert!(e.to_string().contains("link.h"), "{e}");
+    }
+}

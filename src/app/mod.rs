@@ -1,0 +1,112 @@
+//! The paper end to end: configurations, simulations, sweeps and the reproduction of
+//! Figures 4–10, with CSV data, SVG plots and an HTML report.
+//!
+//! | module | what it provides |
+//! | --- | --- |
+//! | [`config`] | Tables 1 and 2, geometry, trajectory, solver settings; `--config`/`--set` |
+//! | [`atomic`] | [`atomic_write`]: no partial output file, ever |
+//! | [`table`] | column tables and their CSV text |
+//! | [`plot`] | SVG line plots (plotters, no system fonts needed) |
+//! | [`report`] | the HTML report `index.html` |
+//!
+//! Everything here returns [`AppError`]; nothing that user input reaches panics.
+
+pub mod atomic;
+pub mod config;
+pub mod plot;
+pub mod report;
+pub mod table;
+
+pub use atomic::atomic_write;
+pub use config::{Config, ModelKind, SolverKind};
+
+use std::path::PathBuf;
+
+/// Why a command of the application failed.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    /// A name (configuration key, model, solver, metric) that does not exist.
+    #[error(
+        "unknown {what} `{name}`{}; valid: {}",
+        suggestion.as_ref().map(|s| format!(" — did you mean `{s}`?")).unwrap_or_default(),
+        valid.join(", ")
+    )]
+    UnknownName {
+        /// What kind of name it is.
+        what: &'static str,
+        /// The name given.
+        name: String,
+        /// The nearest valid name, if one is close.
+        suggestion: Option<String>,
+        /// Every valid name.
+        valid: Vec<String>,
+    },
+    /// A bare key name that matches several dotted keys.
+    #[error("`{name}` is ambiguous: write one of {}", candidates.join(", "))]
+    AmbiguousKey {
+        /// The bare name given.
+        name: String,
+        /// The dotted keys it could mean.
+        candidates: Vec<String>,
+    },
+    /// A value that is not of the expected form.
+    #[error("`{key}` = `{value}`: expected {expected}")]
+    BadValue {
+        /// The key.
+        key: String,
+        /// The value as given.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+    /// A value outside its physical range.
+    #[error("`{key}` = {value} {unit} is out of range {range}")]
+    OutOfRange {
+        /// The key.
+        key: String,
+        /// The value given.
+        value: f64,
+        /// The valid range, in words or interval notation.
+        range: String,
+        /// The key's unit.
+        unit: &'static str,
+    },
+    /// Required keys without a value.
+    #[error("missing configuration values: {}", keys.join(", "))]
+    MissingKeys {
+        /// The keys.
+        keys: Vec<String>,
+    },
+    /// A configuration file that is not valid TOML.
+    #[error("{origin}: not valid TOML: {message}")]
+    Toml {
+        /// The file (or other source) the text came from.
+        origin: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Drawing a plot failed.
+    #[error("plot `{name}`: {message}")]
+    Plot {
+        /// The plot's file name.
+        name: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// Building or solving a model failed.
+    #[error("{model}: {message}")]
+    Model {
+        /// The model's name.
+        model: String,
+        /// What went wrong, with where (time, mode, coordinate) when known.
+        message: String,
+    },
+}

@@ -1,0 +1,146 @@
+//! Column tables: the data behind every CSV file and every plot.
+//!
+//! A [`Table`] is a list of named columns of equal length. The CSV text it writes has one
+//! header line and numbers in Rust's shortest round-trip form, so a CSV re-read gives back the
+//! exact values that were plotted and reported.
+
+use std::path::Path;
+
+use super::{AppError, atomic_write};
+
+/// Named columns of equal length.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Table {
+    names: Vec<String>,
+    columns: Vec<Vec<f64>>,
+}
+
+impl Table {
+    /// An empty table.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Appends a column. Every column must have the length of the first.
+    pub fn push(&mut self, name: impl Into<String>, values: Vec<f64>) -> Result<(), AppError> {
+        let name = name.into();
+        if let Some(first) = self.columns.first()
+            && first.len() != values.len()
+        {
+            return Err(AppError::BadValue {
+                key: name,
+                value: format!("{} rows", values.len()),
+                expected: format!("{} rows, as the other columns", first.len()),
+            });
+        }
+        self.names.push(name);
+        self.columns.push(values);
+        Ok(())
+    }
+
+    /// Builder form of [`Table::push`].
+    pub fn with(mut self, name: impl Into<String>, values: Vec<f64>) -> Result<Self, AppError> {
+        self.push(name, values)?;
+        Ok(self)
+    }
+
+    /// The column called `name`.
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.columns[i].as_slice())
+    }
+
+    /// Column names, in order.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, Vec::len)
+    }
+
+    /// The table as CSV text.
+    pub fn to_csv(&self) -> Result<String, AppError> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let csv_err = |e: csv::Error| AppError::BadValue {
+            key: "csv".into(),
+            value: e.to_string(),
+            expected: "writable CSV".into(),
+        };
+        w.write_record(&self.names).map_err(csv_err)?;
+        for r in 0..self.rows() {
+            w.write_record(self.columns.iter().map(|c| format!("{}", c[r])))
+                .map_err(csv_err)?;
+        }
+        let bytes = w.into_inner().map_err(|e| AppError::BadValue {
+            key: "csv".into(),
+            value: e.to_string(),
+            expected: "writable CSV".into(),
+        })?;
+        Ok(String::from_utf8_lossy(&bytes).into_owned())
+    }
+
+    /// Writes the table as CSV to `path`, atomically.
+    pub fn write_csv(&self, path: &Path) -> Result<(), AppError> {
+        atomic_write(path, self.to_csv()?.as_bytes())
+    }
+
+    /// Reads a CSV written by [`Table::write_csv`] (used by tests and by re-plotting).
+    pub fn from_csv(text: &str) -> Result<Self, AppError> {
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let bad = |e: String| AppError::BadValue {
+            key: "csv".into(),
+            value: e,
+            expected: "a CSV of numbers with a header line".into(),
+        };
+        let names: Vec<String> = r
+            .headers()
+            .map_err(|e| bad(e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let mut columns = vec![Vec::new(); names.len()];
+        for rec in r.records() {
+            let rec = rec.map_err(|e| bad(e.to_string()))?;
+            for (c, field) in columns.iter_mut().zip(rec.iter()) {
+                c.push(
+                    field
+                        .parse::<f64>()
+                        .map_err(|e| bad(format!("{field}: {e}")))?,
+                );
+            }
+        }
+        Ok(Self { names, columns })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trips_exactly() {
+        let t = Table::new()
+            .with("t", vec![0.0, 1e-4, 2.5e-4])
+            .unwrap()
+            .with(
+                "w1_mid",
+                vec![0.1 + 0.2, -1.234_567_890_123e-7, f64::MIN_POSITIVE],
+            )
+            .unwrap();
+        let text = t.to_csv().unwrap();
+        assert!(text.starts_with("t,w1_mid\n"), "{text}");
+        assert_eq!(Table::from_csv(&text).unwrap(), t);
+    }
+
+    #[test]
+    fn ragged_columns_are_rejected() {
+        let mut t = Table::new().with("a", vec![1.0, 2.0]).unwrap();
+        let e = t.push("b", vec![1.0]).unwrap_err();
+        assert!(e.to_string().contains("`b`"), "{e}");
+        assert_eq!(t.names().len(), 1);
+    }
+}
