@@ -8,10 +8,11 @@ use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
 
 use super::{CheckOptions, Checked, IndexRange, Symbol, SymbolKind};
-use crate::check::msg;
+use crate::diagnostics::messages as msg;
+use crate::diagnostics::messages::nearest;
 use crate::diagnostics::{Diagnostic, Diagnostics, Span};
 use crate::syntax::ast::{BinOp, Decl, Expr, ExprKind, Ident, Item, Model, Unit};
-use crate::syntax::messages::nearest;
+use crate::syntax::parser::MAX_DEPTH;
 
 /// Elementary functions of one argument.
 pub const MATH_FUNCTIONS: &[&str] = &[
@@ -38,6 +39,9 @@ pub const RUST_KEYWORDS: &[&str] = &[
 
 /// Largest exponent magnitude in exact constant arithmetic.
 const MAX_CONST_EXPONENT: u32 = 4096;
+
+/// Largest size, in bits of numerator or denominator, of an exact constant's value.
+const MAX_CONST_BITS: u64 = 1 << 16;
 
 /// What an expression depends on, as far as the checks need to know.
 #[derive(Clone, Debug, Default)]
@@ -392,6 +396,13 @@ impl<'a> Pass<'a> {
             self.const_values.insert(name.to_string(), None);
             return None;
         }
+        if visiting.len() > MAX_DEPTH {
+            let span = self.first.get(name).copied().unwrap_or_default();
+            self.diags
+                .push(crate::diagnostics::messages::too_deep(MAX_DEPTH, span));
+            self.const_values.insert(name.to_string(), None);
+            return None;
+        }
         visiting.push(name.to_string());
         let v = self.exact(expr, visiting, "a `const`");
         visiting.pop();
@@ -438,6 +449,12 @@ impl<'a> Pass<'a> {
                 let x = self.exact(a, visiting, what);
                 let y = self.exact(b, visiting, what);
                 let (x, y) = (x?, y?);
+                // Keep exact arithmetic cheap: operands beyond the size limit are refused.
+                let size = |v: &BigRational| v.numer().bits().max(v.denom().bits());
+                if size(&x).max(size(&y)) > MAX_CONST_BITS / 2 {
+                    self.diags.push(msg::const_too_large(e.span));
+                    return None;
+                }
                 match op {
                     BinOp::Add => Some(x + y),
                     BinOp::Sub => Some(x - y),
@@ -464,7 +481,7 @@ impl<'a> Pass<'a> {
                                 }
                                 // Guard the size: |numer|, |denom| bits times n.
                                 let bits = x.numer().bits().max(x.denom().bits());
-                                if bits.saturating_mul(n.unsigned_abs()) > 1 << 16 {
+                                if bits.saturating_mul(n.unsigned_abs()) > MAX_CONST_BITS {
                                     self.diags.push(msg::const_too_large(e.span));
                                     return None;
                                 }
@@ -822,7 +839,7 @@ impl<'a> Pass<'a> {
         let mut order: Vec<String> = Vec::new();
         let mut recursive: BTreeSet<String> = BTreeSet::new();
         for (name, _) in &fields {
-            self.visit_field(name, &deps, &mut colour, &mut order, &mut recursive);
+            self.visit_field(name, &deps, &mut colour, &mut order, &mut recursive, 0);
         }
         // The bodies as they sit in the tree (the scope borrows from it).
         let model = self.model;
@@ -878,11 +895,23 @@ impl<'a> Pass<'a> {
         colour: &mut BTreeMap<String, u8>,
         order: &mut Vec<String>,
         recursive: &mut BTreeSet<String>,
+        depth: usize,
     ) {
-        match colour.get(name) {
-            Some(2) => return,
-            Some(_) => return,
-            None => {}
+        if colour.contains_key(name) {
+            return;
+        }
+        if depth > MAX_DEPTH {
+            // Substituting fields this deep would overflow later passes; treat the chain
+            // like a recursive one so that its uses do not cascade.
+            let span = self
+                .symbols
+                .get(name)
+                .map_or_else(Span::default, |s| s.span);
+            self.diags
+                .push(crate::diagnostics::messages::too_deep(MAX_DEPTH, span));
+            recursive.insert(name.to_string());
+            colour.insert(name.to_string(), 2);
+            return;
         }
         colour.insert(name.to_string(), 1);
         for (dep, span) in deps.get(name).into_iter().flatten() {
@@ -901,7 +930,7 @@ impl<'a> Pass<'a> {
                     }
                 }
                 None => {
-                    self.visit_field(dep, deps, colour, order, recursive);
+                    self.visit_field(dep, deps, colour, order, recursive, depth + 1);
                     if recursive.contains(dep) {
                         recursive.insert(name.to_string());
                     }
@@ -1122,7 +1151,7 @@ impl<'a> Pass<'a> {
         scope: &mut Scope<'a>,
     ) -> Info {
         let n = name.name.as_str();
-        if n == TIME && !self.symbols.contains_key(n) {
+        if n == TIME {
             if !indices.is_empty() {
                 self.diags.push(msg::indexed_scalar(e.span, "the time `t`"));
             }
@@ -1231,9 +1260,14 @@ impl<'a> Pass<'a> {
         scope: &mut Scope<'a>,
     ) -> Info {
         let f = func.name.as_str();
-        let declared = self.symbols.get(f).cloned();
-        let builtin =
-            declared.is_none() && (MATH_FUNCTIONS.contains(&f) || SPECIAL_FUNCTIONS.contains(&f));
+        // Builtins cannot be declared (that is reported at the declaration), so a builtin
+        // name always means the builtin here.
+        let builtin = MATH_FUNCTIONS.contains(&f) || SPECIAL_FUNCTIONS.contains(&f);
+        let declared = if builtin {
+            None
+        } else {
+            self.symbols.get(f).cloned()
+        };
         if builtin && !indices.is_empty() {
             self.diags.push(msg::indexed_scalar(
                 indices[0].span.to(indices[indices.len() - 1].span),
