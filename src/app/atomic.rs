@@ -6,44 +6,19 @@
 //! either the old file or the complete new one, never a half-written CSV, SVG or HTML page.
 
 use std::fs;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::AppError;
 
 /// Writes `bytes` to `path` atomically: temporary sibling file, flush, rename.
 ///
-/// On any failure the temporary file is removed and the destination is left untouched.
+/// On any failure the temporary file is removed and the destination is left untouched. (The
+/// mechanics are the crate's [`crate::output::write_atomic`]; this adds the typed error.)
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), AppError> {
-    let io_err = |source: std::io::Error| AppError::Io {
+    crate::output::write_atomic(path, bytes).map_err(|source| AppError::Io {
         path: path.to_path_buf(),
         source,
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| AppError::Io {
-            path: path.to_path_buf(),
-            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
-        })?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = fs::remove_file(&tmp);
-        return Err(io_err(e));
-    }
-    Ok(())
+    })
 }
 
 /// Creates `dir` and its parents if they do not exist, as a typed error.

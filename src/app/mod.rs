@@ -8,6 +8,10 @@
 //! | [`table`] | column tables and their CSV text |
 //! | [`plot`] | SVG line plots (plotters, no system fonts needed) |
 //! | [`report`] | the HTML report `index.html` |
+//! | [`sim`] | a configuration → generated model, prescribed motion, solved time series |
+//! | [`series`] | the perturbation solver on a generated model |
+//! | [`sweep`] | parameter sweeps in parallel, with a progress bar |
+//! | [`reproduce`] | Figures 4–10: data, plots, report |
 //!
 //! Everything here returns [`AppError`]; nothing that user input reaches panics.
 
@@ -15,6 +19,10 @@ pub mod atomic;
 pub mod config;
 pub mod plot;
 pub mod report;
+pub mod reproduce;
+pub mod series;
+pub mod sim;
+pub mod sweep;
 pub mod table;
 
 pub use atomic::atomic_write;
@@ -23,7 +31,7 @@ pub use config::{Config, ModelKind, SolverKind};
 use std::path::PathBuf;
 
 /// Why a command of the application failed.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, thiserror::Error, miette::Diagnostic)]
 pub enum AppError {
     /// A name (configuration key, model, solver, metric) that does not exist.
     #[error(

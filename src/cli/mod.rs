@@ -6,6 +6,9 @@ mod check;
 mod emit;
 mod hinge;
 mod modes;
+mod reproduce;
+mod simulate;
+mod sweep;
 
 /// flexdyn: derive, generate and solve the dynamics of flexible mechanisms.
 #[derive(Debug, Parser)]
@@ -25,8 +28,12 @@ enum Command {
     Modes(modes::Args),
     /// Flexure-hinge stiffness by each formula.
     Hinge(hinge::Args),
-    /// Reproduce the paper's Figures 4–10 (not yet available).
-    Reproduce,
+    /// Simulate a compliant 3-RPR model and write the time series as CSV.
+    Simulate(simulate::Args),
+    /// Sweep one parameter, in parallel, and write a metric per value as CSV.
+    Sweep(sweep::Args),
+    /// Reproduce the paper's Figures 4–10: CSV data, SVG plots and an HTML report.
+    Reproduce(reproduce::Args),
 }
 
 /// Runs one parsed command line.
@@ -36,9 +43,9 @@ pub fn run(cli: Cli) -> miette::Result<()> {
         Command::Emit(args) => emit::run(args),
         Command::Modes(args) => modes::run(args),
         Command::Hinge(args) => hinge::run(args),
-        Command::Reproduce => Err(miette::miette!(
-            "`flexdyn reproduce` is not available yet: it lands with the paper end-to-end work"
-        )),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
     }
 }
 

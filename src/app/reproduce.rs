@@ -1,0 +1,725 @@
+//! `flexdyn reproduce`: everything behind the paper's Figures 4–10, as CSV data, SVG plots
+//! and an HTML report whose every measured sentence is computed from the data it shows.
+
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+use std::path::Path;
+
+use indicatif::ProgressBar;
+use rayon::prelude::*;
+
+use super::config::{Config, ModelKind, SolverKind};
+use super::plot::{Mark, Plot, Series};
+use super::report::{FigureReport, Verdict};
+use super::sim::{self, Run, Settings, max_abs};
+use super::sweep::{linspace, progress, with_value};
+use super::table::Table;
+use super::{AppError, atomic, report};
+
+/// Sizes of the reproduction: the number of samples and sweep points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plan {
+    /// Output samples of each time series.
+    pub samples: usize,
+    /// Points of each parameter sweep.
+    pub sweep_points: usize,
+    /// Points of the frequency curves of Figure 4.
+    pub frequency_points: usize,
+}
+
+impl Default for Plan {
+    /// 1001 samples, 13 sweep points, 41 frequency points.
+    fn default() -> Self {
+        Self {
+            samples: 1001,
+            sweep_points: 13,
+            frequency_points: 41,
+        }
+    }
+}
+
+impl Plan {
+    fn jobs(&self) -> u64 {
+        // fig4: 2 theories × points; fig5–7: 3 runs; fig8: points; fig9: 2 × points + 2;
+        // fig10: 2 × points + 1.
+        (2 * self.frequency_points + 3 + 5 * self.sweep_points + 3) as u64
+    }
+}
+
+/// One figure's output: its data table, plots and report section.
+pub struct Figure {
+    /// The report section.
+    pub report: FigureReport,
+    /// The data behind it (written as `<id>.csv`).
+    pub table: Table,
+    /// The plots (`<id>.svg`, then `<id>b.svg`, …).
+    pub plots: Vec<Plot>,
+}
+
+fn hz(w: f64) -> f64 {
+    w / (2.0 * PI)
+}
+
+fn um(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| x * 1e6).collect()
+}
+
+fn ms(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| x * 1e3).collect()
+}
+
+/// Least-squares slope of log|y| against log x: the exponent of a power law.
+pub fn log_slope(x: &[f64], y: &[f64]) -> f64 {
+    let pts: Vec<(f64, f64)> = x
+        .iter()
+        .zip(y)
+        .filter(|(a, b)| **a > 0.0 && b.abs() > 0.0)
+        .map(|(a, b)| (a.ln(), b.abs().ln()))
+        .collect();
+    let n = pts.len() as f64;
+    if n < 2.0 {
+        return f64::NAN;
+    }
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// +1 if `y` never decreases along the vector, −1 if it never increases, 0 otherwise.
+pub fn monotonic(y: &[f64]) -> i32 {
+    let up = y.windows(2).all(|w| w[1] >= w[0]);
+    let down = y.windows(2).all(|w| w[1] <= w[0]);
+    match (up, down) {
+        (true, false) => 1,
+        (false, true) => -1,
+        _ => 0,
+    }
+}
+
+fn trend(y: &[f64]) -> &'static str {
+    match monotonic(y) {
+        1 => "increases monotonically",
+        -1 => "decreases monotonically",
+        _ => "is not monotonic",
+    }
+}
+
+struct Ctx<'a> {
+    base: &'a Config,
+    plan: Plan,
+    bar: &'a ProgressBar,
+}
+
+impl Ctx<'_> {
+    fn settings(&self, cfg: &Config, solver: SolverKind, samples: usize) -> Settings {
+        Settings {
+            solver,
+            samples,
+            ..Settings::from_config(cfg)
+        }
+    }
+
+    fn run(&self, cfg: &Config, solver: SolverKind) -> Result<Run, AppError> {
+        let r = sim::simulate(cfg, &self.settings(cfg, solver, self.plan.samples));
+        self.bar.inc(1);
+        r
+    }
+
+    fn with_model(&self, kind: ModelKind) -> Config {
+        let mut c = self.base.clone();
+        c.model = kind;
+        c
+    }
+}
+
+fn fig4(cx: &Ctx) -> Result<Figure, AppError> {
+    let lengths = linspace(0.03, 0.09, cx.plan.frequency_points);
+    let kinds = [ModelKind::Timoshenko, ModelKind::EulerBernoulli];
+    let rows: Vec<Vec<f64>> = kinds
+        .iter()
+        .flat_map(|k| lengths.iter().map(move |l| (*k, *l)))
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|&(k, l)| {
+            let c = with_value(cx.base, "link.L", l)?;
+            let w = sim::frequencies(&c, k, 3)?;
+            cx.bar.inc(1);
+            Ok(w.into_iter().map(hz).collect())
+        })
+        .collect::<Result<_, AppError>>()?;
+    let n = lengths.len();
+    let col =
+        |kind: usize, j: usize| -> Vec<f64> { (0..n).map(|r| rows[kind * n + r][j]).collect() };
+    let mut table = Table::new().with("L_m", lengths.clone())?;
+    let mut series = Vec::new();
+    for (ki, name) in ["tbt", "ebbt"].iter().enumerate() {
+        for j in 0..3 {
+            let v = col(ki, j);
+            table.push(format!("f{}_{name}_hz", j + 1), v.clone())?;
+            let label = format!(
+                "mode {} {}",
+                j + 1,
+                if ki == 0 {
+                    "Timoshenko"
+                } else {
+                    "Euler–Bernoulli"
+                }
+            );
+            let s = Series::line(
+                label,
+                lengths.iter().map(|l| l * 1e3).collect(),
+                v.iter().map(|f| f / 1e3).collect(),
+            );
+            series.push(if ki == 1 {
+                s.with_mark(Mark::Dashed)
+            } else {
+                s
+            });
+        }
+    }
+    let eb1 = col(1, 0);
+    let tb: Vec<Vec<f64>> = (0..3).map(|j| col(0, j)).collect();
+    let eb: Vec<Vec<f64>> = (0..3).map(|j| col(1, j)).collect();
+    let slope_eb = log_slope(&lengths, &eb1);
+    let slope_tb = log_slope(&lengths, &tb[0]);
+    let k0 = (0..n)
+        .min_by(|&a, &b| {
+            (lengths[a] - cx.base.get("link.L"))
+                .abs()
+                .total_cmp(&(lengths[b] - cx.base.get("link.L")).abs())
+        })
+        .unwrap_or(0);
+    let gaps: Vec<String> = (0..3)
+        .map(|j| {
+            let lo = (0..n)
+                .map(|r| 1.0 - tb[j][r] / eb[j][r])
+                .fold(f64::INFINITY, f64::min);
+            let hi = (0..n)
+                .map(|r| 1.0 - tb[j][r] / eb[j][r])
+                .fold(f64::NEG_INFINITY, f64::max);
+            format!("mode {}: {:.2} % to {:.2} %", j + 1, 100.0 * lo, 100.0 * hi)
+        })
+        .collect();
+    let all_down = (0..3).all(|j| monotonic(&tb[j]) == -1 && monotonic(&eb[j]) == -1);
+    let measured = vec![
+        format!(
+            "Every frequency decreases as the link gets longer: {} (all three modes, both theories).",
+            if all_down { "yes" } else { "no" }
+        ),
+        format!(
+            "Mode 1 scales as L^{slope_eb:.3} (Euler–Bernoulli; the theory says L^-2) and L^{slope_tb:.3} (Timoshenko, shear softens the short links more)."
+        ),
+        format!(
+            "At L = {:.2} mm: mode 1 = {:.1} Hz (Timoshenko) vs {:.1} Hz (Euler–Bernoulli); modes 2, 3 = {:.1}, {:.1} Hz (Timoshenko).",
+            lengths[k0] * 1e3,
+            tb[0][k0],
+            eb[0][k0],
+            tb[1][k0],
+            tb[2][k0]
+        ),
+        format!(
+            "Timoshenko lies below Euler–Bernoulli by {} over the range (G = {:e} Pa).",
+            gaps.join("; "),
+            cx.base.get("link.G")
+        ),
+    ];
+    Ok(Figure {
+        report: FigureReport {
+            id: "fig4".into(),
+            title: "Natural frequency versus link length".into(),
+            caption: "First three clamped–clamped natural frequencies of a link, full Timoshenko frequency equation (ERRATA 3.15) and Euler–Bernoulli, as the link length varies (section 6 mm × 3 mm).".into(),
+            claim: "The frequency falls with the link length; the trend is similar to the previous study [20].".into(),
+            measured,
+            verdict: if all_down { Verdict::Confirmed } else { Verdict::NotConfirmed },
+        },
+        table,
+        plots: vec![Plot {
+            title: "Fig. 4 — natural frequency vs link length".into(),
+            x_label: "link length L [mm]".into(),
+            y_label: "natural frequency [kHz]".into(),
+            series,
+        }],
+    })
+}
+
+fn modes_figure(run: &Run, at_l5: bool, rtol: f64) -> Result<Figure, AppError> {
+    let (id, where_, xname) = if at_l5 {
+        ("fig7", "x = L/5", "l5")
+    } else {
+        ("fig5", "the midpoint x = L/2", "mid")
+    };
+    let t = run.times.clone();
+    let mut table = Table::new().with("t_s", t.clone())?;
+    let mut series = Vec::new();
+    let mut peaks = Vec::new();
+    for j in 1..=3 {
+        let c = run
+            .contribution(1, j, at_l5)
+            .ok_or_else(|| AppError::Model {
+                model: run.model.name().into(),
+                message: format!("no coordinate delta_1_{j}"),
+            })?;
+        peaks.push(max_abs(&c));
+        table.push(format!("mode{j}_{xname}_m"), c.clone())?;
+        series.push(Series::line(format!("mode {j}"), ms(&t), um(&c)));
+    }
+    let total = if at_l5 {
+        run.w_l5[0].clone()
+    } else {
+        run.w_mid[0].clone()
+    };
+    table.push(format!("w1_{xname}_m"), total.clone())?;
+    series.push(Series::line("sum W1", ms(&t), um(&total)).with_mark(Mark::Dashed));
+    let phi = if at_l5 { &run.phi_l5 } else { &run.phi_mid };
+    let mut measured = vec![format!(
+        "Peak |contribution| of modes 1, 2, 3 at {where_}: {:.4e}, {:.4e}, {:.4e} m (mode shapes scaled to max |φ| = 1; φ_j there = {:.4}, {:.3e}, {:.4}).",
+        peaks[0], peaks[1], peaks[2], phi[0], phi[1], phi[2]
+    )];
+    let first_largest = peaks[0] > peaks[1] && peaks[0] > peaks[2];
+    let share = peaks[0] / max_abs(&total).max(f64::MIN_POSITIVE);
+    measured.push(format!(
+        "Mode 1 is the largest: {}; mode 1 alone reaches {:.2} % of the peak of the full W1 there; mode 2 / mode 1 = {:.3e}, mode 3 / mode 1 = {:.3e}.",
+        if first_largest { "yes" } else { "no" },
+        100.0 * share,
+        peaks[1] / peaks[0],
+        peaks[2] / peaks[0]
+    ));
+    if !at_l5 {
+        measured.push(format!(
+            "Mode 2 is antisymmetric about the midpoint (|φ_2(L/2)| = {:.1e}), so at L/2 it contributes nothing whatever its amplitude; Figure 7 (x = L/5) shows it.",
+            phi[1].abs()
+        ));
+    }
+    Ok(Figure {
+        report: FigureReport {
+            id: id.into(),
+            title: format!("Contributions of the first three modes at {where_} of link 1"),
+            caption: format!(
+                "δ_1j(t)·φ_j({}) for j = 1, 2, 3 and their sum W_1, default configuration, RKF45 (rtol = {:e}).",
+                if at_l5 { "L/5" } else { "L/2" },
+                rtol
+            ),
+            claim: if at_l5 {
+                "At x = L/5 the first mode's amplitude is larger than the second's and the third's."
+                    .into()
+            } else {
+                "At the midpoint the first mode's amplitude is larger than the second's; the first mode is sufficiently accurate.".into()
+            },
+            measured,
+            verdict: if first_largest && share > 0.9 {
+                Verdict::Confirmed
+            } else if first_largest {
+                Verdict::Qualified
+            } else {
+                Verdict::NotConfirmed
+            },
+        },
+        table,
+        plots: vec![Plot {
+            title: format!(
+                "Fig. {} — modal contributions at {} of link 1",
+                if at_l5 { 7 } else { 5 },
+                if at_l5 { "L/5" } else { "L/2" }
+            ),
+            x_label: "time t [ms]".into(),
+            y_label: "deflection [µm]".into(),
+            series,
+        }],
+    })
+}
+
+fn fig6(cx: &Ctx, rk: &Run, pt: &Run) -> Result<Figure, AppError> {
+    let t = rk.times.clone();
+    let mut table = Table::new().with("t_s", t.clone())?;
+    let mut series = Vec::new();
+    let mut measured = Vec::new();
+    let mut worst = 0.0_f64;
+    for j in 1..=2 {
+        let name = format!("delta_1_{j}");
+        let a = rk.coordinate(&name).unwrap_or_default();
+        let b = pt.coordinate(&name).unwrap_or_default();
+        let diff: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
+        let rel = max_abs(&diff) / max_abs(&a).max(f64::MIN_POSITIVE);
+        worst = worst.max(rel);
+        measured.push(format!(
+            "Mode {j} (δ_1{j}): peak {:.4e} m; largest |RKF45 − perturbation| = {:.3e} m, {:.3e} of the peak.",
+            max_abs(&a),
+            max_abs(&diff),
+            rel
+        ));
+        table.push(format!("{name}_rkf45_m"), a.clone())?;
+        table.push(format!("{name}_perturbation_m"), b.clone())?;
+        series.push(Series::line(format!("mode {j} RKF45"), ms(&t), um(&a)));
+        series.push(
+            Series::line(format!("mode {j} perturbation"), ms(&t), um(&b)).with_mark(Mark::Points),
+        );
+    }
+    if let Some(s) = &pt.series {
+        measured.push(format!(
+            "The perturbation series: ε = {:.4e}, {} orders summed, last correction {:.3e} m.",
+            s.epsilon, s.orders, s.truncation
+        ));
+    }
+    if let Some(s) = rk.stats {
+        measured.push(format!(
+            "RKF45: {} accepted, {} rejected steps at rtol = {:e}, atol = {:e}.",
+            s.accepted,
+            s.rejected,
+            cx.base.get("solver.rtol"),
+            cx.base.get("solver.atol")
+        ));
+    }
+    Ok(Figure {
+        report: FigureReport {
+            id: "fig6".into(),
+            title: "Perturbation method versus RKF45, modes 1 and 2 of link 1".into(),
+            caption: "δ_11(t) and δ_12(t) of the default configuration by flexdyn's RKF45 and by the perturbation series (each order solved exactly in the modal basis by the Duhamel integral).".into(),
+            claim: "Excellent agreement between the perturbation method and RKF45.".into(),
+            measured,
+            verdict: if worst < 1e-3 { Verdict::Confirmed } else { Verdict::NotConfirmed },
+        },
+        table,
+        plots: vec![Plot {
+            title: "Fig. 6 — perturbation vs RKF45, link 1".into(),
+            x_label: "time t [ms]".into(),
+            y_label: "modal amplitude δ_1j [µm]".into(),
+            series,
+        }],
+    })
+}
+
+fn max_w1(run: &Run) -> f64 {
+    run.max_w_mid()[0]
+}
+
+fn fig8(cx: &Ctx) -> Result<Figure, AppError> {
+    let lengths = linspace(0.03, 0.08, cx.plan.sweep_points);
+    let h = cx.base.get("link.h");
+    let peaks: Vec<f64> = lengths
+        .par_iter()
+        .map(|&l| {
+            let c = with_value(cx.base, "link.L", l)?;
+            Ok(max_w1(&cx.run(&c, SolverKind::Rkf45)?))
+        })
+        .collect::<Result<_, AppError>>()?;
+    let ratio: Vec<f64> = lengths.iter().map(|l| h / l).collect();
+    let table = Table::new()
+        .with("L_m", lengths.clone())?
+        .with("h_over_L", ratio.clone())?
+        .with("max_w1_mid_m", peaks.clone())?;
+    // Sorted by increasing h/L, i.e. decreasing L.
+    let mut by_ratio: Vec<f64> = peaks.clone();
+    by_ratio.reverse();
+    let falls = monotonic(&by_ratio) == -1;
+    let slope = log_slope(&lengths, &peaks);
+    let measured = vec![
+        format!(
+            "As h/L grows from {:.4} to {:.4} (L from {:.0} to {:.0} mm, h = {:.1} mm), the peak midpoint deflection of link 1 {} (from {:.3e} to {:.3e} m).",
+            ratio[ratio.len() - 1], ratio[0], lengths[lengths.len() - 1] * 1e3, lengths[0] * 1e3, h * 1e3,
+            trend(&by_ratio), peaks[peaks.len() - 1], peaks[0]
+        ),
+        format!("Over this range the peak deflection scales as L^{slope:.2}."),
+        "The base radius grows with L so that the platform stays the same size; the trajectory is the same.".into(),
+    ];
+    Ok(Figure {
+        report: FigureReport {
+            id: "fig8".into(),
+            title: "Deflection versus link length (height/length ratio)".into(),
+            caption: "Peak |W_1(L/2, t)| over the motion, Timoshenko model, RKF45, as the link length varies at fixed height.".into(),
+            claim: "The deflection of the intermediate link decreases with increasing height/length ratio.".into(),
+            measured,
+            verdict: if falls { Verdict::Confirmed } else { Verdict::NotConfirmed },
+        },
+        table,
+        plots: vec![Plot {
+            title: "Fig. 8 — peak midpoint deflection vs h/L".into(),
+            x_label: "height/length ratio h/L [1]".into(),
+            y_label: "max |W1(L/2)| [µm]".into(),
+            series: vec![Series::line("Timoshenko, RKF45", ratio, um(&peaks))],
+        }],
+    })
+}
+
+fn fig9(cx: &Ctx) -> Result<Figure, AppError> {
+    let heights = linspace(0.006, 0.0005, cx.plan.sweep_points);
+    let jobs: Vec<(ModelKind, f64)> = [ModelKind::Timoshenko, ModelKind::EulerBernoulli]
+        .iter()
+        .flat_map(|k| heights.iter().map(move |h| (*k, *h)))
+        .collect();
+    let peaks: Vec<f64> = jobs
+        .par_iter()
+        .map(|&(k, h)| {
+            let c = with_value(&cx.with_model(k), "link.h", h)?;
+            Ok(max_w1(&cx.run(&c, SolverKind::Rkf45)?))
+        })
+        .collect::<Result<_, AppError>>()?;
+    let n = heights.len();
+    let (tb, eb) = (peaks[..n].to_vec(), peaks[n..].to_vec());
+    let l = cx.base.get("link.L");
+    let aspect: Vec<f64> = heights.iter().map(|h| l / h).collect();
+    let rel: Vec<f64> = tb.iter().zip(&eb).map(|(a, b)| (a - b) / b).collect();
+    let slope = log_slope(&heights, &rel);
+    let table = Table::new()
+        .with("h_m", heights.clone())?
+        .with("L_over_h", aspect.clone())?
+        .with("max_w1_mid_tbt_m", tb.clone())?
+        .with("max_w1_mid_ebbt_m", eb.clone())?
+        .with("relative_difference", rel.clone())?;
+    let abs_rel: Vec<f64> = rel.iter().map(|r| r.abs()).collect();
+    let approaches = monotonic(&abs_rel) == -1;
+    let first10 = aspect.iter().zip(&abs_rel).find(|(a, _)| **a >= 10.0);
+    let measured = vec![
+        format!(
+            "The relative difference (TBT − EBBT)/EBBT of the peak midpoint deflection {} as the height falls from {:.1} to {:.1} mm (L/h from {:.1} to {:.1}): from {:.3} % to {:.4} %.",
+            trend(&abs_rel)
+                .replace("decreases", "shrinks")
+                .replace("increases", "grows"),
+            heights[0] * 1e3,
+            heights[n - 1] * 1e3,
+            aspect[0],
+            aspect[n - 1],
+            100.0 * rel[0],
+            100.0 * rel[n - 1]
+        ),
+        format!(
+            "It falls as h^{slope:.2} (shear and rotary inertia scale as (h/L)², so an exponent near 2 is expected).",
+        ),
+        match first10 {
+            Some((a, r)) => format!(
+                "At the first height with L/h ≥ 10 (L/h = {a:.1}) the difference is {:.3} %.",
+                100.0 * r
+            ),
+            None => "No sampled height reaches L/h ≥ 10.".into(),
+        },
+        format!(
+            "Timoshenko deflects more than Euler–Bernoulli at every height: {}.",
+            if rel.iter().all(|r| *r > 0.0) {
+                "yes"
+            } else {
+                "no"
+            }
+        ),
+    ];
+    let mut plots = vec![Plot {
+        title: "Fig. 9 — Timoshenko vs Euler–Bernoulli as the height falls".into(),
+        x_label: "aspect ratio L/h [1]".into(),
+        y_label: "(TBT − EBBT)/EBBT of max |W1(L/2)| [%]".into(),
+        series: vec![Series::line(
+            "relative difference",
+            aspect.clone(),
+            rel.iter().map(|r| r * 100.0).collect(),
+        )],
+    }];
+    plots.push(Plot {
+        title: "Fig. 9b — peak midpoint deflection, TBT and EBBT".into(),
+        x_label: "aspect ratio L/h [1]".into(),
+        y_label: "max |W1(L/2)| [µm]".into(),
+        series: vec![
+            Series::line("Timoshenko (TBT)", aspect.clone(), um(&tb)),
+            Series::line("Euler–Bernoulli (EBBT)", aspect, um(&eb)).with_mark(Mark::Points),
+        ],
+    });
+    Ok(Figure {
+        report: FigureReport {
+            id: "fig9".into(),
+            title: "Timoshenko versus Euler–Bernoulli midpoint deflection as the link height decreases".into(),
+            caption: "Peak |W_1(L/2, t)| of compliant_3rpr (Timoshenko modes) and compliant_3rpr_eb (Euler–Bernoulli modes), RKF45, as the section height h varies (A = b·h, I = b·h³/12).".into(),
+            claim: "As the height decreases (aspect ratio increases) the effects of rotary inertia and shear can be omitted and the beam behaves like EBBT; EBBT is suitable above an aspect ratio of about 10.".into(),
+            measured,
+            verdict: if approaches { Verdict::Confirmed } else { Verdict::NotConfirmed },
+        },
+        table,
+        plots,
+    })
+}
+
+fn fig10(cx: &Ctx) -> Result<Figure, AppError> {
+    let lfs = linspace(0.002, 0.012, cx.plan.sweep_points);
+    let base_lf = cx.base.get("hinge.Lf");
+    // (a) Lf everywhere: model parameter and geometry (longer legs, same platform).
+    // (b) Lf only in the model's L_flex Q² β̈ coupling; geometry at the default.
+    let jobs: Vec<(bool, f64)> = [true, false]
+        .iter()
+        .flat_map(|g| lfs.iter().map(move |l| (*g, *l)))
+        .collect();
+    let peaks: Vec<f64> = jobs
+        .par_iter()
+        .map(|&(geometry, lf)| {
+            let settings = cx.settings(cx.base, SolverKind::Rkf45, cx.plan.samples);
+            let run = if geometry {
+                sim::simulate(&with_value(cx.base, "hinge.Lf", lf)?, &settings)?
+            } else {
+                sim::simulate_with_overrides(cx.base, &settings, &BTreeMap::from([("Lf", lf)]))?
+            };
+            cx.bar.inc(1);
+            Ok(max_w1(&run))
+        })
+        .collect::<Result<_, AppError>>()?;
+    let n = lfs.len();
+    let (full, coupling) = (peaks[..n].to_vec(), peaks[n..].to_vec());
+    // The hinge stiffness by Lobontiu, for each Lf: the formulas do not contain Lf.
+    let stiff: Vec<(f64, f64)> = lfs
+        .iter()
+        .map(|&lf| {
+            with_value(cx.base, "hinge.Lf", lf).map(|c| {
+                let (kx, kth, _) = c.hinge_stiffness();
+                (kx, kth)
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let kx: Vec<f64> = stiff.iter().map(|s| s.0).collect();
+    let kth: Vec<f64> = stiff.iter().map(|s| s.1).collect();
+    // Does the hinge stiffness enter the link equations? Scale it by 10 and compare.
+    let settings = cx.settings(cx.base, SolverKind::Rkf45, cx.plan.samples);
+    let (kx0, kt0, kt20) = cx.base.hinge_stiffness();
+    let stiff_run = sim::simulate_with_overrides(
+        cx.base,
+        &settings,
+        &BTreeMap::from([
+            ("kx", 10.0 * kx0),
+            ("kth1", 10.0 * kt0),
+            ("kth2", 10.0 * kt20),
+        ]),
+    )?;
+    let plain_run = cx.run(cx.base, SolverKind::Rkf45)?;
+    cx.bar.inc(1);
+    let stiff_diff = stiff_run.w_mid[0]
+        .iter()
+        .zip(&plain_run.w_mid[0])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let table = Table::new()
+        .with("Lf_m", lfs.clone())?
+        .with("max_w1_mid_m", full.clone())?
+        .with("max_w1_mid_coupling_only_m", coupling.clone())?
+        .with("kx_n_per_m", kx.clone())?
+        .with("kth_nm_per_rad", kth.clone())?;
+    let spread = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (hi - lo) / hi.abs().max(f64::MIN_POSITIVE)
+    };
+    let inc = monotonic(&full) == 1;
+    let measured = vec![
+        format!(
+            "Peak midpoint deflection of link 1 {} with the hinge length (Lf from {:.0} to {:.0} mm, platform size held, legs longer): {:.4e} to {:.4e} m ({:+.2} %).",
+            trend(&full),
+            lfs[0] * 1e3,
+            lfs[n - 1] * 1e3,
+            full[0],
+            full[n - 1],
+            100.0 * (full[n - 1] / full[0] - 1.0)
+        ),
+        format!(
+            "With Lf changed only in the L_flex Q² β̈ coupling of (3.17) (geometry at Lf = {:.0} mm), the deflection {}: {:.4e} to {:.4e} m ({:+.2} %); the rest of the change comes from the geometry (the legs' rotation β changes with their length).",
+            base_lf * 1e3,
+            trend(&coupling),
+            coupling[0],
+            coupling[n - 1],
+            100.0 * (coupling[n - 1] / coupling[0] - 1.0)
+        ),
+        format!(
+            "Lobontiu's k_x = {:.4e} N/m and k_θ = {:.4e} N m/rad (A.1, A.2 corrected) vary by {:.1e} (relative) across these Lf: the formulas contain t, R, b and E, not the hinge length.",
+            kx[0],
+            kth[0],
+            spread(&kx).max(spread(&kth))
+        ),
+        format!(
+            "Multiplying k_x, k_θ1, k_θ2 by 10 changes W_1(L/2, t) by at most {stiff_diff:.3e} m: with the rigid motion prescribed, the hinge stiffness does not enter the link equations (3.17)."
+        ),
+    ];
+    Ok(Figure {
+        report: FigureReport {
+            id: "fig10".into(),
+            title: "Deflection versus flexure-hinge length".into(),
+            caption: "Peak |W_1(L/2, t)|, Timoshenko model, RKF45, as the hinge length Lf = l1 = l2 varies: through both the model and the geometry, and through the model's coupling term only.".into(),
+            claim: "When the hinge length increases, the hinge stiffness decreases (A.2) and the deflection of the link increases.".into(),
+            measured,
+            verdict: if inc { Verdict::Qualified } else { Verdict::NotConfirmed },
+        },
+        table,
+        plots: vec![Plot {
+            title: "Fig. 10 — peak midpoint deflection vs hinge length".into(),
+            x_label: "hinge length Lf [mm]".into(),
+            y_label: "max |W1(L/2)| [µm]".into(),
+            series: vec![
+                Series::line("Lf in model and geometry", lfs.iter().map(|l| l * 1e3).collect(), um(&full)),
+                Series::line("Lf in the coupling term only", lfs.iter().map(|l| l * 1e3).collect(), um(&coupling)).with_mark(Mark::Dashed),
+            ],
+        }],
+    })
+}
+
+/// Computes every figure from a base configuration (its model is ignored: each figure picks
+/// the models it compares).
+pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figure>, AppError> {
+    let mut base = base.clone();
+    base.model = ModelKind::Timoshenko;
+    let cx = Ctx {
+        base: &base,
+        plan,
+        bar,
+    };
+    let (runs, sweeps) = rayon::join(
+        || -> Result<(Run, Run), AppError> {
+            let (rk, pt) = rayon::join(
+                || cx.run(&base, SolverKind::Rkf45),
+                || cx.run(&base, SolverKind::Perturbation),
+            );
+            Ok((rk?, pt?))
+        },
+        || -> Result<Vec<Figure>, AppError> {
+            Ok(vec![fig4(&cx)?, fig8(&cx)?, fig9(&cx)?, fig10(&cx)?])
+        },
+    );
+    let (rk, pt) = runs?;
+    let rtol = base.get("solver.rtol");
+    let mut sweeps = sweeps?.into_iter();
+    let mut out = Vec::new();
+    if let Some(f) = sweeps.next() {
+        out.push(f);
+    }
+    out.push(modes_figure(&rk, false, rtol)?);
+    out.push(fig6(&cx, &rk, &pt)?);
+    out.push(modes_figure(&rk, true, rtol)?);
+    out.extend(sweeps);
+    bar.inc(1);
+    Ok(out)
+}
+
+/// Runs the whole reproduction and writes `DIR/fig*.csv`, `DIR/fig*.svg` and `DIR/index.html`.
+pub fn reproduce(base: &Config, dir: &Path, plan: Plan) -> Result<Vec<FigureReport>, AppError> {
+    atomic::ensure_dir(dir)?;
+    let bar = progress(plan.jobs(), "reproduce");
+    let figs = figures(base, plan, &bar)?;
+    bar.finish_and_clear();
+    for f in &figs {
+        f.table
+            .write_csv(&dir.join(format!("{}.csv", f.report.id)))?;
+        for (k, p) in f.plots.iter().enumerate() {
+            let suffix = if k == 0 {
+                String::new()
+            } else {
+                ((b'a' + k as u8) as char).to_string()
+            };
+            p.write_svg(&dir.join(format!("{}{suffix}.svg", f.report.id)))?;
+        }
+    }
+    let g = base.get("link.G");
+    let intro = vec![
+        format!(
+            "Computed by flexdyn from the configuration of Tables 1 and 2 (models/compliant_3rpr.toml) with G = {g:e} Pa{}. Aluminium's shear modulus is about 2.67e10 Pa; rerun with `flexdyn reproduce --set G=2.67e10` to see its effect.",
+            if (g - 2.6e9).abs() < 1.0 { ", as Table 1 prints it" } else { "" }
+        ),
+        format!(
+            "Tolerances rtol = {:e}, atol = {:e} m; {} samples per time series; geometry per DESIGN.md (R_b = {} m, base joints at 90°, 210°, 330°), trajectory (5.4) with x_f = {} m over t_f = {} s.",
+            base.get("solver.rtol"), base.get("solver.atol"), plan.samples, base.get("geometry.Rb"), base.get("trajectory.xf"), base.get("trajectory.tf")
+        ),
+        "Every number below is computed from the CSV beside its figure when this report was written.".into(),
+    ];
+    let reports: Vec<FigureReport> = figs.into_iter().map(|f| f.report).collect();
+    report::write(dir, &intro, &reports)?;
+    Ok(reports)
+}

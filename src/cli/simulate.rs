@@ -1,0 +1,97 @@
+//! `flexdyn simulate`: one simulation of a compliant 3-RPR model, written as CSV.
+
+use std::path::PathBuf;
+
+use miette::IntoDiagnostic;
+
+use flexdyn::app::sim::{self, Settings};
+use flexdyn::app::{Config, ModelKind, SolverKind, atomic_write};
+
+/// Options shared by `simulate`, `sweep` and `reproduce`: which model, which configuration
+/// file and which overrides.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ConfigArgs {
+    /// The model: compliant_3rpr (Timoshenko, (3.17)), compliant_3rpr_eb (Euler–Bernoulli,
+    /// (3.20)) or compliant_3rpr_full ((3.17) with the complete rotary inertia).
+    #[arg(long)]
+    pub model: Option<String>,
+    /// A TOML file with any subset of the keys of models/compliant_3rpr.toml.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override one value, e.g. `--set G=2.67e10` or `--set link.h=0.002` (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ConfigArgs {
+    /// The configuration these options describe: defaults, then the file, then `--set`.
+    pub fn load(&self) -> Result<Config, flexdyn::app::AppError> {
+        let kind = self.model.as_deref().map(ModelKind::parse).transpose()?;
+        let mut cfg = match &self.config {
+            Some(path) => Config::from_file(path, kind)?,
+            None => Config::defaults(kind.unwrap_or(ModelKind::Timoshenko))?,
+        };
+        for s in &self.set {
+            cfg.set(s)?;
+        }
+        Ok(cfg)
+    }
+}
+
+/// Options of `flexdyn simulate`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// rkf45, perturbation, dopri5 or dop853 (default: the configuration's solver.method).
+    #[arg(long)]
+    solver: Option<String>,
+    /// Relative tolerance (default: solver.rtol).
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// Absolute tolerance on the modal coordinates, m (default: solver.atol).
+    #[arg(long)]
+    atol: Option<f64>,
+    /// End time, s (default: the trajectory's t_f).
+    #[arg(long = "t-end")]
+    t_end: Option<f64>,
+    /// Number of uniformly spaced output times (default 1001).
+    #[arg(long)]
+    samples: Option<usize>,
+    /// Write the time series to this CSV file (default: print it on standard output).
+    #[arg(long, value_name = "FILE.csv")]
+    out: Option<PathBuf>,
+    /// Print a JSON summary (solver statistics, max |w| per link, ε, wall time).
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `flexdyn simulate`.
+pub fn run(args: Args) -> miette::Result<()> {
+    let mut cfg = args.config.load()?;
+    if let Some(s) = &args.solver {
+        cfg.method = SolverKind::parse(s)?;
+    }
+    for (key, v) in [
+        ("solver.rtol", args.rtol),
+        ("solver.atol", args.atol),
+        ("solver.t_end", args.t_end),
+        ("solver.samples", args.samples.map(|n| n as f64)),
+    ] {
+        if let Some(v) = v {
+            cfg.set_value(key, v)?;
+        }
+    }
+    let run = sim::simulate(&cfg, &Settings::from_config(&cfg))?;
+    let csv = run.table()?.to_csv()?;
+    match &args.out {
+        Some(path) => atomic_write(path, csv.as_bytes())?,
+        None if !args.json => print!("{csv}"),
+        None => {}
+    }
+    if args.json {
+        let text = serde_json::to_string_pretty(&run.summary()).into_diagnostic()?;
+        println!("{text}");
+    }
+    Ok(())
+}

@@ -1,0 +1,107 @@
+//! Agreement of the solvers on the paper's default simulation, convergence of the midpoint
+//! deflection with the tolerance, and the mass matrix of every model.
+//!
+//! The references are independent: Dop853 (ode_solvers' 8th-order Dormand–Prince) checks
+//! flexdyn's RKF45, and the perturbation series (exact Duhamel integral in the modal basis,
+//! no time stepping of the ODE) checks both.
+
+use flexdyn::app::sim::{self, Generated, Run, Settings};
+use flexdyn::app::{Config, ModelKind, SolverKind};
+use flexdyn::runtime::nalgebra::{DMatrix, SVector};
+
+fn run(solver: SolverKind, rtol: f64, atol: f64) -> Run {
+    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let s = Settings {
+        solver,
+        rtol,
+        atol,
+        t_end: cfg.t_end(),
+        samples: 101,
+    };
+    sim::simulate(&cfg, &s).unwrap()
+}
+
+/// Largest difference of the midpoint deflections of all three links, relative to the
+/// largest deflection of `reference`.
+fn rel_diff(a: &Run, reference: &Run) -> f64 {
+    let mut worst = 0.0_f64;
+    let mut peak = 0.0_f64;
+    for i in 0..3 {
+        for (x, y) in a.w_mid[i].iter().zip(&reference.w_mid[i]) {
+            worst = worst.max((x - y).abs());
+            peak = peak.max(y.abs());
+        }
+    }
+    worst / peak
+}
+
+#[test]
+fn rkf45_dop853_and_perturbation_agree_on_the_default_simulation() {
+    let dop = run(SolverKind::Dop853, 1e-12, 1e-18);
+    let rk = run(SolverKind::Rkf45, 1e-10, 1e-18);
+    let pt = run(SolverKind::Perturbation, 1e-10, 1e-18);
+    // The motion deflects the links: a test of agreement on zero would prove nothing.
+    let peak = dop.max_w_mid().into_iter().fold(0.0, f64::max);
+    assert!(peak > 1e-9, "peak midpoint deflection {peak:e} m");
+    // RKF45 at rtol 1e-10 against Dop853 at 1e-12: the error of RKF45's local control
+    // accumulates over ~30 periods of mode 3, so agreement to 1e-7 of the peak.
+    let e_rk = rel_diff(&rk, &dop);
+    assert!(e_rk < 1e-7, "RKF45 vs Dop853: {e_rk:e}");
+    // The perturbation series interpolates the forcing on a grid of 1000 steps per shortest
+    // period (a relative error of about 1e-6, see flexdyn_runtime::perturbation).
+    let e_pt = rel_diff(&pt, &dop);
+    assert!(e_pt < 1e-5, "perturbation vs Dop853: {e_pt:e}");
+    let info = pt.series.as_ref().unwrap();
+    assert!(info.epsilon.is_finite() && info.orders >= 1, "{info:?}");
+}
+
+#[test]
+fn midpoint_deflection_converges_as_the_tolerance_tightens() {
+    let reference = run(SolverKind::Dop853, 1e-12, 1e-18);
+    let errs: Vec<f64> = [1e-4, 1e-6, 1e-8, 1e-10]
+        .iter()
+        .map(|&r| rel_diff(&run(SolverKind::Rkf45, r, 1e-18), &reference))
+        .collect();
+    for w in errs.windows(2) {
+        assert!(w[1] < w[0], "errors must fall as rtol tightens: {errs:?}");
+    }
+    // Four decades of rtol buy at least three decades of global error.
+    assert!(errs[3] < errs[1] * 1e-3, "{errs:?}");
+    assert!(errs[3] < 1e-7, "{errs:?}");
+}
+
+fn check_mass<const N: usize, const P: usize, M: Generated<N, P>>() {
+    let cfg = Config::defaults(M::KIND).unwrap();
+    let (model, _) = sim::build_model::<N, P, M>(&cfg, &std::collections::BTreeMap::new()).unwrap();
+    let drive = sim::drive(&cfg).unwrap();
+    for k in 0..=10 {
+        let t = 1e-4 * k as f64;
+        let p = sim::prescribed_at::<N, P, M>(&drive, M::KIND, t).unwrap();
+        // A deterministic spread of states of deflection size (micrometres).
+        let q = SVector::<f64, N>::from_fn(|i, _| 1e-6 * ((i * 7 + k * 3) as f64).sin());
+        let m = model.mass(t, &q, &p);
+        let scale = m.amax();
+        let asym = (m - m.transpose()).amax();
+        assert!(
+            asym <= 1e-14 * scale,
+            "{}: asymmetry {asym:e} at t = {t}",
+            M::KIND
+        );
+        let eig = DMatrix::from_column_slice(N, N, m.as_slice()).symmetric_eigenvalues();
+        let min = eig.min();
+        assert!(
+            min > 0.0,
+            "{}: smallest eigenvalue {min:e} at t = {t}",
+            M::KIND
+        );
+        assert!(m.cholesky().is_some(), "{}", M::KIND);
+    }
+}
+
+#[test]
+fn mass_matrix_is_symmetric_positive_definite_for_every_model() {
+    use flexdyn::models::{compliant_3rpr as a, compliant_3rpr_eb as b, compliant_3rpr_full as c};
+    check_mass::<{ a::N }, { a::P }, a::Model>();
+    check_mass::<{ b::N }, { b::P }, b::Model>();
+    check_mass::<{ c::N }, { c::P }, c::Model>();
+}

@@ -1,0 +1,173 @@
+//! The `flexdyn simulate`, `sweep` and `reproduce` commands end to end, and their errors.
+
+use std::process::Command;
+
+use flexdyn::app::reproduce::{Plan, reproduce};
+use flexdyn::app::table::Table;
+use flexdyn::app::{Config, ModelKind};
+
+fn flexdyn(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn simulate_writes_the_documented_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sim.csv");
+    let (ok, _, err) = flexdyn(&[
+        "simulate",
+        "--samples",
+        "21",
+        "--rtol",
+        "1e-6",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let t = Table::from_csv(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut expected = vec!["t".to_string()];
+    for i in 1..=3 {
+        for j in 1..=3 {
+            expected.push(format!("delta_{i}_{j}"));
+        }
+    }
+    for i in 1..=3 {
+        expected.push(format!("w{i}_mid"));
+    }
+    for i in 1..=3 {
+        expected.push(format!("w{i}_l5"));
+    }
+    assert_eq!(t.names(), expected.as_slice());
+    assert_eq!(t.rows(), 21);
+    let time = t.column("t").unwrap();
+    assert_eq!(time[0], 0.0);
+    assert!((time[20] - 1e-3).abs() < 1e-15);
+}
+
+#[test]
+fn simulate_json_summarises_the_run() {
+    let (ok, out, err) = flexdyn(&[
+        "simulate",
+        "--model",
+        "compliant_3rpr_eb",
+        "--solver",
+        "perturbation",
+        "--samples",
+        "11",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["model"], "compliant_3rpr_eb");
+    assert_eq!(v["solver"], "perturbation");
+    assert_eq!(v["max_abs_w_mid_m"].as_array().unwrap().len(), 3);
+    assert!(v["perturbation"]["epsilon"].is_number(), "{v}");
+    assert!(v["wall_time_s"].as_f64().unwrap() >= 0.0);
+}
+
+/// Each bad command line fails with a message containing `expected`.
+fn check_error(args: &[&str], expected: &str) {
+    let (ok, _, err) = flexdyn(args);
+    assert!(!ok, "{args:?} should fail");
+    assert!(
+        err.contains(expected),
+        "{args:?}: `{expected}` not in {err}"
+    );
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    check_error(&["simulate", "--set", "Gg=1"], "did you mean `G`");
+    check_error(&["simulate", "--set", "link.h=-0.003"], "`link.h`");
+    check_error(&["simulate", "--set", "link.K=2"], "(0, 1]");
+    check_error(
+        &["simulate", "--model", "compliant_3rp"],
+        "did you mean `compliant_3rpr`",
+    );
+    check_error(&["simulate", "--solver", "rk45"], "did you mean");
+    check_error(&["simulate", "--samples", "1"], "solver.samples");
+    check_error(
+        &["sweep", "link.hh", "0.001", "0.002", "2"],
+        "did you mean `link.h`",
+    );
+    check_error(
+        &["sweep", "h", "0.001", "0.002", "2", "--metric", "freq"],
+        "metric",
+    );
+    check_error(
+        &["simulate", "--config", "/no/such/file.toml"],
+        "/no/such/file.toml",
+    );
+}
+
+fn freq1_ratio(model: &str) -> f64 {
+    let (ok, out, err) = flexdyn(&[
+        "sweep", "h", "0.002", "0.004", "3", "--metric", "freq1", "--model", model,
+    ]);
+    assert!(ok, "{err}");
+    let t = Table::from_csv(&out).unwrap();
+    assert_eq!(t.names(), ["link.h", "freq1_hz"]);
+    assert_eq!(t.column("link.h").unwrap(), [0.002, 0.003, 0.004]);
+    let f = t.column("freq1_hz").unwrap();
+    assert!(f[0] < f[1] && f[1] < f[2], "{f:?}");
+    f[2] / f[0]
+}
+
+#[test]
+fn sweep_of_the_height_scales_the_first_frequency() {
+    // Euler–Bernoulli: ω = (βL)² √(EI/ρA) / L² and I/A = h²/12, so doubling h doubles ω
+    // exactly.
+    let eb = freq1_ratio("compliant_3rpr_eb");
+    assert!((eb - 2.0).abs() < 1e-9, "{eb}");
+    // Timoshenko: shear and rotary inertia soften the deeper section more, so less than 2.
+    let tb = freq1_ratio("compliant_3rpr");
+    assert!(tb > 1.0 && tb < 2.0 - 1e-3, "{tb}");
+}
+
+#[test]
+fn reproduce_writes_every_figure_and_a_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let plan = Plan {
+        samples: 101,
+        sweep_points: 3,
+        frequency_points: 3,
+    };
+    let reports = reproduce(&cfg, dir.path(), plan).unwrap();
+    let ids: Vec<&str> = reports.iter().map(|r| r.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        ["fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10"]
+    );
+    let html = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
+    for id in &ids {
+        let svg = std::fs::read_to_string(dir.path().join(format!("{id}.svg"))).unwrap();
+        assert!(svg.contains("<text"), "{id}.svg has text");
+        assert!(svg.contains("Fig."), "{id}.svg has its title");
+        let csv = std::fs::read_to_string(dir.path().join(format!("{id}.csv"))).unwrap();
+        assert!(Table::from_csv(&csv).unwrap().rows() >= 3, "{id}.csv");
+        assert!(
+            html.contains(&format!("src=\"{id}.svg\"")),
+            "{id} in index.html"
+        );
+    }
+    // No temporary file is left in the folder.
+    for e in std::fs::read_dir(dir.path()).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.starts_with('.'), "left over: {name}");
+    }
+    // The Figure 10 report states what the hinge stiffness does, computed.
+    let fig10 = &reports[6];
+    assert!(
+        fig10.measured.iter().any(|m| m.contains("does not enter")),
+        "{fig10:?}"
+    );
+}
