@@ -175,16 +175,9 @@ impl Plot {
                     Mark::Line => chart
                         .draw_series(LineSeries::new(pts, c.stroke_width(2)))
                         .map_err(|e| perr(e.to_string()))?,
-                    Mark::Dashed => {
-                        // Dashes as short segments: every other pair of consecutive points.
-                        let segs: Vec<_> = pts
-                            .windows(2)
-                            .enumerate()
-                            .filter(|(k, _)| (k / 4) % 2 == 0)
-                            .map(|(_, w)| PathElement::new(vec![w[0], w[1]], c.stroke_width(2)))
-                            .collect();
-                        chart.draw_series(segs).map_err(|e| perr(e.to_string()))?
-                    }
+                    Mark::Dashed => chart
+                        .draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2)))
+                        .map_err(|e| perr(e.to_string()))?,
                     Mark::Points => {
                         let step = (pts.len() / 60).max(1);
                         chart
@@ -196,13 +189,18 @@ impl Plot {
                             .map_err(|e| perr(e.to_string()))?
                     }
                 };
-                let points = s.mark == Mark::Points;
+                let mark = s.mark;
                 anno.label(s.label.clone()).legend(move |(x, y)| {
-                    let (r, x_end) = if points { (3, x + 10) } else { (0, x + 20) };
-                    let x_start = if points { x + 10 } else { x };
+                    // A legend sample of the series' own mark: a line, two dashes, or a dot.
+                    let (r, a, b) = match mark {
+                        Mark::Line => (0, (x, x + 10), (x + 10, x + 20)),
+                        Mark::Dashed => (0, (x, x + 8), (x + 12, x + 20)),
+                        Mark::Points => (3, (x + 10, x + 10), (x + 10, x + 10)),
+                    };
                     EmptyElement::at((0, 0))
                         + Circle::new((x + 10, y), r, c.stroke_width(1))
-                        + PathElement::new(vec![(x_start, y), (x_end, y)], c.stroke_width(2))
+                        + PathElement::new(vec![(a.0, y), (a.1, y)], c.stroke_width(2))
+                        + PathElement::new(vec![(b.0, y), (b.1, y)], c.stroke_width(2))
                 });
             }
             chart

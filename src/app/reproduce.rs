@@ -40,9 +40,9 @@ impl Default for Plan {
 
 impl Plan {
     fn jobs(&self) -> u64 {
-        // fig4: 2 theories × points; fig5–7: 3 runs; fig8: points; fig9: 2 × points + 2;
-        // fig10: 2 × points + 1.
-        (2 * self.frequency_points + 3 + 5 * self.sweep_points + 3) as u64
+        // fig4: 2 theories × points; fig5–7: 2 runs; fig8: points; fig9: 3 × points;
+        // fig10: 2 × points + 1; assembling the report: 1.
+        (2 * self.frequency_points + 6 * self.sweep_points + 4) as u64
     }
 }
 
@@ -442,93 +442,170 @@ fn fig8(cx: &Ctx) -> Result<Figure, AppError> {
     })
 }
 
+/// Indices `k` where `y[k + 1] > y[k]`.
+fn rises(y: &[f64]) -> Vec<usize> {
+    y.windows(2)
+        .enumerate()
+        .filter(|(_, w)| w[1] > w[0])
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// The aluminium shear modulus the report compares with Table 1's printed value, Pa.
+const G_ALUMINIUM: f64 = 2.67e10;
+
 fn fig9(cx: &Ctx) -> Result<Figure, AppError> {
     let heights = linspace(0.006, 0.0005, cx.plan.sweep_points);
-    let jobs: Vec<(ModelKind, f64)> = [ModelKind::Timoshenko, ModelKind::EulerBernoulli]
-        .iter()
-        .flat_map(|k| heights.iter().map(move |h| (*k, *h)))
+    // TBT at the configured G, EBBT (independent of G), TBT at aluminium's G.
+    let jobs: Vec<(usize, f64)> = (0..3)
+        .flat_map(|k| heights.iter().map(move |h| (k, *h)))
         .collect();
     let peaks: Vec<f64> = jobs
         .par_iter()
         .map(|&(k, h)| {
-            let c = with_value(&cx.with_model(k), "link.h", h)?;
+            let kind = if k == 1 {
+                ModelKind::EulerBernoulli
+            } else {
+                ModelKind::Timoshenko
+            };
+            let mut c = with_value(&cx.with_model(kind), "link.h", h)?;
+            if k == 2 {
+                c.set_value("link.G", G_ALUMINIUM)?;
+            }
             Ok(max_w1(&cx.run(&c, SolverKind::Rkf45)?))
         })
         .collect::<Result<_, AppError>>()?;
     let n = heights.len();
-    let (tb, eb) = (peaks[..n].to_vec(), peaks[n..].to_vec());
+    let (tb, eb, tb_al) = (
+        peaks[..n].to_vec(),
+        peaks[n..2 * n].to_vec(),
+        peaks[2 * n..].to_vec(),
+    );
+    let g = cx.base.get("link.G");
     let l = cx.base.get("link.L");
     let aspect: Vec<f64> = heights.iter().map(|h| l / h).collect();
-    let rel: Vec<f64> = tb.iter().zip(&eb).map(|(a, b)| (a - b) / b).collect();
+    let rel_of = |t: &[f64]| -> Vec<f64> { t.iter().zip(&eb).map(|(a, b)| (a - b) / b).collect() };
+    let (rel, rel_al) = (rel_of(&tb), rel_of(&tb_al));
     let slope = log_slope(&heights, &rel);
+    let slope_al = log_slope(&heights, &rel_al);
     let table = Table::new()
         .with("h_m", heights.clone())?
         .with("L_over_h", aspect.clone())?
         .with("max_w1_mid_tbt_m", tb.clone())?
         .with("max_w1_mid_ebbt_m", eb.clone())?
-        .with("relative_difference", rel.clone())?;
+        .with("relative_difference", rel.clone())?
+        .with("max_w1_mid_tbt_g_aluminium_m", tb_al.clone())?
+        .with("relative_difference_g_aluminium", rel_al.clone())?;
     let abs_rel: Vec<f64> = rel.iter().map(|r| r.abs()).collect();
-    let approaches = monotonic(&abs_rel) == -1;
-    let first10 = aspect.iter().zip(&abs_rel).find(|(a, _)| **a >= 10.0);
-    let measured = vec![
+    let abs_al: Vec<f64> = rel_al.iter().map(|r| r.abs()).collect();
+    // The trend: a power law with a positive exponent in h, and a tenfold fall over the range.
+    let approaches = slope > 0.0 && abs_rel[n - 1] < 0.1 * abs_rel[0];
+    let first10 = aspect.iter().position(|a| *a >= 10.0);
+    let rise_text = |v: &[f64]| -> String {
+        let r = rises(v);
+        if r.is_empty() {
+            "it shrinks at every step".into()
+        } else {
+            format!(
+                "it shrinks overall but rises at {} step(s) (L/h = {}) — peaks of an oscillation are compared, and the Timoshenko link rings at a lower frequency",
+                r.len(),
+                r.iter()
+                    .map(|&k| format!("{:.1} → {:.1}", aspect[k], aspect[k + 1]))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    };
+    let mut measured = vec![
         format!(
-            "The relative difference (TBT − EBBT)/EBBT of the peak midpoint deflection {} as the height falls from {:.1} to {:.1} mm (L/h from {:.1} to {:.1}): from {:.3} % to {:.4} %.",
-            trend(&abs_rel)
-                .replace("decreases", "shrinks")
-                .replace("increases", "grows"),
+            "G = {g:e} Pa: the relative difference (TBT − EBBT)/EBBT of the peak midpoint deflection falls from {:.2} % to {:.3} % as the height falls from {:.1} to {:.1} mm (L/h from {:.1} to {:.1}); {}.",
+            100.0 * rel[0],
+            100.0 * rel[n - 1],
             heights[0] * 1e3,
             heights[n - 1] * 1e3,
             aspect[0],
             aspect[n - 1],
-            100.0 * rel[0],
-            100.0 * rel[n - 1]
+            rise_text(&abs_rel)
         ),
         format!(
-            "It falls as h^{slope:.2} (shear and rotary inertia scale as (h/L)², so an exponent near 2 is expected).",
+            "A power-law fit gives a difference ∝ h^{slope:.2} (G = {g:e} Pa) and ∝ h^{slope_al:.2} (G = {G_ALUMINIUM:e} Pa); shear and rotary inertia corrections scale as (h/L)², so an exponent near 2 is expected."
         ),
-        match first10 {
-            Some((a, r)) => format!(
-                "At the first height with L/h ≥ 10 (L/h = {a:.1}) the difference is {:.3} %.",
-                100.0 * r
-            ),
-            None => "No sampled height reaches L/h ≥ 10.".into(),
-        },
         format!(
-            "Timoshenko deflects more than Euler–Bernoulli at every height: {}.",
-            if rel.iter().all(|r| *r > 0.0) {
-                "yes"
-            } else {
-                "no"
-            }
+            "G = {G_ALUMINIUM:e} Pa (aluminium): the difference falls from {:.2} % to {:.3} %; {}.",
+            100.0 * rel_al[0],
+            100.0 * rel_al[n - 1],
+            rise_text(&abs_al)
         ),
     ];
-    let mut plots = vec![Plot {
-        title: "Fig. 9 — Timoshenko vs Euler–Bernoulli as the height falls".into(),
-        x_label: "aspect ratio L/h [1]".into(),
-        y_label: "(TBT − EBBT)/EBBT of max |W1(L/2)| [%]".into(),
-        series: vec![Series::line(
-            "relative difference",
-            aspect.clone(),
-            rel.iter().map(|r| r * 100.0).collect(),
-        )],
-    }];
-    plots.push(Plot {
-        title: "Fig. 9b — peak midpoint deflection, TBT and EBBT".into(),
-        x_label: "aspect ratio L/h [1]".into(),
-        y_label: "max |W1(L/2)| [µm]".into(),
-        series: vec![
-            Series::line("Timoshenko (TBT)", aspect.clone(), um(&tb)),
-            Series::line("Euler–Bernoulli (EBBT)", aspect, um(&eb)).with_mark(Mark::Points),
-        ],
-    });
+    let mut verdict = if approaches {
+        Verdict::Confirmed
+    } else {
+        Verdict::NotConfirmed
+    };
+    match first10 {
+        Some(k) => {
+            measured.push(format!(
+                "At the first sampled L/h ≥ 10 (L/h = {:.1}) the difference is {:.2} % with G = {g:e} Pa and {:.2} % with G = {G_ALUMINIUM:e} Pa.",
+                aspect[k], 100.0 * abs_rel[k], 100.0 * abs_al[k]
+            ));
+            if approaches && abs_rel[k] > 0.1 {
+                verdict = Verdict::Qualified;
+                measured.push("So the trend holds, but “EBBT is suitable above L/h ≈ 10” does not hold with the configured G: the difference there exceeds 10 %.".into());
+            }
+        }
+        None => measured.push("No sampled height reaches L/h ≥ 10.".into()),
+    }
+    measured.push(format!(
+        "Timoshenko deflects more than Euler–Bernoulli at every height: {}.",
+        if rel.iter().chain(&rel_al).all(|r| *r > 0.0) {
+            "yes"
+        } else {
+            "no"
+        }
+    ));
+    let plots = vec![
+        Plot {
+            title: "Fig. 9 — Timoshenko vs Euler–Bernoulli as the height falls".into(),
+            x_label: "aspect ratio L/h [1]".into(),
+            y_label: "(TBT − EBBT)/EBBT of max |W1(L/2)| [%]".into(),
+            series: vec![
+                Series::line(
+                    format!("G = {g:e} Pa"),
+                    aspect.clone(),
+                    rel.iter().map(|r| r * 100.0).collect(),
+                ),
+                Series::line(
+                    format!("G = {G_ALUMINIUM:e} Pa"),
+                    aspect.clone(),
+                    rel_al.iter().map(|r| r * 100.0).collect(),
+                )
+                .with_mark(Mark::Dashed),
+            ],
+        },
+        Plot {
+            title: "Fig. 9b — peak midpoint deflection, TBT and EBBT".into(),
+            x_label: "aspect ratio L/h [1]".into(),
+            y_label: "max |W1(L/2)| [µm]".into(),
+            series: vec![
+                Series::line(format!("Timoshenko, G = {g:e} Pa"), aspect.clone(), um(&tb)),
+                Series::line(
+                    format!("Timoshenko, G = {G_ALUMINIUM:e} Pa"),
+                    aspect.clone(),
+                    um(&tb_al),
+                )
+                .with_mark(Mark::Dashed),
+                Series::line("Euler–Bernoulli", aspect, um(&eb)).with_mark(Mark::Points),
+            ],
+        },
+    ];
     Ok(Figure {
         report: FigureReport {
             id: "fig9".into(),
             title: "Timoshenko versus Euler–Bernoulli midpoint deflection as the link height decreases".into(),
-            caption: "Peak |W_1(L/2, t)| of compliant_3rpr (Timoshenko modes) and compliant_3rpr_eb (Euler–Bernoulli modes), RKF45, as the section height h varies (A = b·h, I = b·h³/12).".into(),
+            caption: "Peak |W_1(L/2, t)| of compliant_3rpr (Timoshenko modes; at the configured G and at aluminium's) and compliant_3rpr_eb (Euler–Bernoulli modes), RKF45, as the section height h varies (A = b·h, I = b·h³/12).".into(),
             claim: "As the height decreases (aspect ratio increases) the effects of rotary inertia and shear can be omitted and the beam behaves like EBBT; EBBT is suitable above an aspect ratio of about 10.".into(),
             measured,
-            verdict: if approaches { Verdict::Confirmed } else { Verdict::NotConfirmed },
+            verdict,
         },
         table,
         plots,
@@ -584,7 +661,6 @@ fn fig10(cx: &Ctx) -> Result<Figure, AppError> {
         ]),
     )?;
     let plain_run = cx.run(cx.base, SolverKind::Rkf45)?;
-    cx.bar.inc(1);
     let stiff_diff = stiff_run.w_mid[0]
         .iter()
         .zip(&plain_run.w_mid[0])
@@ -626,6 +702,7 @@ fn fig10(cx: &Ctx) -> Result<Figure, AppError> {
             kth[0],
             spread(&kx).max(spread(&kth))
         ),
+        "Why the two effects nearly cancel: the forcing of mode j is (Q³_j + (u + Lf) Q²_j) β̈ and β̈ = a⊥ / (u + 2 Lf + L) for a platform acceleration a⊥ across the leg; for a symmetric mode Q³ = (L/2) Q², so the forcing is Q² a⊥ (L/2 + Lf + u)/(L + 2 Lf + u) ≈ Q² a⊥ / 2 whatever Lf.".into(),
         format!(
             "Multiplying k_x, k_θ1, k_θ2 by 10 changes W_1(L/2, t) by at most {stiff_diff:.3e} m: with the rigid motion prescribed, the hinge stiffness does not enter the link equations (3.17)."
         ),
