@@ -670,6 +670,16 @@ pub fn resolve_key(name: &str) -> Result<String, AppError> {
     }
 }
 
+/// A bound as people write it: `0.1`, `1e12`, `-3.141592653589793`.
+fn num(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 fn check_range(s: &Spec, v: f64) -> Result<(), AppError> {
     let low_ok = if s.min_inclusive {
         v >= s.min
@@ -685,7 +695,7 @@ fn check_range(s: &Spec, v: f64) -> Result<(), AppError> {
     Err(AppError::OutOfRange {
         key: s.key.to_string(),
         value: v,
-        range: format!("{kind}{open}{}, {}]", s.min, s.max),
+        range: format!("{kind}{open}{}, {}]", num(s.min), num(s.max)),
         unit: s.unit,
     })
 }
@@ -729,12 +739,9 @@ mod tests {
         check("Gg=1", "did you mean `G`");
         check("link.rhoo=1", "did you mean `link.rho`");
         check("solver.rtl=1e-6", "did you mean `solver.rtol`");
-        check(
-            "G=-1",
-            "`link.G` = -1 Pa is out of range (0, 1000000000000]",
-        );
-        check("K=1.5", "`link.K` = 1.5 1 is out of range (0, 1]");
-        check("samples=2.5", "a whole number in [2, 10000000]");
+        check("G=-1", "`link.G` = -1 Pa is out of range (0, 1e12]");
+        check("K=1.5", "`link.K` = 1.5 is out of range (0, 1]");
+        check("samples=2.5", "a whole number in [2, 1e7]");
         check("samples=1", "`solver.samples`");
         check("G=abc", "expected a number in Pa");
         check("G", "NAME=VALUE");

@@ -30,13 +30,21 @@ pub use config::{Config, ModelKind, SolverKind};
 
 use std::path::PathBuf;
 
+fn unit_suffix(unit: &str) -> String {
+    if unit == "1" {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
+}
+
 /// Why a command of the application failed.
 #[derive(Debug, thiserror::Error, miette::Diagnostic)]
 pub enum AppError {
     /// A name (configuration key, model, solver, metric) that does not exist.
     #[error(
-        "unknown {what} `{name}`{}; valid: {}",
-        suggestion.as_ref().map(|s| format!(" — did you mean `{s}`?")).unwrap_or_default(),
+        "unknown {what} `{name}`{} Valid: {}",
+        suggestion.as_ref().map(|s| format!(" — did you mean `{s}`?")).unwrap_or_else(|| ".".into()),
         valid.join(", ")
     )]
     UnknownName {
@@ -68,7 +76,7 @@ pub enum AppError {
         expected: String,
     },
     /// A value outside its physical range.
-    #[error("`{key}` = {value} {unit} is out of range {range}")]
+    #[error("`{key}` = {value}{} is out of range {range}", unit_suffix(unit))]
     OutOfRange {
         /// The key.
         key: String,
