@@ -141,6 +141,9 @@ fn exact_product(s: &Cosines, factors: &[Factor], power: u32, a: f64, b: f64) ->
         .sum()
 }
 
+/// (family, mode, deriv) of one factor.
+type Spec = (usize, usize, u8);
+
 #[test]
 fn modal_integral_of_four_factors_up_to_mode_32_to_1e_13() {
     // Wave numbers like a clamped–clamped link's: (j + ½)π/L, up to mode 32.
@@ -151,7 +154,7 @@ fn modal_integral_of_four_factors_up_to_mode_32_to_1e_13() {
             .collect(),
         alpha: (1..=32).map(|j| 0.3 * j as f64).collect(),
     };
-    let cases: &[(&[(usize, usize, u8)], u32)] = &[
+    let cases: &[(&[Spec], u32)] = &[
         (&[(0, 1, 0), (0, 1, 0)], 0),
         (&[(0, 32, 0), (0, 32, 0)], 0),
         (&[(0, 32, 2), (1, 31, 1)], 0),
