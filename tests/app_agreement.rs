@@ -21,6 +21,12 @@ fn run(solver: SolverKind, rtol: f64, atol: f64) -> Run {
     sim::simulate(&cfg, &s).unwrap()
 }
 
+/// The reference: Dop853 at rtol 1e-12, computed once for all tests of this file.
+fn reference() -> &'static Run {
+    static REF: std::sync::OnceLock<Run> = std::sync::OnceLock::new();
+    REF.get_or_init(|| run(SolverKind::Dop853, 1e-12, 1e-18))
+}
+
 /// Largest difference of the midpoint deflections of all three links, relative to the
 /// largest deflection of `reference`.
 fn rel_diff(a: &Run, reference: &Run) -> f64 {
@@ -37,37 +43,44 @@ fn rel_diff(a: &Run, reference: &Run) -> f64 {
 
 #[test]
 fn rkf45_dop853_and_perturbation_agree_on_the_default_simulation() {
-    let dop = run(SolverKind::Dop853, 1e-12, 1e-18);
+    let dop = reference();
     let rk = run(SolverKind::Rkf45, 1e-10, 1e-18);
     let pt = run(SolverKind::Perturbation, 1e-10, 1e-18);
     // The motion deflects the links: a test of agreement on zero would prove nothing.
     let peak = dop.max_w_mid().into_iter().fold(0.0, f64::max);
     assert!(peak > 1e-9, "peak midpoint deflection {peak:e} m");
-    // RKF45 at rtol 1e-10 against Dop853 at 1e-12: the error of RKF45's local control
-    // accumulates over ~30 periods of mode 3, so agreement to 1e-7 of the peak.
-    let e_rk = rel_diff(&rk, &dop);
-    assert!(e_rk < 1e-7, "RKF45 vs Dop853: {e_rk:e}");
-    // The perturbation series interpolates the forcing on a grid of 1000 steps per shortest
-    // period (a relative error of about 1e-6, see flexdyn_runtime::perturbation).
-    let e_pt = rel_diff(&pt, &dop);
-    assert!(e_pt < 1e-5, "perturbation vs Dop853: {e_pt:e}");
+    // RKF45 at rtol 1e-10 against Dop853 at 1e-12. Measured: 2.3e-11 of the peak (the
+    // global error of a 4(5) pair run at rtol 1e-10 over ~20 periods of the fastest mode);
+    // the bound leaves a factor of 40.
+    let e_rk = rel_diff(&rk, dop);
+    let e_pt = rel_diff(&pt, dop);
+    eprintln!("RKF45 vs Dop853: {e_rk:e}; perturbation vs Dop853: {e_pt:e} (of the peak)");
+    assert!(e_rk < 1e-9, "RKF45 vs Dop853: {e_rk:e}");
+    // The perturbation series is exact for forcing interpolated on a grid of 1000 steps per
+    // shortest period, so its error is the interpolation's. Measured: 9.3e-9 of the peak; the
+    // bound leaves a factor of 10.
+    assert!(e_pt < 1e-7, "perturbation vs Dop853: {e_pt:e}");
     let info = pt.series.as_ref().unwrap();
     assert!(info.epsilon.is_finite() && info.orders >= 1, "{info:?}");
 }
 
 #[test]
 fn midpoint_deflection_converges_as_the_tolerance_tightens() {
-    let reference = run(SolverKind::Dop853, 1e-12, 1e-18);
+    let reference = reference();
     let errs: Vec<f64> = [1e-4, 1e-6, 1e-8, 1e-10]
         .iter()
-        .map(|&r| rel_diff(&run(SolverKind::Rkf45, r, 1e-18), &reference))
+        .map(|&r| rel_diff(&run(SolverKind::Rkf45, r, 1e-18), reference))
         .collect();
+    eprintln!("RKF45 error vs Dop853 at rtol 1e-4, 1e-6, 1e-8, 1e-10: {errs:?}");
     for w in errs.windows(2) {
         assert!(w[1] < w[0], "errors must fall as rtol tightens: {errs:?}");
     }
-    // Four decades of rtol buy at least three decades of global error.
-    assert!(errs[3] < errs[1] * 1e-3, "{errs:?}");
-    assert!(errs[3] < 1e-7, "{errs:?}");
+    // Measured: 1.3e-5, 1.7e-7, 1.9e-9, 2.3e-11 — the global error follows rtol with a
+    // factor of about 0.1–0.2. Each tightening by 100 must buy at least a factor of 30.
+    for w in errs.windows(2) {
+        assert!(w[1] < w[0] / 30.0, "{errs:?}");
+    }
+    assert!(errs[3] < 1e-9, "{errs:?}");
 }
 
 fn check_mass<const N: usize, const P: usize, M: Generated<N, P>>() {

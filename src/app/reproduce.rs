@@ -184,13 +184,15 @@ fn fig4(cx: &Ctx) -> Result<Figure, AppError> {
     let eb: Vec<Vec<f64>> = (0..3).map(|j| col(1, j)).collect();
     let slope_eb = log_slope(&lengths, &eb1);
     let slope_tb = log_slope(&lengths, &tb[0]);
-    let k0 = (0..n)
-        .min_by(|&a, &b| {
-            (lengths[a] - cx.base.get("link.L"))
-                .abs()
-                .total_cmp(&(lengths[b] - cx.base.get("link.L")).abs())
-        })
-        .unwrap_or(0);
+    // At the configured link length itself (Table 1), not a grid point.
+    let tb0: Vec<f64> = sim::frequencies(cx.base, ModelKind::Timoshenko, 3)?
+        .into_iter()
+        .map(hz)
+        .collect();
+    let eb0: Vec<f64> = sim::frequencies(cx.base, ModelKind::EulerBernoulli, 3)?
+        .into_iter()
+        .map(hz)
+        .collect();
     let gaps: Vec<String> = (0..3)
         .map(|j| {
             let lo = (0..n)
@@ -212,12 +214,14 @@ fn fig4(cx: &Ctx) -> Result<Figure, AppError> {
             "Mode 1 scales as L^{slope_eb:.3} (Euler–Bernoulli; the theory says L^-2) and L^{slope_tb:.3} (Timoshenko, shear softens the short links more)."
         ),
         format!(
-            "At L = {:.2} mm: mode 1 = {:.1} Hz (Timoshenko) vs {:.1} Hz (Euler–Bernoulli); modes 2, 3 = {:.1}, {:.1} Hz (Timoshenko).",
-            lengths[k0] * 1e3,
-            tb[0][k0],
-            eb[0][k0],
-            tb[1][k0],
-            tb[2][k0]
+            "At Table 1's L = {:.2} mm: modes 1, 2, 3 = {:.1}, {:.1}, {:.1} Hz (Timoshenko) and {:.1}, {:.1}, {:.1} Hz (Euler–Bernoulli).",
+            cx.base.get("link.L") * 1e3,
+            tb0[0],
+            tb0[1],
+            tb0[2],
+            eb0[0],
+            eb0[1],
+            eb0[2]
         ),
         format!(
             "Timoshenko lies below Euler–Bernoulli by {} over the range (G = {:e} Pa).",
