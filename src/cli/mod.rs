@@ -3,10 +3,14 @@
 use clap::{Parser, Subcommand};
 
 mod check;
+mod derive;
 mod emit;
 mod eval;
 mod hinge;
 mod modes;
+mod reproduce;
+mod simulate;
+mod sweep;
 
 /// flexdyn: derive, generate and solve the dynamics of flexible mechanisms.
 #[derive(Debug, Parser)]
@@ -22,27 +26,34 @@ enum Command {
     Check(check::Args),
     /// Evaluate a model's equations at one point through the interpreter (no rebuild).
     Eval(eval::Args),
+    /// Print the derived equations, their classified pieces and the modal-integral table.
+    Derive(derive::Args),
     /// Print the generated Rust module of a model (the bytes build.rs writes).
     Emit(emit::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
     Modes(modes::Args),
     /// Flexure-hinge stiffness by each formula.
     Hinge(hinge::Args),
-    /// Reproduce the paper's Figures 4–10 (not yet available).
-    Reproduce,
+    /// Simulate a compliant 3-RPR model and write the time series as CSV.
+    Simulate(simulate::Args),
+    /// Sweep one parameter, in parallel, and write a metric per value as CSV.
+    Sweep(sweep::Args),
+    /// Reproduce the paper's Figures 4–10: CSV data, SVG plots and an HTML report.
+    Reproduce(reproduce::Args),
 }
 
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> miette::Result<()> {
     match cli.command {
         Command::Check(args) => check::run(args),
+        Command::Derive(args) => derive::run(args),
         Command::Emit(args) => emit::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Modes(args) => modes::run(args),
         Command::Hinge(args) => hinge::run(args),
-        Command::Reproduce => Err(miette::miette!(
-            "`flexdyn reproduce` is not available yet: it lands with the paper end-to-end work"
-        )),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
     }
 }
 
