@@ -342,8 +342,12 @@ fn fig6(cx: &Ctx, rk: &Run, pt: &Run) -> Result<Figure, AppError> {
     let mut worst = 0.0_f64;
     for j in 1..=2 {
         let name = format!("delta_1_{j}");
-        let a = rk.coordinate(&name).unwrap_or_default();
-        let b = pt.coordinate(&name).unwrap_or_default();
+        let missing = || AppError::Model {
+            model: rk.model.name().into(),
+            message: format!("no coordinate {name}"),
+        };
+        let a = rk.coordinate(&name).ok_or_else(missing)?;
+        let b = pt.coordinate(&name).ok_or_else(missing)?;
         let diff: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
         let rel = max_abs(&diff) / max_abs(&a).max(f64::MIN_POSITIVE);
         worst = worst.max(rel);
