@@ -773,6 +773,24 @@ mod tests {
     }
 
     #[test]
+    fn the_values_quoted_in_the_toml_comments_are_the_computed_ones() {
+        let p = base().model_params();
+        for (name, quoted) in [
+            ("kx", 3.8234e7),
+            ("kth1", 1.5713),
+            ("kth2", 1.5713),
+            ("rho0", 0.02493),
+        ] {
+            let rel = (p[name] / quoted - 1.0).abs();
+            assert!(
+                rel < 5e-5,
+                "{name}: computed {} vs quoted {quoted}",
+                p[name]
+            );
+        }
+    }
+
+    #[test]
     fn lobontiu_thin_limit_matches_paros_weisbord() {
         // ERRATA A.1: the thin-hinge limit of A.1 is 9πR^{1/2} / (2 E b t^{5/2}).
         let (e, b, r): (f64, f64, f64) = (7.1e10, 3e-3, 3e-3);

@@ -290,7 +290,7 @@ fn modes_figure(run: &Run, at_l5: bool, rtol: f64) -> Result<Figure, AppError> {
         peaks[1] / peaks[0],
         peaks[2] / peaks[0]
     ));
-    if !at_l5 {
+    if !at_l5 && phi[1].abs() < 1e-12 {
         measured.push(format!(
             "Mode 2 is antisymmetric about the midpoint (|φ_2(L/2)| = {:.1e}), so at L/2 it contributes nothing whatever its amplitude; Figure 7 (x = L/5) shows it.",
             phi[1].abs()
@@ -686,7 +686,7 @@ fn fig10(cx: &Ctx) -> Result<Figure, AppError> {
         (hi - lo) / hi.abs().max(f64::MIN_POSITIVE)
     };
     let inc = monotonic(&full) == 1;
-    let measured = vec![
+    let mut measured = vec![
         format!(
             "Peak midpoint deflection of link 1 {} with the hinge length (Lf from {:.0} to {:.0} mm, platform size held, legs longer): {:.4e} to {:.4e} m ({:+.2} %).",
             trend(&full),
@@ -704,17 +704,35 @@ fn fig10(cx: &Ctx) -> Result<Figure, AppError> {
             coupling[n - 1],
             100.0 * (coupling[n - 1] / coupling[0] - 1.0)
         ),
-        format!(
-            "Lobontiu's k_x = {:.4e} N/m and k_θ = {:.4e} N m/rad (A.1, A.2 corrected) vary by {:.1e} (relative) across these Lf: the formulas contain t, R, b and E, not the hinge length.",
-            kx[0],
-            kth[0],
-            spread(&kx).max(spread(&kth))
-        ),
-        "Why the two effects nearly cancel: the forcing of mode j is (Q³_j + (u + Lf) Q²_j) β̈ and β̈ = a⊥ / (u + 2 Lf + L) for a platform acceleration a⊥ across the leg; for a symmetric mode Q³ = (L/2) Q², so the forcing is Q² a⊥ (L/2 + Lf + u)/(L + 2 Lf + u) ≈ Q² a⊥ / 2 whatever Lf.".into(),
+    ];
+    let k_spread = spread(&kx).max(spread(&kth));
+    measured.push(format!(
+        "Lobontiu's k_x = {:.4e} N/m and k_θ = {:.4e} N m/rad (A.1, A.2 corrected) vary by {:.1e} (relative) across these Lf{}",
+        kx[0],
+        kth[0],
+        k_spread,
+        if k_spread == 0.0 {
+            ": the formulas contain t, R, b and E, not the hinge length."
+        } else {
+            "."
+        }
+    ));
+    let full_change = (full[n - 1] / full[0] - 1.0).abs();
+    let coupling_change = (coupling[n - 1] / coupling[0] - 1.0).abs();
+    if full_change < 0.1 * coupling_change {
+        measured.push("Why the two effects nearly cancel: the forcing of mode j is (Q³_j + (u + Lf) Q²_j) β̈ and β̈ = a⊥ / (u + 2 Lf + L) for a platform acceleration a⊥ across the leg; for a symmetric mode Q³ = (L/2) Q², so the forcing is Q² a⊥ (L/2 + Lf + u)/(L + 2 Lf + u) ≈ Q² a⊥ / 2 whatever Lf.".into());
+    }
+    let peak = max_abs(&plain_run.w_mid[0]);
+    measured.push(if stiff_diff <= 1e-12 * peak {
         format!(
             "Multiplying k_x, k_θ1, k_θ2 by 10 changes W_1(L/2, t) by at most {stiff_diff:.3e} m: with the rigid motion prescribed, the hinge stiffness does not enter the link equations (3.17)."
-        ),
-    ];
+        )
+    } else {
+        format!(
+            "Multiplying k_x, k_θ1, k_θ2 by 10 changes W_1(L/2, t) by up to {stiff_diff:.3e} m ({:.3e} of its peak): the hinge stiffness enters this model's link equations.",
+            stiff_diff / peak
+        )
+    });
     Ok(Figure {
         report: FigureReport {
             id: "fig10".into(),
