@@ -6,9 +6,9 @@
 //! integration error.
 
 use flexdyn::models::spring_pendulum as m;
+use flexdyn::runtime::Prescribed;
 use flexdyn::runtime::nalgebra::SVector;
 use flexdyn::runtime::ode::{Method, Tolerances, simulate};
-use flexdyn::runtime::{Dynamics, Prescribed};
 
 fn drift(method: Method, rtol: f64) -> f64 {
     let params = m::Params::from_lookup(|n| match n {
