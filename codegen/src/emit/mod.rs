@@ -38,6 +38,9 @@ pub struct EmitError {
     pub detail: String,
 }
 
+/// Longest list of equations written into the `Model` doc comment, in characters.
+const EQUATIONS_DOC_LIMIT: usize = 20_000;
+
 /// The version stamped into generated files.
 pub const GENERATOR: &str = concat!("flexdyn-codegen ", env!("CARGO_PKG_VERSION"));
 
@@ -765,6 +768,26 @@ impl<'d> Emitter<'d> {
         );
         if let Some(desc) = &d.description {
             let _ = writeln!(s, "\n{desc}");
+        }
+        // The equations themselves, so the generated code says where every term came from
+        // (`flexdyn derive` prints them with their classified pieces).
+        let mut eqs = String::new();
+        for e in &d.equations {
+            let _ = writeln!(
+                eqs,
+                "- `{}`: `0 = {}`",
+                d.coords[e.coord].name,
+                self.ctx.text(e.residual)
+            );
+        }
+        if eqs.len() <= EQUATIONS_DOC_LIMIT {
+            let _ = write!(s, "\n# Equations (d/dt ∂L/∂q̇ − ∂L/∂q − Q = 0)\n\n{eqs}");
+        } else {
+            let _ = writeln!(
+                s,
+                "\nThe equations are too long to list here ({} characters); `flexdyn derive` prints them.",
+                eqs.len()
+            );
         }
         s
     }
