@@ -26,6 +26,7 @@
 //! - builtins have the right number of arguments.
 
 mod pass;
+pub mod units;
 
 use std::collections::BTreeMap;
 
@@ -63,7 +64,19 @@ pub fn check(model: &ast::Model) -> Result<Checked, Vec<Diagnostic>> {
 
 /// Checks a parsed model with explicit limits.
 pub fn check_with(model: &ast::Model, opts: &CheckOptions) -> Result<Checked, Vec<Diagnostic>> {
-    crate::syntax::on_big_stack(|| pass::run(model, opts))
+    crate::syntax::on_big_stack(|| {
+        let checked = pass::run(model, opts)?;
+        // Dimensions are checked on a model that is otherwise sound (names resolve, fields
+        // are not recursive), so their diagnostics never cascade from other errors.
+        let diags = units::check(&checked);
+        if diags.is_empty() {
+            Ok(checked)
+        } else {
+            let mut all = crate::diagnostics::Diagnostics::new();
+            all.extend(diags);
+            Err(all.into_vec())
+        }
+    })
 }
 
 /// A model whose names, indices and uses have been checked.

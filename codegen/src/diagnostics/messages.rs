@@ -3,6 +3,9 @@
 //! diagnostics with, each with its help sentence, so the wording is consistent and each code
 //! is defined once (`docs/dsl.md` lists the same table, and a test keeps them in step).
 
+use num_traits::{Signed, Zero};
+
+use crate::check::units::Dim;
 use crate::check::{IndexRange, Symbol};
 use crate::diagnostics::{Diagnostic, Span};
 use crate::syntax::ast::{Decl, Expr, Ident};
@@ -120,6 +123,30 @@ pub const CODES: &[(&str, &str)] = &[
     (
         "not-a-variable",
         "`diff` or `integral` over something that is not a basis variable",
+    ),
+    (
+        "energy-dimension",
+        "a kinetic or potential term that is not an energy",
+    ),
+    (
+        "force-dimension",
+        "a generalized force that is not energy per unit of its coordinate",
+    ),
+    (
+        "dimension-mismatch",
+        "`+` or `-` of quantities of different dimensions",
+    ),
+    (
+        "dimensioned-argument",
+        "an elementary function of a quantity that is not dimensionless",
+    ),
+    (
+        "interval-dimension",
+        "interval or integral bounds of the wrong or of different dimensions",
+    ),
+    (
+        "field-dimension",
+        "a field whose definition does not have its declared unit",
     ),
 ];
 
@@ -1061,4 +1088,104 @@ pub(crate) fn not_an_index(span: Span, what: Option<&str>, s: Option<&str>) -> D
         s,
         "declare an index, e.g. `index i in 1..3`, and write `sum(i, …)`",
     )
+}
+
+// ---- dimensions ----------------------------------------------------------------------------
+
+/// A term of an energy, force, field or function argument whose dimension is not the one
+/// required. `top` says whether `want` is the whole's dimension (else it was carried down
+/// through known factors); `suspect` is a factor whose dimension is exactly the excess
+/// (`true`) or the lack (`false`).
+pub(crate) fn dimension_of_term(
+    code: &'static str,
+    span: Span,
+    got: Dim,
+    want: Dim,
+    phrase: &str,
+    top: bool,
+    suspect: Option<(Span, Dim, bool)>,
+) -> Diagnostic {
+    let message = if top {
+        format!("this term is {got}, but {phrase}")
+    } else {
+        format!("this term is {got}, but it must be {want} here, since {phrase}")
+    };
+    let ratio = got.div(want);
+    let off = ratio.map_or(String::new(), |r| format!("it is off by a factor of {r}"));
+    let mut help = match (code, ratio) {
+        ("dimensioned-argument", _) => "elementary functions take dimensionless arguments (`rad` counts as dimensionless): divide by a quantity of the same dimension, as in `sin(x / L)`, or declare an angle in [rad]".to_string(),
+        (_, Some(_)) if suspect.is_some() => {
+            let inverse = suspect.is_some_and(|(_, _, excess)| !excess);
+            format!(
+                "{off}, {} of the factor marked below: check that factor's declared unit, or whether it belongs in this term",
+                if inverse { "the inverse of the dimension" } else { "exactly the dimension" }
+            )
+        }
+        (_, Some(r)) if r.kg.is_zero() && r.m.is_zero() => format!(
+            "{off}: is a time derivative `der(…)` {} here?",
+            if r.s.is_positive() { "missing" } else { "too many" }
+        ),
+        (_, Some(r)) if r.kg.is_zero() && r.s.is_zero() => format!(
+            "{off}: is an `integral(x, …)` (which multiplies by the unit of x) or a `dx(…)` (which divides by it) missing or extra, or a length declared with the wrong unit?"
+        ),
+        _ => format!(
+            "{off}; check the declared units of its parameters and coordinates (a unit is written in brackets after the name, as in `param EI [N m^2]`)"
+        ),
+    };
+    if code == "field-dimension" {
+        help.push_str("; or declare the unit the definition has");
+    }
+    let mut d = Diagnostic::error(code, message, span, format!("this is {got}")).with_help(help);
+    if let Some((s, dim, _)) = suspect {
+        if s != span {
+            d = d.with_note(s, format!("this factor is {dim}"));
+        }
+    }
+    d
+}
+
+/// `a + b` (or `a - b`) with sides of different dimensions and nothing known of which is meant.
+pub(crate) fn sum_dimensions(
+    span: Span,
+    op: char,
+    left: Span,
+    x: Dim,
+    right: Span,
+    y: Dim,
+) -> Diagnostic {
+    Diagnostic::error(
+        "dimension-mismatch",
+        format!("the two sides of `{op}` have different dimensions: {x} and {y}"),
+        span,
+        format!("{x} {op} {y}"),
+    )
+    .with_help("only quantities of the same dimension can be added or subtracted: check the units of the factors, or a missing `der`, `dx` or `integral`")
+    .with_note(left, format!("this is {x}"))
+    .with_note(right, format!("this is {y}"))
+}
+
+/// An interval or integral bound whose dimension is not the unit of its variable.
+pub(crate) fn bound_dimension(span: Span, got: Dim, var: &str, want: Dim) -> Diagnostic {
+    Diagnostic::error(
+        "interval-dimension",
+        format!("this bound is {got}, but the variable `{var}` is {want}"),
+        span,
+        format!("this is {got}"),
+    )
+    .with_help(format!(
+        "the bounds of an interval over `{var}` have the unit of `{var}`: declare the variable's unit to match (`on {var} [m] in 0..L`), or fix the bound"
+    ))
+}
+
+/// The two bounds of a basis interval differ in dimension (so its variable has no unit).
+pub(crate) fn interval_dimension(span: Span, a: Dim, b: Dim, var: &str) -> Diagnostic {
+    Diagnostic::error(
+        "interval-dimension",
+        format!("the bounds of the interval of `{var}` differ in dimension: {a} and {b}"),
+        span,
+        format!("{a} and {b}"),
+    )
+    .with_help(format!(
+        "both bounds must have the same unit, which is the unit of `{var}` unless one is declared (`on {var} [m] in 0..L`)"
+    ))
 }
