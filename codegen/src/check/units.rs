@@ -327,6 +327,9 @@ struct Units<'c> {
     vars: BTreeMap<String, D>,
     /// The dimension of every field computed so far.
     fields: BTreeMap<String, D>,
+    /// Variables whose interval is already reported as wrong (their integrals' bounds are
+    /// then not reported again).
+    bad_vars: Vec<String>,
 }
 
 impl<'c> Units<'c> {
@@ -337,6 +340,7 @@ impl<'c> Units<'c> {
             quiet: true,
             vars: BTreeMap::new(),
             fields: BTreeMap::new(),
+            bad_vars: Vec::new(),
         };
         // Variable units from declarations or bounds; the interval checks report later.
         for s in checked.symbols.values() {
@@ -392,6 +396,7 @@ impl<'c> Units<'c> {
                             if let D::Known(d) = d {
                                 if d != want {
                                     self.push(msg::bound_dimension(b.span, d, &s.name, want));
+                                    self.bad_vars.push(s.name.clone());
                                 }
                             }
                         }
@@ -401,6 +406,7 @@ impl<'c> Units<'c> {
                     if let (D::Known(a), D::Known(b)) = (dlo, dhi) {
                         if a != b {
                             self.push(msg::interval_dimension(lo.span.to(hi.span), a, b, &s.name));
+                            self.bad_vars.push(s.name.clone());
                         }
                     }
                 }
@@ -620,6 +626,9 @@ impl<'c> Units<'c> {
     }
 
     fn bounds(&mut self, var: &str, lo: &Expr, hi: &Expr) {
+        if self.bad_vars.iter().any(|v| v == var) {
+            return;
+        }
         let u = self.var(var);
         for b in [lo, hi] {
             let d = self.dim(b);
