@@ -1,6 +1,8 @@
 //! The checking pass, data driven: `accept` states a model that must check cleanly, `reject`
 //! one that must fail with exactly the given codes. Each case adds a few lines to a small
-//! common prelude.
+//! common prelude. The prelude's coordinates have no units, so the dimension check (whose
+//! cases are in `ui_units.rs`) skips the terms with them and these cases test names,
+//! indices and uses only.
 
 use flexdyn_codegen::check::{CheckOptions, Checked, check, check_with};
 use flexdyn_codegen::diagnostics::render;
@@ -11,8 +13,8 @@ const modes = 2
 index i in 1..3
 index j, k in 1..modes
 param m [kg], L [m], Lf [m], EI [N m^2]
-coord q [m], delta[i, j] [m]
-prescribed u[i] [m], beta[i] [rad]
+coord q, delta[i, j]
+prescribed u[i], beta[i]
 basis phi[j](x) [1], psi[j](x) [1/m] on x in 0..L
 field W[i](x) = sum(j, delta[i, j] * phi[j](x))
 ";
@@ -67,7 +69,7 @@ fn accepted_models() {
         "const half = 1/2\nparam c [1]\nbasis chi(s) on s in 0..1\nkinetic = integral(s, 0, 2*half, der(q)^2 * chi(s)^2)",
     );
     accept(&format!(
-        "{K}force delta[i, j] = -der(delta[i, j])\nforce q = -der(q) + sin(t)"
+        "{K}force delta[i, j] = -der(delta[i, j])\nparam T [s]\nforce q = -der(q) + sin(t / T)"
     ));
     accept(&format!(
         "{K}force delta[1, 2] = 0\nforce delta[i, 1] = u[i]"
@@ -77,7 +79,7 @@ fn accepted_models() {
     accept(&format!(
         "{K}potential = q^(1/2) + q^-2 + q^modes + der(q, 2) * q"
     ));
-    accept("field e = q^2 + u[1]\nkinetic = der(e)^2 + der(t)");
+    accept("field e = q^2 + u[1]\nkinetic = der(e)^2 + der(t) * der(e)");
     // Declarations may come in any order.
     accept("kinetic = n * der(p)^2\ncoord p [m]\nparam n [kg]");
     accept(&format!(
@@ -214,7 +216,7 @@ fn index_subsets_and_suggestions() {
 
 #[test]
 fn instance_limit_is_configurable() {
-    let text = "model m\nindex n in 1..50\nindex p in 1..50\ncoord q[n, p] [m]\nkinetic = sum(n, sum(p, der(q[n, p])^2))\n";
+    let text = "model m\nindex n in 1..50\nindex p in 1..50\ncoord q[n, p]\nkinetic = sum(n, sum(p, der(q[n, p])^2))\n";
     let model = parse(text).map_err(|d| render(&d, "m.lag", text));
     let Ok(model) = model else {
         panic!("{model:?}")

@@ -23,7 +23,11 @@
 //!   integrals run over basis variables with bounds made of numbers, constants and
 //!   unindexed parameters, and an integral whose body uses a basis of `x` runs over that
 //!   basis's interval; exponents are exact constants;
-//! - builtins have the right number of arguments.
+//! - builtins have the right number of arguments;
+//! - dimensions agree ([`units`]): every kinetic and potential term is an energy, every
+//!   generalized force an energy per unit of its coordinate, fields have their declared
+//!   units, interval bounds the unit of their variable — for every term whose names all
+//!   have declared units (terms with an undeclared unit are not checked).
 
 mod pass;
 pub mod units;

@@ -396,7 +396,10 @@ impl<'c> Units<'c> {
                             if let D::Known(d) = d {
                                 if d != want {
                                     self.push(msg::bound_dimension(b.span, d, &s.name, want));
+                                    // Which of the two is meant is unknown: the variable's
+                                    // integrals are not checked, so nothing cascades.
                                     self.bad_vars.push(s.name.clone());
+                                    self.vars.insert(s.name.clone(), D::Unknown);
                                 }
                             }
                         }
@@ -606,23 +609,25 @@ impl<'c> Units<'c> {
     /// at in the diagnostic.
     fn suspect(&mut self, e: &Expr, got: Dim, want: Dim) -> Option<(Span, Dim, bool)> {
         let excess = got.div(want)?;
+        let lack = Dim::ONE.div(excess)?;
         let mut factors = Vec::new();
         factors_of(e, &mut factors);
+        let mut dims = Vec::new();
         for (f, inverted) in factors {
             if let D::Known(d) = self.quiet(f) {
-                if d.is_one() {
-                    continue;
-                }
-                let d_eff = if inverted { Dim::ONE.div(d)? } else { d };
-                if d_eff == excess {
-                    return Some((f.span, d, true));
-                }
-                if Some(d_eff) == Dim::ONE.div(excess) {
-                    return Some((f.span, d, false));
+                if !d.is_one() {
+                    let d_eff = if inverted { Dim::ONE.div(d)? } else { d };
+                    dims.push((f.span, d, d_eff));
                 }
             }
         }
-        None
+        // A factor that is exactly the excess is the likelier culprit than one whose
+        // square is missing.
+        let extra = dims.iter().find(|(_, _, de)| *de == excess);
+        let missing = dims.iter().find(|(_, _, de)| *de == lack);
+        extra
+            .map(|(s, d, _)| (*s, *d, true))
+            .or_else(|| missing.map(|(s, d, _)| (*s, *d, false)))
     }
 
     fn bounds(&mut self, var: &str, lo: &Expr, hi: &Expr) {

@@ -148,6 +148,22 @@ pub const CODES: &[(&str, &str)] = &[
         "field-dimension",
         "a field whose definition does not have its declared unit",
     ),
+    // The derive phase (`lower`, `lagrange`, `classify`) builds its own diagnostics; its
+    // codes are listed here so that the table, the docs and the UI fixtures cover them too.
+    (
+        "not-quadratic",
+        "energies that Lagrange's equations or the classification cannot use",
+    ),
+    ("too-large", "an expansion beyond `Options::max_terms`"),
+    (
+        "not-integrable",
+        "an integrand that is not a polynomial in the basis functions",
+    ),
+    (
+        "division-by-zero",
+        "a division by something that simplifies to zero",
+    ),
+    ("bad-exponent", "an exponent the symbolic engine does not support"),
 ];
 
 /// Did-you-mean: the closest of `candidates` to `name` by Jaro–Winkler similarity, if close.
@@ -1105,7 +1121,10 @@ pub(crate) fn dimension_of_term(
     top: bool,
     suspect: Option<(Span, Dim, bool)>,
 ) -> Diagnostic {
-    let message = if top {
+    let suspect = suspect.filter(|(s, _, _)| *s != span);
+    let message = if top && code == "dimensioned-argument" {
+        format!("this is {got}, but {phrase}")
+    } else if top {
         format!("this term is {got}, but {phrase}")
     } else {
         format!("this term is {got}, but it must be {want} here, since {phrase}")
@@ -1114,13 +1133,12 @@ pub(crate) fn dimension_of_term(
     let off = ratio.map_or(String::new(), |r| format!("it is off by a factor of {r}"));
     let mut help = match (code, ratio) {
         ("dimensioned-argument", _) => "elementary functions take dimensionless arguments (`rad` counts as dimensionless): divide by a quantity of the same dimension, as in `sin(x / L)`, or declare an angle in [rad]".to_string(),
-        (_, Some(_)) if suspect.is_some() => {
-            let inverse = suspect.is_some_and(|(_, _, excess)| !excess);
-            format!(
-                "{off}, {} of the factor marked below: check that factor's declared unit, or whether it belongs in this term",
-                if inverse { "the inverse of the dimension" } else { "exactly the dimension" }
-            )
-        }
+        (_, Some(_)) if suspect.is_some_and(|(_, _, excess)| excess) => format!(
+            "{off}, exactly the dimension of the factor marked below: is that factor extra here, or is its declared unit wrong?"
+        ),
+        (_, Some(_)) if suspect.is_some() => format!(
+            "{off}, the inverse of the dimension of the factor marked below: is a second such factor (a square) missing, or is its declared unit wrong?"
+        ),
         (_, Some(r)) if r.kg.is_zero() && r.m.is_zero() => format!(
             "{off}: is a time derivative `der(…)` {} here?",
             if r.s.is_positive() { "missing" } else { "too many" }
@@ -1133,13 +1151,11 @@ pub(crate) fn dimension_of_term(
         ),
     };
     if code == "field-dimension" {
-        help.push_str("; or declare the unit the definition has");
+        help.push_str(" If the definition is right, change the field's declared unit.");
     }
     let mut d = Diagnostic::error(code, message, span, format!("this is {got}")).with_help(help);
     if let Some((s, dim, _)) = suspect {
-        if s != span {
-            d = d.with_note(s, format!("this factor is {dim}"));
-        }
+        d = d.with_note(s, format!("this factor is {dim}"));
     }
     d
 }
