@@ -106,7 +106,7 @@ fn functions_and_powers() {
     osc("kinetic = 1/2*m*der(q)^2\npotential = k*L^2*(1 - cos(q/L)) + k*L^2*exp(w*t)", &[]);
     osc(
         "kinetic = 1/2*m*der(q)^2\npotential = k*L^2*cos(q)",
-        &["dimensioned-argument: this term is m, but the argument of `cos` must be dimensionless"],
+        &["dimensioned-argument: this is m, but the argument of `cos` must be dimensionless"],
     );
     // sqrt halves the exponents, rational powers scale them.
     osc("kinetic = 1/2*m*der(q)^2\npotential = k*sqrt(q^2)^2 + k*(q^4)^(1/2)", &[]);
@@ -118,7 +118,7 @@ fn functions_and_powers() {
     // A function of a sum: the wrong side of the sum inside the argument.
     osc(
         "kinetic = 1/2*m*der(q)^2\npotential = k*L^2*sin(th + q)",
-        &["dimensioned-argument: this term is m, but the argument of `sin` must be dimensionless"],
+        &["dimensioned-argument: this is m, but the argument of `sin` must be dimensionless"],
     );
 }
 
@@ -174,10 +174,8 @@ fn beams() {
     // The variable's unit comes from the bounds (0..L is m); a declared unit must agree.
     beam(
         &format!("basis phi[j](x) [1] on x [s] in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\n{ok_kin}"),
-        &[
-            "interval-dimension: this bound is m, but the variable `x` is s",
-            "energy-dimension: this term is kg·m/s, but energy is kg·m²/s²",
-        ],
+        // Which of the two is meant is unknown, so the integrals over `x` are not checked.
+        &["interval-dimension: this bound is m, but the variable `x` is s"],
     );
     // The bending energy with dx once instead of twice.
     beam(
