@@ -14,7 +14,11 @@ use flexdyn_codegen::{Options, derive};
 /// The derivation options a fixture asks for on its second line.
 fn options(text: &str, shown: &str) -> Options {
     let mut opts = Options::default();
-    if let Some(line) = text.lines().nth(1).and_then(|l| l.strip_prefix("// options:")) {
+    if let Some(line) = text
+        .lines()
+        .nth(1)
+        .and_then(|l| l.strip_prefix("// options:"))
+    {
         for kv in line.split_whitespace() {
             match kv.split_once('=') {
                 Some(("max-terms", n)) => {

@@ -58,7 +58,8 @@ fn shipped_models_pass() {
     assert!(n >= 6, "found only {n} models");
 }
 
-const OSC: &str = "param m [kg], k [N/m], c [N s/m], L [m], w [rad/s], g [m/s^2]\ncoord q [m]\ncoord th [rad]\n";
+const OSC: &str =
+    "param m [kg], k [N/m], c [N s/m], L [m], w [rad/s], g [m/s^2]\ncoord q [m]\ncoord th [rad]\n";
 
 fn osc(rest: &str, expected: &[&str]) {
     check_dims(&format!("{OSC}{rest}"), expected);
@@ -67,7 +68,10 @@ fn osc(rest: &str, expected: &[&str]) {
 #[test]
 fn energies() {
     osc("kinetic = 1/2*m*der(q)^2 + 1/2*m*L^2*der(th)^2", &[]);
-    osc("kinetic = 1/2*m*der(q)^2\npotential = 1/2*k*q^2 - m*g*L*cos(th)", &[]);
+    osc(
+        "kinetic = 1/2*m*der(q)^2\npotential = 1/2*k*q^2 - m*g*L*cos(th)",
+        &[],
+    );
     // A missing square on the velocity.
     osc(
         "kinetic = 1/2*m*der(q)",
@@ -76,7 +80,9 @@ fn energies() {
     // The wrong side of a sum is found, not the `+`.
     osc(
         "kinetic = 1/2*m*(der(q)^2 + der(th)^2)",
-        &["energy-dimension: this term is 1/s², but it must be m²/s² here, since energy is kg·m²/s²"],
+        &[
+            "energy-dimension: this term is 1/s², but it must be m²/s² here, since energy is kg·m²/s²",
+        ],
     );
     osc(
         "kinetic = 1/2*m*der(q)^2\npotential = 1/2*k*q",
@@ -91,10 +97,15 @@ fn energies() {
     osc("kinetic = 1/2*m*(der(q) - 0)^2", &[]);
     osc(
         "kinetic = 1/2*m*(der(q) - 1)^2",
-        &["energy-dimension: this term is dimensionless, but it must be m/s here, since energy is kg·m²/s²"],
+        &[
+            "energy-dimension: this term is dimensionless, but it must be m/s here, since energy is kg·m²/s²",
+        ],
     );
     // Time: `t` is s, `der(e, 2)` divides by s².
-    osc("kinetic = 1/2*m*der(q)^2\npotential = m*q*der(q, 2) * (t/t)", &[]);
+    osc(
+        "kinetic = 1/2*m*der(q)^2\npotential = m*q*der(q, 2) * (t/t)",
+        &[],
+    );
     osc(
         "kinetic = 1/2*m*der(q)^2 * t",
         &["energy-dimension: this term is kg·m²/s, but energy is kg·m²/s²"],
@@ -103,13 +114,19 @@ fn energies() {
 
 #[test]
 fn functions_and_powers() {
-    osc("kinetic = 1/2*m*der(q)^2\npotential = k*L^2*(1 - cos(q/L)) + k*L^2*exp(w*t)", &[]);
+    osc(
+        "kinetic = 1/2*m*der(q)^2\npotential = k*L^2*(1 - cos(q/L)) + k*L^2*exp(w*t)",
+        &[],
+    );
     osc(
         "kinetic = 1/2*m*der(q)^2\npotential = k*L^2*cos(q)",
         &["dimensioned-argument: this is m, but the argument of `cos` must be dimensionless"],
     );
     // sqrt halves the exponents, rational powers scale them.
-    osc("kinetic = 1/2*m*der(q)^2\npotential = k*sqrt(q^2)^2 + k*(q^4)^(1/2)", &[]);
+    osc(
+        "kinetic = 1/2*m*der(q)^2\npotential = k*sqrt(q^2)^2 + k*(q^4)^(1/2)",
+        &[],
+    );
     osc("kinetic = 1/2*m*der(q)^2 * sqrt(k/m)^0 * (m/k)*(k/m)", &[]);
     osc(
         "kinetic = 1/2*m*der(q)^2\npotential = sqrt(k*m)",
@@ -124,16 +141,23 @@ fn functions_and_powers() {
 
 #[test]
 fn forces() {
-    osc("kinetic = 1/2*m*der(q)^2\nforce q = -c*der(q) + k*L*cos(w*t)", &[]);
+    osc(
+        "kinetic = 1/2*m*der(q)^2\nforce q = -c*der(q) + k*L*cos(w*t)",
+        &[],
+    );
     osc(
         "kinetic = 1/2*m*der(q)^2\nforce q = -c*q",
-        &["force-dimension: this term is kg·m/s, but a generalized force on `q` is kg·m/s² (energy per [m])"],
+        &[
+            "force-dimension: this term is kg·m/s, but a generalized force on `q` is kg·m/s² (energy per [m])",
+        ],
     );
     // A force on an angle is a torque (rad is dimensionless).
     osc("kinetic = 1/2*m*L^2*der(th)^2\nforce th = -k*L^2*th", &[]);
     osc(
         "kinetic = 1/2*m*L^2*der(th)^2\nforce th = -k*L*th",
-        &["force-dimension: this term is kg·m/s², but a generalized force on `th` is kg·m²/s² (energy per [rad])"],
+        &[
+            "force-dimension: this term is kg·m/s², but a generalized force on `th` is kg·m²/s² (energy per [rad])",
+        ],
     );
 }
 
@@ -150,15 +174,20 @@ fn sums_of_different_dimensions() {
     // With one sum, the other factors say what it must be.
     osc(
         "kinetic = 1/2*m*der(q)^2 * (q + th)*q/L^2",
-        &["energy-dimension: this term is dimensionless, but it must be m here, since energy is kg·m²/s²"],
+        &[
+            "energy-dimension: this term is dimensionless, but it must be m here, since energy is kg·m²/s²",
+        ],
     );
     osc(
         "field r = q - th\nkinetic = 1/2*m*der(q)^2",
-        &["dimension-mismatch: the two sides of `-` have different dimensions: m and dimensionless"],
+        &[
+            "dimension-mismatch: the two sides of `-` have different dimensions: m and dimensionless",
+        ],
     );
 }
 
-const BEAM: &str = "const n = 2\nindex j in 1..n\nparam rho [kg/m], EI [N m^2], KAG [N], L [m]\ncoord d[j] [m]\n";
+const BEAM: &str =
+    "const n = 2\nindex j in 1..n\nparam rho [kg/m], EI [N m^2], KAG [N], L [m]\ncoord d[j] [m]\n";
 
 fn beam(rest: &str, expected: &[&str]) {
     check_dims(&format!("{BEAM}{rest}"), expected);
@@ -168,28 +197,40 @@ fn beam(rest: &str, expected: &[&str]) {
 fn beams() {
     let ok_kin = "kinetic = 1/2*integral(x, 0, L, rho*der(W(x))^2)";
     beam(
-        &format!("basis phi[j](x) [1], psi[j](x) [1/m] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\nfield g(x) = sum(j, d[j]*psi[j](x))\n{ok_kin}\npotential = 1/2*integral(x, 0, L, EI*dx(g(x))^2 + KAG*(dx(W(x)) - g(x))^2)"),
+        &format!(
+            "basis phi[j](x) [1], psi[j](x) [1/m] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\nfield g(x) = sum(j, d[j]*psi[j](x))\n{ok_kin}\npotential = 1/2*integral(x, 0, L, EI*dx(g(x))^2 + KAG*(dx(W(x)) - g(x))^2)"
+        ),
         &[],
     );
     // The variable's unit comes from the bounds (0..L is m); a declared unit must agree.
     beam(
-        &format!("basis phi[j](x) [1] on x [s] in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\n{ok_kin}"),
+        &format!(
+            "basis phi[j](x) [1] on x [s] in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\n{ok_kin}"
+        ),
         // Which of the two is meant is unknown, so the integrals over `x` are not checked.
         &["interval-dimension: this bound is m, but the variable `x` is s"],
     );
     // The bending energy with dx once instead of twice.
     beam(
-        &format!("basis phi[j](x) [1] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\n{ok_kin}\npotential = 1/2*integral(x, 0, L, EI*dx(W(x))^2)"),
+        &format!(
+            "basis phi[j](x) [1] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\n{ok_kin}\npotential = 1/2*integral(x, 0, L, EI*dx(W(x))^2)"
+        ),
         &["energy-dimension: this term is kg·m⁴/s², but energy is kg·m²/s²"],
     );
     // The shear term: the wrong side of the `-` inside the square is found.
     beam(
-        &format!("basis phi[j](x) [1], psi[j](x) [1] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\nfield g(x) = sum(j, d[j]*psi[j](x))\n{ok_kin}\npotential = 1/2*integral(x, 0, L, KAG*(dx(W(x)) - g(x))^2)"),
-        &["energy-dimension: this term is m, but it must be dimensionless here, since energy is kg·m²/s²"],
+        &format!(
+            "basis phi[j](x) [1], psi[j](x) [1] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\nfield g(x) = sum(j, d[j]*psi[j](x))\n{ok_kin}\npotential = 1/2*integral(x, 0, L, KAG*(dx(W(x)) - g(x))^2)"
+        ),
+        &[
+            "energy-dimension: this term is m, but it must be dimensionless here, since energy is kg·m²/s²",
+        ],
     );
     // An integral's bounds have the variable's unit.
     beam(
-        &format!("basis phi[j](x) [1] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\nkinetic = 1/2*integral(x, 0, L, rho*der(W(x))^2) + integral(x, 0, 1, rho*der(d[1])^2)"),
+        &format!(
+            "basis phi[j](x) [1] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\nkinetic = 1/2*integral(x, 0, L, rho*der(W(x))^2) + integral(x, 0, 1, rho*der(d[1])^2)"
+        ),
         &["interval-dimension: this bound is dimensionless, but the variable `x` is m"],
     );
     // Bounds of different dimensions leave the variable without a unit.
@@ -199,8 +240,12 @@ fn beams() {
     );
     // A field's declared unit is checked against its definition.
     beam(
-        &format!("basis phi[j](x) [1/m] on x in 0..L\nfield W(x) [m] = sum(j, d[j]*phi[j](x))\n{ok_kin}"),
-        &["field-dimension: this term is dimensionless, but the field `W` is declared [m], which is m"],
+        &format!(
+            "basis phi[j](x) [1/m] on x in 0..L\nfield W(x) [m] = sum(j, d[j]*phi[j](x))\n{ok_kin}"
+        ),
+        &[
+            "field-dimension: this term is dimensionless, but the field `W` is declared [m], which is m",
+        ],
     );
 }
 
@@ -244,6 +289,8 @@ fn unit_display() {
     ] {
         assert_eq!(unit(text).to_string(), shown, "[{text}]");
     }
-    let half = unit("m").pow(num_rational::Rational64::new(1, 2)).expect("small");
+    let half = unit("m")
+        .pow(num_rational::Rational64::new(1, 2))
+        .expect("small");
     assert_eq!(half.to_string(), "m^(1/2)");
 }

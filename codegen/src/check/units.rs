@@ -86,12 +86,12 @@ impl Dim {
     }
 
     /// The product's dimension (`None` if exponents would grow past the bound).
-    pub fn mul(self, o: Dim) -> Option<Dim> {
+    pub fn times(self, o: Dim) -> Option<Dim> {
         self.map2(o, |a, b| a + b)
     }
 
     /// The quotient's dimension.
-    pub fn div(self, o: Dim) -> Option<Dim> {
+    pub fn over(self, o: Dim) -> Option<Dim> {
         self.map2(o, |a, b| a - b)
     }
 
@@ -122,7 +122,7 @@ impl Dim {
         let mut d = Dim::ONE;
         for (name, exp) in &unit.factors {
             let f = Dim::of_name(&name.name)?.pow(Rational64::from(i64::from(*exp)))?;
-            d = d.mul(f)?;
+            d = d.times(f)?;
         }
         Some(d)
     }
@@ -201,7 +201,7 @@ impl D {
             (D::Poison, _) | (_, D::Poison) => D::Poison,
             (D::Any, _) | (_, D::Any) => D::Any,
             (D::Unknown, _) | (_, D::Unknown) => D::Unknown,
-            (D::Known(a), D::Known(b)) => D::known(a.mul(b)),
+            (D::Known(a), D::Known(b)) => D::known(a.times(b)),
         }
     }
 
@@ -210,7 +210,7 @@ impl D {
             (D::Poison, _) | (_, D::Poison) => D::Poison,
             (D::Any, _) => D::Any,
             (D::Unknown, _) | (_, D::Unknown) | (_, D::Any) => D::Unknown,
-            (D::Known(a), D::Known(b)) => D::known(a.div(b)),
+            (D::Known(a), D::Known(b)) => D::known(a.over(b)),
         }
     }
 
@@ -290,7 +290,7 @@ pub(crate) fn check(checked: &Checked) -> Vec<Diagnostic> {
                 let unit = c.declared(sym);
                 match unit {
                     D::Known(u) => {
-                        let Some(want) = Dim::ENERGY.div(u) else {
+                        let Some(want) = Dim::ENERGY.over(u) else {
                             c.dim(value);
                             continue;
                         };
@@ -532,10 +532,10 @@ impl<'c> Units<'c> {
             ExprKind::Binary(op @ (BinOp::Mul | BinOp::Div), a, b) => {
                 let (qa, qb) = (self.quiet(a), self.quiet(b));
                 let inner = match (op, qa, qb) {
-                    (BinOp::Mul, D::Known(da), D::Poison) => want.div(da).map(|w| (b, w, a)),
-                    (BinOp::Mul, D::Poison, D::Known(db)) => want.div(db).map(|w| (a, w, b)),
-                    (BinOp::Div, D::Poison, D::Known(db)) => want.mul(db).map(|w| (a, w, b)),
-                    (BinOp::Div, D::Known(da), D::Poison) => da.div(want).map(|w| (b, w, a)),
+                    (BinOp::Mul, D::Known(da), D::Poison) => want.over(da).map(|w| (b, w, a)),
+                    (BinOp::Mul, D::Poison, D::Known(db)) => want.over(db).map(|w| (a, w, b)),
+                    (BinOp::Div, D::Poison, D::Known(db)) => want.times(db).map(|w| (a, w, b)),
+                    (BinOp::Div, D::Known(da), D::Poison) => da.over(want).map(|w| (b, w, a)),
                     _ => None,
                 };
                 if let Some((wrong, w, other)) = inner {
@@ -543,12 +543,10 @@ impl<'c> Units<'c> {
                     return self.term(wrong, w, goal);
                 }
             }
-            ExprKind::Binary(BinOp::Pow, a, n) => {
-                if self.quiet(a) == D::Poison {
-                    let r = self.exponent(n).filter(|r| !r.is_zero());
-                    if let Some(w) = r.and_then(|r| want.pow(r.recip())) {
-                        return self.term(a, w, goal);
-                    }
+            ExprKind::Binary(BinOp::Pow, a, n) if self.quiet(a) == D::Poison => {
+                let r = self.exponent(n).filter(|r| !r.is_zero());
+                if let Some(w) = r.and_then(|r| want.pow(r.recip())) {
+                    return self.term(a, w, goal);
                 }
             }
             ExprKind::Call { func, args, .. } => {
@@ -561,7 +559,7 @@ impl<'c> Units<'c> {
                     ("integral", 4) if poisoned(self, &args[3]) => {
                         let var = bare(&args[0]).unwrap_or_default();
                         if let D::Known(u) = self.var(&var) {
-                            if let Some(w) = want.div(u) {
+                            if let Some(w) = want.over(u) {
                                 self.bounds(&var, &args[1], &args[2]);
                                 return self.term(&args[3], w, goal);
                             }
@@ -571,7 +569,7 @@ impl<'c> Units<'c> {
                         let n = args.get(1).and_then(|n| self.exponent(n));
                         let s = D::Known(Dim::SECOND).pow(Some(n.unwrap_or(Rational64::one())));
                         if let D::Known(s) = s {
-                            if let Some(w) = want.mul(s) {
+                            if let Some(w) = want.times(s) {
                                 return self.term(&args[0], w, goal);
                             }
                         }
@@ -585,7 +583,7 @@ impl<'c> Units<'c> {
                         if let Some(var) = var {
                             if poisoned(self, &args[0]) {
                                 if let D::Known(u) = self.var(&var) {
-                                    if let Some(w) = want.mul(u) {
+                                    if let Some(w) = want.times(u) {
                                         return self.term(&args[0], w, goal);
                                     }
                                 }
@@ -600,7 +598,15 @@ impl<'c> Units<'c> {
         if let D::Known(d) = self.dim(e) {
             if d != want {
                 let hint = self.suspect(e, d, want);
-                self.push(msg::dimension_of_term(goal.code, e.span, d, want, goal.phrase, goal.dim == want, hint));
+                self.push(msg::dimension_of_term(
+                    goal.code,
+                    e.span,
+                    d,
+                    want,
+                    goal.phrase,
+                    goal.dim == want,
+                    hint,
+                ));
             }
         }
     }
@@ -608,15 +614,15 @@ impl<'c> Units<'c> {
     /// A factor of the term whose dimension is exactly the excess (or the lack), to point
     /// at in the diagnostic.
     fn suspect(&mut self, e: &Expr, got: Dim, want: Dim) -> Option<(Span, Dim, bool)> {
-        let excess = got.div(want)?;
-        let lack = Dim::ONE.div(excess)?;
+        let excess = got.over(want)?;
+        let lack = Dim::ONE.over(excess)?;
         let mut factors = Vec::new();
         factors_of(e, &mut factors);
         let mut dims = Vec::new();
         for (f, inverted) in factors {
             if let D::Known(d) = self.quiet(f) {
                 if !d.is_one() {
-                    let d_eff = if inverted { Dim::ONE.div(d)? } else { d };
+                    let d_eff = if inverted { Dim::ONE.over(d)? } else { d };
                     dims.push((f.span, d, d_eff));
                 }
             }

@@ -163,7 +163,10 @@ pub const CODES: &[(&str, &str)] = &[
         "division-by-zero",
         "a division by something that simplifies to zero",
     ),
-    ("bad-exponent", "an exponent the symbolic engine does not support"),
+    (
+        "bad-exponent",
+        "an exponent the symbolic engine does not support",
+    ),
 ];
 
 /// Did-you-mean: the closest of `candidates` to `name` by Jaro–Winkler similarity, if close.
@@ -1129,7 +1132,7 @@ pub(crate) fn dimension_of_term(
     } else {
         format!("this term is {got}, but it must be {want} here, since {phrase}")
     };
-    let ratio = got.div(want);
+    let ratio = got.over(want);
     let off = ratio.map_or(String::new(), |r| format!("it is off by a factor of {r}"));
     let mut help = match (code, ratio) {
         ("dimensioned-argument", _) => "elementary functions take dimensionless arguments (`rad` counts as dimensionless): divide by a quantity of the same dimension, as in `sin(x / L)`, or declare an angle in [rad]".to_string(),
