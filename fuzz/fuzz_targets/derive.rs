@@ -1,0 +1,45 @@
+//! Fuzzes the whole front half on arbitrary bytes, as a `read`-like caller runs it:
+//! non-UTF-8 input takes the `parse_bytes` path (one positioned `invalid-utf8` diagnostic),
+//! text goes through `flexdyn_codegen::derive` (parse, check with dimensions, lower,
+//! Lagrange, classify). A panic, a hang (libFuzzer's `-timeout`), a rejection without a
+//! diagnostic or a diagnostic outside the input is a finding.
+#![no_main]
+
+use flexdyn_codegen::syntax::parse_bytes;
+use flexdyn_codegen::{Options, derive};
+use libfuzzer_sys::fuzz_target;
+
+/// Inputs beyond this are skipped: models are small, and the work of a derivation grows
+/// quickly with the text.
+const MAX_LEN: usize = 4096;
+
+fn in_input(spans: impl Iterator<Item = (usize, usize)>, len: usize) {
+    let mut any = false;
+    for (a, b) in spans {
+        any = true;
+        assert!(a <= b && b <= len, "diagnostic span {a}..{b} outside 0..{len}");
+    }
+    assert!(any, "a rejection without a diagnostic");
+}
+
+fuzz_target!(|data: &[u8]| {
+    if data.len() > MAX_LEN {
+        return;
+    }
+    match parse_bytes(data) {
+        Err(d) => in_input(d.iter().map(|d| (d.span.start, d.span.end)), data.len()),
+        Ok(_) => {
+            let Ok(text) = std::str::from_utf8(data) else {
+                panic!("non-UTF-8 input parsed");
+            };
+            // Bound the expansion so that each input's work stays small.
+            let opts = Options { max_terms: 20_000 };
+            if let Err(f) = derive("fuzz.lag", text, &opts) {
+                in_input(
+                    f.diagnostics.iter().map(|d| (d.span.start, d.span.end)),
+                    data.len(),
+                );
+            }
+        }
+    }
+});
