@@ -5,6 +5,7 @@
 
 pub use flexdyn_runtime as runtime;
 
+pub mod app;
 pub mod output;
 
 /// The generated models, one module per `models/*.lag` file.

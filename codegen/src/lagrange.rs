@@ -86,7 +86,7 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
     }
     let n = lowered.coords.len();
     let mut residuals = Vec::with_capacity(n);
-    for k in 0..n {
+    for (k, &force) in forces.iter().enumerate().take(n) {
         let q = Atom::Coord {
             index: k as u32,
             order: 0,
@@ -98,18 +98,18 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
         let mut p = TermMap::default();
         for &t in by_atom.get(&v).map(Vec::as_slice).unwrap_or(&[]) {
             let d = ctx.diff(t, v);
-            p.push(ctx, d, &BigRational::one());
+            p.push_one(ctx, d);
         }
         let p = p.build(ctx);
         let dp = ctx.dt(p);
         let mut r = TermMap::default();
-        r.push(ctx, dp, &BigRational::one());
+        r.push_one(ctx, dp);
         let m1 = -BigRational::one();
         for &t in by_atom.get(&q).map(Vec::as_slice).unwrap_or(&[]) {
             let d = ctx.diff(t, q);
             r.push(ctx, d, &m1);
         }
-        r.push(ctx, forces[k], &m1);
+        r.push(ctx, force, &m1);
         let r = r.build(ctx);
         let r = ctx
             .expand(r)

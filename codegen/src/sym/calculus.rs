@@ -1,13 +1,10 @@
 //! Calculus on canonical expressions: derivatives, expansion, substitution, evaluation,
 //! dependency queries and coefficient extraction.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::rc::Rc;
 
-use num_rational::BigRational;
-use num_traits::One;
-
-use super::{Atom, Ctx, ExprId, Func, Node, SymError, TermMap, rat_to_f64};
+use super::{Atom, Ctx, ExprId, Func, FxMap, Node, SymError, TermMap, rat_to_f64};
 
 /// What a derivative is taken with respect to.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -43,6 +40,23 @@ impl Ctx {
         out
     }
 
+    /// Adds the atoms of `e` to `out` without touching the cache (for read-only users).
+    pub fn collect_atoms(&self, e: ExprId, out: &mut BTreeSet<Atom>) {
+        let mut seen = HashSet::new();
+        let mut stack = vec![e];
+        while let Some(x) = stack.pop() {
+            if !seen.insert(x) {
+                continue;
+            }
+            match self.node(x) {
+                Node::Atom(a) => {
+                    out.insert(*a);
+                }
+                _ => stack.extend(self.children(x)),
+            }
+        }
+    }
+
     /// Whether `e` contains the atom `a`.
     pub fn depends_on(&mut self, e: ExprId, a: Atom) -> bool {
         self.atoms(e).binary_search(&a).is_ok()
@@ -58,7 +72,7 @@ impl Ctx {
     /// The partial derivative `∂e/∂a`, treating every other atom as independent (so
     /// `∂q̇/∂q = 0`). Integration variables bound by an integral are not affected.
     pub fn diff(&mut self, e: ExprId, a: Atom) -> ExprId {
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         self.deriv(e, Wrt::Atom(a), &mut memo)
     }
 
@@ -66,7 +80,7 @@ impl Ctx {
     /// derivative order, `t` has derivative 1, parameters and integration variables 0;
     /// integrals differentiate under the sign (Leibniz's rule if the bounds move).
     pub fn dt(&mut self, e: ExprId) -> ExprId {
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         self.deriv(e, Wrt::Time, &mut memo)
     }
 
@@ -77,7 +91,7 @@ impl Ctx {
         }
     }
 
-    fn deriv(&mut self, e: ExprId, wrt: Wrt, memo: &mut HashMap<ExprId, ExprId>) -> ExprId {
+    fn deriv(&mut self, e: ExprId, wrt: Wrt, memo: &mut FxMap<ExprId, ExprId>) -> ExprId {
         if let Some(&d) = memo.get(&e) {
             return d;
         }
@@ -112,7 +126,7 @@ impl Ctx {
                 let mut acc = TermMap::default();
                 for t in ts {
                     let dt = self.deriv(t, wrt, memo);
-                    acc.push(self, dt, &BigRational::one());
+                    acc.push_one(self, dt);
                 }
                 acc.build(self)
             }
@@ -126,7 +140,7 @@ impl Ctx {
                     let mut prod = fs.clone();
                     prod[i] = df;
                     let p = self.mul(prod);
-                    acc.push(self, p, &BigRational::one());
+                    acc.push_one(self, p);
                 }
                 acc.build(self)
             }
@@ -158,7 +172,7 @@ impl Ctx {
                 } else {
                     // Inner derivatives must not see the bound variable as the target.
                     let db = {
-                        let mut inner = HashMap::new();
+                        let mut inner = FxMap::default();
                         self.deriv(body, wrt, &mut inner)
                     };
                     let mut terms = vec![self.integral(var, lo, hi, db)];
@@ -232,7 +246,7 @@ impl Ctx {
                 let mut acc = TermMap::default();
                 for t in ts {
                     let x = self.expand(t)?;
-                    acc.push(self, x, &BigRational::one());
+                    acc.push_one(self, x);
                     self.check_size(acc.len())?;
                 }
                 acc.build(self)
@@ -308,7 +322,7 @@ impl Ctx {
             for &a in &a_terms {
                 for &b in &s_terms {
                     let p = self.mul(vec![a, b]);
-                    map.push(self, p, &BigRational::one());
+                    map.push_one(self, p);
                 }
             }
             acc = map.build(self);
@@ -327,7 +341,7 @@ impl Ctx {
 
     /// `e` with every atom in `map` replaced at once.
     pub fn subs_map(&mut self, e: ExprId, map: &BTreeMap<Atom, ExprId>) -> ExprId {
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         self.subs_rec(e, map, &mut memo)
     }
 
@@ -335,7 +349,7 @@ impl Ctx {
         &mut self,
         e: ExprId,
         map: &BTreeMap<Atom, ExprId>,
-        memo: &mut HashMap<ExprId, ExprId>,
+        memo: &mut FxMap<ExprId, ExprId>,
     ) -> ExprId {
         if let Some(&x) = memo.get(&e) {
             return x;
@@ -351,7 +365,7 @@ impl Ctx {
                 inner.remove(&Atom::Var(*var));
                 let l = self.subs_rec(*lo, map, memo);
                 let h = self.subs_rec(*hi, map, memo);
-                let mut m2 = HashMap::new();
+                let mut m2 = FxMap::default();
                 let b = self.subs_rec(*body, &inner, &mut m2);
                 self.integral(*var, l, h, b)
             }
@@ -374,7 +388,7 @@ impl Ctx {
     /// (which need the runtime's mode shapes) evaluate to NaN; evaluate linearised
     /// expressions.
     pub fn eval(&self, e: ExprId, value: &dyn Fn(Atom) -> f64) -> f64 {
-        let mut memo = HashMap::new();
+        let mut memo = FxMap::default();
         self.eval_rec(e, value, &mut memo)
     }
 
@@ -382,7 +396,7 @@ impl Ctx {
         &self,
         e: ExprId,
         value: &dyn Fn(Atom) -> f64,
-        memo: &mut HashMap<ExprId, f64>,
+        memo: &mut FxMap<ExprId, f64>,
     ) -> f64 {
         if let Some(&v) = memo.get(&e) {
             return v;
@@ -439,7 +453,7 @@ impl Ctx {
             if let Some((d, rest)) = self.degree_in(t, a)
                 && d == degree
             {
-                acc.push(self, rest, &BigRational::one());
+                acc.push_one(self, rest);
             }
         }
         acc.build(self)
@@ -451,9 +465,7 @@ impl Ctx {
         let mut by: BTreeMap<i64, TermMap> = BTreeMap::new();
         for t in self.terms(e) {
             let (d, rest) = self.degree_in(t, a)?;
-            by.entry(d)
-                .or_default()
-                .push(self, rest, &BigRational::one());
+            by.entry(d).or_default().push_one(self, rest);
         }
         Some(by.into_iter().map(|(d, m)| (d, m.build(self))).collect())
     }
