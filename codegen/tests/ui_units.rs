@@ -228,9 +228,7 @@ fn beams() {
     );
     // An integral's bounds have the variable's unit.
     beam(
-        &format!(
-            "basis phi[j](x) [1] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\nkinetic = 1/2*integral(x, 0, L, rho*der(W(x))^2) + integral(x, 0, 1, rho*der(d[1])^2)"
-        ),
+        "basis phi[j](x) [1] on x in 0..L\nfield W(x) = sum(j, d[j]*phi[j](x))\nkinetic = 1/2*integral(x, 0, L, rho*der(W(x))^2) + integral(x, 0, 1, rho*der(d[1])^2)",
         &["interval-dimension: this bound is dimensionless, but the variable `x` is m"],
     );
     // Bounds of different dimensions leave the variable without a unit.
@@ -293,4 +291,12 @@ fn unit_display() {
         .pow(num_rational::Rational64::new(1, 2))
         .expect("small");
     assert_eq!(half.to_string(), "m^(1/2)");
+}
+
+#[test]
+fn every_known_unit_has_a_dimension() {
+    for name in flexdyn_codegen::check::KNOWN_UNITS {
+        assert!(Dim::of_name(name).is_some(), "`{name}` has no dimension");
+    }
+    assert_eq!(Dim::of_name("g"), None, "no prefixes or grams");
 }
