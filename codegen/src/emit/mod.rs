@@ -715,6 +715,32 @@ impl<'d> Emitter<'d> {
                 }
             }
         }
+        // The signatures of the generated functions fix what each piece may depend on; the
+        // classifier guarantees it, and a violation would be Rust that does not compile.
+        for e in &d.equations {
+            let coord = d.coords[e.coord].name.clone();
+            for &m in &e.mass {
+                let dep = self.an.deps(&self.ctx, m);
+                if dep.qd || dep.qdd {
+                    self.fail(format!("the mass row of `{coord}` depends on velocities"));
+                }
+            }
+            for &k in &e.kt {
+                if !self.an.deps(&self.ctx, k).is_state_free() {
+                    self.fail(format!(
+                        "the parametric stiffness row of `{coord}` depends on the state"
+                    ));
+                }
+            }
+            for &c in &e.coupling {
+                let dep = self.an.deps(&self.ctx, c);
+                if dep.qd || dep.qdd {
+                    self.fail(format!(
+                        "the coupling row of `{coord}` depends on velocities"
+                    ));
+                }
+            }
+        }
         let mut reason: Option<String> = None;
         if !mass_constant {
             reason = Some("the mass matrix depends on the state or on time".into());
