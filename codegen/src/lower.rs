@@ -76,7 +76,20 @@ struct Env {
 type Res<T> = Result<T, Box<DeriveError>>;
 
 fn err(code: &'static str, message: String, span: Span, label: &str) -> Box<DeriveError> {
-    Box::new(DeriveError::error(code, message, span, label))
+    let help = match code {
+        "division-by-zero" => {
+            Some("remove the division or make the divisor a non-zero parameter or number")
+        }
+        "bad-exponent" => Some(
+            "use an integer or half-integer number as the exponent (`x^2`, `x^-1`, `x^(1/2)`); write other powers with exp and ln",
+        ),
+        _ => None,
+    };
+    let d = DeriveError::error(code, message, span, label);
+    Box::new(match help {
+        Some(h) => d.with_help(h),
+        None => d,
+    })
 }
 
 /// Turns an engine error into a diagnostic at `span`.
@@ -97,7 +110,11 @@ pub fn sym_error(e: SymError, span: Span) -> DeriveError {
             "integral bound is not constant",
             Some("integrals must run over a fixed interval given by numbers and parameters".to_string()),
         ),
-        SymError::DivisionByZero => ("division-by-zero", "division by zero", None),
+        SymError::DivisionByZero => (
+            "division-by-zero",
+            "division by zero",
+            Some("remove the division or make the divisor a non-zero parameter or number".to_string()),
+        ),
     };
     DeriveError {
         notes: Vec::new(),

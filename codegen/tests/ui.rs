@@ -35,7 +35,7 @@ fn options(text: &str, shown: &str) -> Options {
 
 /// Derive-phase codes (built in `lower.rs`, not in the front end's message table) that do not
 /// carry a help sentence yet; reported to the owner of the symbolic engine.
-const DERIVE_WITHOUT_HELP: &[&str] = &["bad-exponent", "division-by-zero"];
+const DERIVE_WITHOUT_HELP: &[&str] = &[];
 
 fn diagnose(bytes: &[u8], shown: &str) -> Vec<Diagnostic> {
     match (parse_bytes(bytes), std::str::from_utf8(bytes)) {

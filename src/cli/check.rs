@@ -2,13 +2,15 @@
 
 use std::path::PathBuf;
 
-use super::{Reported, load_model};
+use super::{GeneratorArgs, Reported, load_model};
 
 /// Options of `flexdyn check`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The model file (`.lag`).
     pub file: PathBuf,
+    #[command(flatten)]
+    pub generator: GeneratorArgs,
 }
 
 /// Parses, checks and derives the model (the derivation has diagnostics of its own, such as
@@ -16,7 +18,7 @@ pub struct Args {
 /// every diagnostic.
 pub fn run(args: Args) -> miette::Result<()> {
     let (shown, source) = load_model(&args.file)?;
-    match flexdyn_codegen::derive(&shown, &source, &Default::default()) {
+    match flexdyn_codegen::derive(&shown, &source, &args.generator.options()) {
         Ok(d) => {
             println!(
                 "{shown}: ok — model `{}`: {} coordinates, {} prescribed coordinates, {} parameters, {} modal integrals",

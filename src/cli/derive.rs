@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use super::{Reported, load_model};
+use super::{GeneratorArgs, Reported, load_model};
 
 /// Output formats of `flexdyn derive`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -21,6 +21,8 @@ pub enum Format {
 pub struct Args {
     /// The model file (`.lag`).
     pub file: PathBuf,
+    #[command(flatten)]
+    pub generator: GeneratorArgs,
     /// The output format.
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
@@ -29,7 +31,7 @@ pub struct Args {
 /// Derives and prints.
 pub fn run(args: Args) -> miette::Result<()> {
     let (shown, source) = load_model(&args.file)?;
-    let d = match flexdyn_codegen::derive(&shown, &source, &Default::default()) {
+    let d = match flexdyn_codegen::derive(&shown, &source, &args.generator.options()) {
         Ok(d) => d,
         Err(failure) => {
             eprint!("{}", failure.rendered);

@@ -5,13 +5,15 @@ use std::path::PathBuf;
 
 use miette::IntoDiagnostic;
 
-use super::{Reported, load_model};
+use super::{GeneratorArgs, Reported, load_model};
 
 /// Options of `flexdyn emit`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The model file (`.lag`).
     pub file: PathBuf,
+    #[command(flatten)]
+    pub generator: GeneratorArgs,
     /// Write the module here (atomically) instead of to standard output.
     #[arg(short = 'o', long = "out")]
     pub out: Option<PathBuf>,
@@ -20,7 +22,7 @@ pub struct Args {
 /// Generates the module and prints or writes it.
 pub fn run(args: Args) -> miette::Result<()> {
     let (shown, source) = load_model(&args.file)?;
-    let generated = match flexdyn_codegen::generate(&shown, &source, &Default::default()) {
+    let generated = match flexdyn_codegen::generate(&shown, &source, &args.generator.options()) {
         Ok(g) => g,
         Err(failure) => {
             eprint!("{}", failure.rendered);

@@ -4,13 +4,15 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use super::{Reported, load_model, parse_assignment};
+use super::{GeneratorArgs, Reported, load_model, parse_assignment};
 
 /// Options of `flexdyn eval`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The model file (`.lag`).
     pub file: PathBuf,
+    #[command(flatten)]
+    pub generator: GeneratorArgs,
     /// A value by name: a parameter (`m=1.5`), a coordinate (`theta=0.1`), a velocity
     /// (`theta_dot=0`), a prescribed value or derivative (`u_1`, `u_1_dot`, `u_1_ddot`), a
     /// modal integral by its table name (see `flexdyn derive`), or the time `t`. Repeat for
@@ -42,7 +44,7 @@ fn settable(d: &flexdyn_codegen::Derived) -> Vec<String> {
 /// Evaluates and prints.
 pub fn run(args: Args) -> miette::Result<()> {
     let (shown, source) = load_model(&args.file)?;
-    let d = match flexdyn_codegen::derive(&shown, &source, &Default::default()) {
+    let d = match flexdyn_codegen::derive(&shown, &source, &args.generator.options()) {
         Ok(d) => d,
         Err(failure) => {
             eprint!("{}", failure.rendered);

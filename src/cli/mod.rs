@@ -101,3 +101,21 @@ pub fn parse_assignment(arg: &str) -> miette::Result<(String, f64)> {
     }
     Ok((name.to_string(), v))
 }
+
+/// Generator options shared by `check`, `derive`, `eval` and `emit`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct GeneratorArgs {
+    /// The largest number of terms one symbolic expansion may produce before the derivation
+    /// stops with a diagnostic (a guard against models whose expansion explodes).
+    #[arg(long, value_name = "N", default_value_t = flexdyn_codegen::Options::default().max_terms)]
+    pub max_terms: usize,
+}
+
+impl GeneratorArgs {
+    /// The generator's options.
+    pub fn options(&self) -> flexdyn_codegen::Options {
+        flexdyn_codegen::Options {
+            max_terms: self.max_terms,
+        }
+    }
+}
