@@ -193,3 +193,22 @@ pub enum ParamError {
         valid: Vec<String>,
     },
 }
+
+/// Looks every name up, in order, and reports all the missing ones at once. Generated
+/// `Params::from_lookup` and `Integrals::from_lookup` are built on it.
+pub fn lookup_all<const K: usize>(
+    names: &[&'static str; K],
+    mut lookup: impl FnMut(&str) -> Option<f64>,
+) -> Result<[f64; K], ParamError> {
+    let values = names.map(&mut lookup);
+    let missing: Vec<String> = names
+        .iter()
+        .zip(values.iter())
+        .filter(|(_, v)| v.is_none())
+        .map(|(n, _)| n.to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(ParamError::Missing { names: missing });
+    }
+    Ok(values.map(|v| v.unwrap_or_default()))
+}

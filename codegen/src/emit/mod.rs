@@ -884,18 +884,10 @@ impl<'d> Emitter<'d> {
 
                 /// Builds the parameters from a lookup by name; every name the lookup does not
                 /// know is reported at once.
-                pub fn from_lookup(mut lookup: impl FnMut(&str) -> Option<f64>) -> Result<Self, ParamError> {
-                    let values = Self::NAMES.map(&mut lookup);
-                    let missing: Vec<String> = Self::NAMES
-                        .iter()
-                        .zip(values.iter())
-                        .filter(|(_, v)| v.is_none())
-                        .map(|(n, _)| n.to_string())
-                        .collect();
-                    if !missing.is_empty() {
-                        return Err(ParamError::Missing { names: missing });
-                    }
-                    Ok(Self { #(#fields: values[#idx].unwrap_or_default(),)* })
+                #[allow(unused_variables)]
+                pub fn from_lookup(lookup: impl FnMut(&str) -> Option<f64>) -> Result<Self, ParamError> {
+                    let values = flexdyn_runtime::dynamics::lookup_all(&Self::NAMES, lookup)?;
+                    Ok(Self { #(#fields: values[#idx],)* })
                 }
 
                 /// The value of a parameter by name.
@@ -987,18 +979,10 @@ impl<'d> Emitter<'d> {
                 }
 
                 /// Builds the table from a lookup by name (for values computed elsewhere).
-                pub fn from_lookup(mut lookup: impl FnMut(&str) -> Option<f64>) -> Result<Self, ParamError> {
-                    let values = Self::NAMES.map(&mut lookup);
-                    let missing: Vec<String> = Self::NAMES
-                        .iter()
-                        .zip(values.iter())
-                        .filter(|(_, v)| v.is_none())
-                        .map(|(n, _)| n.to_string())
-                        .collect();
-                    if !missing.is_empty() {
-                        return Err(ParamError::Missing { names: missing });
-                    }
-                    Ok(Self { #(#fields: values[#idx].unwrap_or_default(),)* })
+                #[allow(unused_variables)]
+                pub fn from_lookup(lookup: impl FnMut(&str) -> Option<f64>) -> Result<Self, ParamError> {
+                    let values = flexdyn_runtime::dynamics::lookup_all(&Self::NAMES, lookup)?;
+                    Ok(Self { #(#fields: values[#idx],)* })
                 }
 
                 /// The value of an integral by name.
