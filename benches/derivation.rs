@@ -1,0 +1,172 @@
+//! Derivation cost: `flexdyn_codegen::generate` (parse → check → derive → emit → formatted
+//! source) of the compliant 3-RPR model at r = 1 … 32 modes per link, its phases, and the
+//! modal-integral table a derivation at r modes produces, evaluated by quadrature.
+//!
+//! `FLEXDYN_OPS_ONLY=1 cargo bench --bench derivation` prints the size table (lines and
+//! operation counts per generated function, per model and per r) and exits without timing;
+//! `scripts/build-loop.sh` uses it.
+
+mod common;
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, criterion_group};
+use flexdyn::models::compliant_3rpr;
+use flexdyn_codegen::Options;
+
+const RS: [usize; 6] = [1, 2, 4, 8, 16, 32];
+
+fn generate(r: usize) -> flexdyn_codegen::Generated {
+    let text = common::model_text(r);
+    match flexdyn_codegen::generate("compliant_3rpr.lag", &text, &Options::default()) {
+        Ok(g) => g,
+        Err(f) => panic!("generate at r = {r}:\n{f}"),
+    }
+}
+
+fn derivation(c: &mut Criterion) {
+    let mut g = c.benchmark_group("generate");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    for r in [1, 2, 3, 4, 8, 16, 32] {
+        let text = common::model_text(r);
+        g.bench_with_input(BenchmarkId::from_parameter(r), &text, |b, text| {
+            b.iter(|| {
+                flexdyn_codegen::generate(
+                    "compliant_3rpr.lag",
+                    black_box(text),
+                    &Options::default(),
+                )
+                .map(|g| g.code.len())
+            })
+        });
+    }
+    g.finish();
+
+    // The phases, to see where the time goes: derive = parse + check + derive + classify.
+    let mut g = c.benchmark_group("phase");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    for r in [3, 16] {
+        let text = common::model_text(r);
+        g.bench_with_input(BenchmarkId::new("check", r), &text, |b, text| {
+            b.iter(|| flexdyn_codegen::check("m.lag", black_box(text)).is_ok())
+        });
+        g.bench_with_input(BenchmarkId::new("derive", r), &text, |b, text| {
+            b.iter(|| flexdyn_codegen::derive("m.lag", black_box(text), &Options::default()).is_ok())
+        });
+        let d = common::derive(r);
+        g.bench_with_input(BenchmarkId::new("emit", r), &d, |b, d| {
+            b.iter(|| flexdyn_codegen::emit::emit(black_box(d), "m.lag").map(|s| s.len()))
+        });
+    }
+    g.finish();
+}
+
+fn integrals(c: &mut Criterion) {
+    let cfg = common::config();
+    let params = cfg.model_params();
+    let mut g = c.benchmark_group("modal_integrals");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    // The generated table at r = 3 (39 integrals).
+    let shapes3 = common::basis(&cfg, 3);
+    let p3 = compliant_3rpr::Params::from_lookup(|n| params.get(n).copied()).expect("params");
+    let generated = compliant_3rpr::Integrals::compute(&p3, &shapes3).expect("integrals");
+    let d3 = common::derive(3);
+    let table3 = common::integral_table(&d3, &params, &shapes3);
+    let names = compliant_3rpr::Integrals::NAMES;
+    let mut worst = 0.0_f64;
+    for (m, v) in d3.integrals.iter().zip(&table3) {
+        assert!(names.contains(&m.name.as_str()), "{} not generated", m.name);
+        let g = generated.get(&m.name).expect("generated integral");
+        worst = worst.max((g - v).abs() / v.abs().max(1e-300));
+    }
+    println!(
+        "modal integrals at r = 3: {} in the table; generated Integrals::compute vs the derivation's table: max rel. diff {worst:.1e}",
+        table3.len()
+    );
+    g.bench_function("generated_compute/3", |b| {
+        b.iter(|| compliant_3rpr::Integrals::compute(black_box(&p3), &shapes3).is_ok())
+    });
+    for r in RS {
+        let d = common::derive(r);
+        let shapes = common::basis(&cfg, r);
+        println!(
+            "modal integrals at r = {r}: {} distinct integrals in the table",
+            d.integrals.len()
+        );
+        g.bench_with_input(BenchmarkId::new("table", r), &d, |b, d| {
+            b.iter(|| common::integral_table(black_box(d), &params, &shapes).len())
+        });
+    }
+    // Building the basis itself (frequency-equation roots), for comparison.
+    for r in [3, 32] {
+        g.bench_with_input(BenchmarkId::new("basis", r), &r, |b, &r| {
+            b.iter(|| common::basis(&cfg, black_box(r)))
+        });
+    }
+    g.finish();
+}
+
+/// Lines and operation counts per generated function, per model and per r.
+fn ops_table() {
+    println!("## Generated code size (lines, and +/−, *, powi, calls per function)\n");
+    println!("| model | r | function | lines | + − | * | powi | calls |");
+    println!("| --- | --: | --- | --: | --: | --: | --: | --: |");
+    let mut rows: Vec<(String, usize, String)> = Vec::new();
+    let mut models: Vec<_> = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/models"))
+        .expect("models folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "lag"))
+        .collect();
+    models.sort();
+    for path in &models {
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let g = flexdyn_codegen::generate_path(path, &format!("models/{name}.lag"))
+            .unwrap_or_else(|f| panic!("{f}"));
+        rows.push((name, 0, g.code));
+    }
+    for r in RS {
+        rows.push(("compliant_3rpr (r varied)".into(), r, generate(r).code));
+    }
+    let keep = [
+        "new",
+        "compute",
+        "rhs",
+        "accelerations",
+        "parametric_stiffness",
+        "coupling",
+        "coriolis",
+        "linear_forcing",
+        "energy",
+    ];
+    for (model, r, code) in &rows {
+        let total_lines = code.lines().count();
+        let r_txt = if *r == 0 { "ship".to_string() } else { r.to_string() };
+        println!("| {model} | {r_txt} | (whole file) | {total_lines} | | | | |");
+        for (f, o) in common::count_ops(code) {
+            if keep.contains(&f.as_str()) {
+                println!(
+                    "| {model} | {r_txt} | `{f}` | {} | {} | {} | {} | {} |",
+                    o.lines, o.add, o.mul, o.powi, o.calls
+                );
+            }
+        }
+    }
+}
+
+criterion_group!(benches, derivation, integrals);
+
+fn main() {
+    if std::env::var_os("FLEXDYN_OPS_ONLY").is_some() {
+        ops_table();
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

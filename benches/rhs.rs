@@ -1,0 +1,79 @@
+//! One right-hand-side evaluation of the compliant 3-RPR model (r = 3): the generated
+//! `Model::rhs` and `Model::accelerations`, a hand-written (3.17) written in
+//! `benches/common`, and the interpreter on the same derived equations.
+//!
+//! Before timing, the three are checked to agree to 1e-12 (relative, max norm).
+
+mod common;
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use flexdyn_runtime::Dynamics;
+
+fn rhs(c: &mut Criterion) {
+    let cfg = common::config();
+    let params = cfg.model_params();
+    let shapes = common::basis(&cfg, 3);
+    let model = common::generated(&cfg);
+    let hand = common::Hand::<3, 9>::new(&params, &shapes);
+    let d = common::derive(3);
+    let table = common::integral_table(&d, &params, &shapes);
+
+    let drive = common::drive(&cfg);
+    let t = 4e-4;
+    let p = common::prescribed(&drive, t);
+    let (q, qd) = common::state::<9>();
+    let values = common::interp_values(&d, &params, &table, t, &q, &qd, &p);
+
+    // Agreement, before any timing.
+    let gen_rhs = model.rhs(t, &q, &qd, &p);
+    let hand_rhs = hand.rhs_of(&q, &p);
+    let ev = flexdyn_codegen::interp::evaluate(&d, &values).expect("interpreter");
+    let gen_acc = Dynamics::accelerations(&model, t, &q, &qd, &p).expect("accelerations");
+    let hand_acc = Dynamics::accelerations(&hand, t, &q, &qd, &p).expect("accelerations");
+    let d_gh = common::rel_diff(gen_rhs.as_slice(), hand_rhs.as_slice());
+    let d_gi = common::rel_diff(gen_rhs.as_slice(), ev.rhs.as_slice());
+    let d_acc = common::rel_diff(gen_acc.as_slice(), hand_acc.as_slice());
+    let d_acc_i = common::rel_diff(gen_acc.as_slice(), ev.qddot.as_slice());
+    println!(
+        "rhs agreement at t = {t} s: generated vs hand {d_gh:.1e}, generated vs interpreter {d_gi:.1e}; \
+         accelerations: generated vs hand {d_acc:.1e}, vs interpreter {d_acc_i:.1e}"
+    );
+    assert!(d_gh < 1e-12, "generated rhs differs from the hand-written (3.17) by {d_gh:e}");
+    assert!(d_gi < 1e-12, "generated rhs differs from the interpreter by {d_gi:e}");
+    assert!(d_acc < 1e-12, "generated accelerations differ from hand by {d_acc:e}");
+    assert!(d_acc_i < 1e-12, "generated accelerations differ from the interpreter by {d_acc_i:e}");
+
+    let mut g = c.benchmark_group("rhs");
+    g.sample_size(30)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    g.bench_function("generated_rhs", |b| {
+        b.iter(|| model.rhs(black_box(t), black_box(&q), black_box(&qd), black_box(&p)))
+    });
+    g.bench_function("hand_rhs", |b| {
+        b.iter(|| hand.rhs_of(black_box(&q), black_box(&p)))
+    });
+    g.bench_function("generated_accelerations", |b| {
+        b.iter(|| model.accelerations(black_box(t), black_box(&q), black_box(&qd), black_box(&p)))
+    });
+    g.bench_function("hand_accelerations", |b| {
+        b.iter(|| {
+            Dynamics::accelerations(&hand, black_box(t), black_box(&q), black_box(&qd), black_box(&p))
+        })
+    });
+    g.bench_function("interpreter_evaluate", |b| {
+        b.iter(|| flexdyn_codegen::interp::evaluate(black_box(&d), black_box(&values)).is_ok())
+    });
+    // The prescribed motion itself (inverse kinematics of (5.4)), paid once per RHS call
+    // inside a simulation.
+    g.bench_function("prescribed_motion", |b| {
+        b.iter(|| common::prescribed(&drive, black_box(t)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, rhs);
+criterion_main!(benches);

@@ -1,0 +1,176 @@
+//! The default simulation (compliant 3-RPR, trajectory (5.4), t ∈ [0, 1 ms], 1001 output
+//! times, from rest) with RKF45, Dopri5, Dop853 and the perturbation solver at rtol 1e-6,
+//! 1e-8 and 1e-10, each with its error against a tight reference (printed once, outside the
+//! timing loop); and the cost of RKF45 and of the perturbation solver as the number of modes
+//! per link r grows (hand-written (3.17) at r modes, checked against the interpreter on the
+//! derived equations at r modes before timing).
+
+mod common;
+
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use flexdyn_runtime::nalgebra::SVector;
+use flexdyn_runtime::ode::{Method, Tolerances, simulate};
+use flexdyn_runtime::perturbation::{PerturbationOptions, solve_dynamics};
+use flexdyn_runtime::{Dynamics, Prescribed};
+
+const RTOLS: [f64; 3] = [1e-6, 1e-8, 1e-10];
+
+/// atol follows rtol with the default configuration's ratio (1e-14 m at rtol 1e-8).
+fn tolerances(rtol: f64) -> Tolerances {
+    Tolerances::new(rtol, rtol * 1e-6)
+}
+
+fn run_ode<S: Dynamics<N, 9>, const N: usize>(
+    model: &S,
+    pr: &impl Fn(f64) -> Prescribed<9>,
+    times: &[f64],
+    method: Method,
+    rtol: f64,
+) -> (Vec<SVector<f64, N>>, usize) {
+    let z = SVector::<f64, N>::zeros();
+    let sol = simulate(model, pr, &z, &z, times, method, tolerances(rtol))
+        .unwrap_or_else(|e| panic!("{method} at rtol {rtol:e}: {e}"));
+    (sol.q, sol.stats.evaluations)
+}
+
+fn run_pert<S: Dynamics<N, 9>, const N: usize>(
+    model: &S,
+    pr: &impl Fn(f64) -> Prescribed<9>,
+    times: &[f64],
+    rtol: f64,
+) -> (Vec<SVector<f64, N>>, usize, usize) {
+    let z = SVector::<f64, N>::zeros();
+    let opts = PerturbationOptions {
+        tol: rtol,
+        ..PerturbationOptions::default()
+    };
+    let sol = solve_dynamics(model, pr, &z, &z, times, &opts)
+        .unwrap_or_else(|e| panic!("perturbation at tol {rtol:e}: {e}"));
+    (sol.q, sol.order, sol.grid_points)
+}
+
+/// max over times and coordinates of |q − ref|, over max |ref|.
+fn error<const N: usize>(q: &[SVector<f64, N>], reference: &[SVector<f64, N>]) -> f64 {
+    let a: Vec<f64> = q.iter().flat_map(|v| v.iter().copied()).collect();
+    let b: Vec<f64> = reference.iter().flat_map(|v| v.iter().copied()).collect();
+    common::rel_diff(&a, &b)
+}
+
+fn default_simulation(c: &mut Criterion) {
+    let cfg = common::config();
+    let model = common::generated(&cfg);
+    let drive = common::drive(&cfg);
+    let pr = |t: f64| common::prescribed(&drive, t);
+    let n = cfg.samples();
+    let t_end = cfg.t_end();
+    let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
+
+    // The reference: Dop853 at rtol 1e-13; its own error is estimated against RKF45 at 1e-12.
+    let (reference, ref_evals) = run_ode(&model, &pr, &times, Method::Dop853, 1e-13);
+    let (check, _) = run_ode(&model, &pr, &times, Method::Rkf45, 1e-12);
+    let peak = reference
+        .iter()
+        .flat_map(|v| v.iter())
+        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    println!(
+        "reference: Dop853 rtol 1e-13 ({ref_evals} evaluations), max |δ| = {peak:.3e} m; \
+         RKF45 rtol 1e-12 differs from it by {:.1e} (relative)",
+        error(&check, &reference)
+    );
+    println!("| solver | rtol | rel. error vs reference | RHS evaluations / orders (grid) |");
+    println!("| --- | --: | --: | --: |");
+    for method in [Method::Rkf45, Method::Dopri5, Method::Dop853] {
+        for rtol in RTOLS {
+            let (q, evals) = run_ode(&model, &pr, &times, method, rtol);
+            println!(
+                "| {method} | {rtol:.0e} | {:.2e} | {evals} |",
+                error(&q, &reference)
+            );
+        }
+    }
+    for rtol in RTOLS {
+        let (q, order, grid) = run_pert(&model, &pr, &times, rtol);
+        println!(
+            "| perturbation | {rtol:.0e} | {:.2e} | order {order} ({grid} nodes) |",
+            error(&q, &reference)
+        );
+    }
+
+    let mut g = c.benchmark_group("simulate");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    for method in [Method::Rkf45, Method::Dopri5, Method::Dop853] {
+        for rtol in RTOLS {
+            g.bench_with_input(
+                BenchmarkId::new(method.to_string(), format!("{rtol:.0e}")),
+                &rtol,
+                |b, &rtol| b.iter(|| run_ode(&model, &pr, &times, method, rtol).1),
+            );
+        }
+    }
+    for rtol in RTOLS {
+        g.bench_with_input(
+            BenchmarkId::new("perturbation", format!("{rtol:.0e}")),
+            &rtol,
+            |b, &rtol| b.iter(|| run_pert(&model, &pr, &times, rtol).1),
+        );
+    }
+    // The hand-written (3.17) under RKF45 at the default tolerance, for the solver overhead.
+    let params = cfg.model_params();
+    let hand = common::Hand::<3, 9>::new(&params, &common::basis(&cfg, 3));
+    g.bench_function("Rkf45_hand/1e-8", |b| {
+        b.iter(|| run_ode(&hand, &pr, &times, Method::Rkf45, 1e-8).1)
+    });
+    g.finish();
+}
+
+fn scaling_at<const R: usize, const N: usize>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    cfg: &flexdyn::app::Config,
+    times: &[f64],
+) {
+    let params = cfg.model_params();
+    let shapes = common::basis(cfg, R);
+    let hand = common::Hand::<R, N>::new(&params, &shapes);
+    let d = common::derive(R);
+    let diff = common::check_hand_against_interp(cfg, &hand, &d, &shapes);
+    let drive = common::drive(cfg);
+    let pr = |t: f64| common::prescribed(&drive, t);
+    let (_, evals) = run_ode(&hand, &pr, times, Method::Rkf45, 1e-8);
+    let (_, order, grid) = run_pert(&hand, &pr, times, 1e-8);
+    println!(
+        "r = {R}: hand (3.17) vs interpreter {diff:.1e}; highest ω = {:.3e} rad/s; RKF45 1e-8: {evals} evaluations; \
+         perturbation 1e-8: order {order}, {grid} grid nodes",
+        shapes.omega(R)
+    );
+    g.bench_with_input(BenchmarkId::new("Rkf45", R), &R, |b, _| {
+        b.iter(|| run_ode(&hand, &pr, times, Method::Rkf45, 1e-8).1)
+    });
+    g.bench_with_input(BenchmarkId::new("perturbation", R), &R, |b, _| {
+        b.iter(|| run_pert(&hand, &pr, times, 1e-8).1)
+    });
+}
+
+fn scaling(c: &mut Criterion) {
+    let cfg = common::config();
+    let n = 101;
+    let t_end = cfg.t_end();
+    let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
+    let mut g = c.benchmark_group("scaling");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(2));
+    scaling_at::<1, 3>(&mut g, &cfg, &times);
+    scaling_at::<2, 6>(&mut g, &cfg, &times);
+    scaling_at::<3, 9>(&mut g, &cfg, &times);
+    scaling_at::<4, 12>(&mut g, &cfg, &times);
+    scaling_at::<6, 18>(&mut g, &cfg, &times);
+    scaling_at::<8, 24>(&mut g, &cfg, &times);
+    g.finish();
+}
+
+criterion_group!(benches, default_simulation, scaling);
+criterion_main!(benches);
