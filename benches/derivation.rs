@@ -56,7 +56,9 @@ fn derivation(c: &mut Criterion) {
             b.iter(|| flexdyn_codegen::check("m.lag", black_box(text)).is_ok())
         });
         g.bench_with_input(BenchmarkId::new("derive", r), &text, |b, text| {
-            b.iter(|| flexdyn_codegen::derive("m.lag", black_box(text), &Options::default()).is_ok())
+            b.iter(|| {
+                flexdyn_codegen::derive("m.lag", black_box(text), &Options::default()).is_ok()
+            })
         });
         let d = common::derive(r);
         g.bench_with_input(BenchmarkId::new("emit", r), &d, |b, d| {
@@ -126,7 +128,10 @@ fn ops_table() {
         .collect();
     models.sort();
     for path in &models {
-        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let g = flexdyn_codegen::generate_path(path, &format!("models/{name}.lag"))
             .unwrap_or_else(|f| panic!("{f}"));
         rows.push((name, 0, g.code));
@@ -147,7 +152,11 @@ fn ops_table() {
     ];
     for (model, r, code) in &rows {
         let total_lines = code.lines().count();
-        let r_txt = if *r == 0 { "ship".to_string() } else { r.to_string() };
+        let r_txt = if *r == 0 {
+            "ship".to_string()
+        } else {
+            r.to_string()
+        };
         println!("| {model} | {r_txt} | (whole file) | {total_lines} | | | | |");
         for (f, o) in common::count_ops(code) {
             if keep.contains(&f.as_str()) {

@@ -41,10 +41,22 @@ fn rhs(c: &mut Criterion) {
         "rhs agreement at t = {t} s: generated vs hand {d_gh:.1e}, generated vs interpreter {d_gi:.1e}; \
          accelerations: generated vs hand {d_acc:.1e}, vs interpreter {d_acc_i:.1e}"
     );
-    assert!(d_gh < 1e-12, "generated rhs differs from the hand-written (3.17) by {d_gh:e}");
-    assert!(d_gi < 1e-12, "generated rhs differs from the interpreter by {d_gi:e}");
-    assert!(d_acc < 1e-12, "generated accelerations differ from hand by {d_acc:e}");
-    assert!(d_acc_i < 1e-12, "generated accelerations differ from the interpreter by {d_acc_i:e}");
+    assert!(
+        d_gh < 1e-12,
+        "generated rhs differs from the hand-written (3.17) by {d_gh:e}"
+    );
+    assert!(
+        d_gi < 1e-12,
+        "generated rhs differs from the interpreter by {d_gi:e}"
+    );
+    assert!(
+        d_acc < 1e-12,
+        "generated accelerations differ from hand by {d_acc:e}"
+    );
+    assert!(
+        d_acc_i < 1e-12,
+        "generated accelerations differ from the interpreter by {d_acc_i:e}"
+    );
 
     let mut g = c.benchmark_group("rhs");
     g.sample_size(30)
@@ -61,7 +73,13 @@ fn rhs(c: &mut Criterion) {
     });
     g.bench_function("hand_accelerations", |b| {
         b.iter(|| {
-            Dynamics::accelerations(&hand, black_box(t), black_box(&q), black_box(&qd), black_box(&p))
+            Dynamics::accelerations(
+                &hand,
+                black_box(t),
+                black_box(&q),
+                black_box(&qd),
+                black_box(&p),
+            )
         })
     });
     g.bench_function("interpreter_evaluate", |b| {

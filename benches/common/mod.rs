@@ -26,15 +26,21 @@ pub const MODEL: &str = include_str!("../../models/compliant_3rpr.lag");
 /// The 3-RPR model text with `r` modes per link.
 pub fn model_text(r: usize) -> String {
     let from = "const modes = 3";
-    assert!(MODEL.contains(from), "models/compliant_3rpr.lag lost `{from}`");
+    assert!(
+        MODEL.contains(from),
+        "models/compliant_3rpr.lag lost `{from}`"
+    );
     MODEL.replacen(from, &format!("const modes = {r}"), 1)
 }
 
 /// Derives the 3-RPR model at `r` modes per link.
 pub fn derive(r: usize) -> Derived {
     let text = model_text(r);
-    match flexdyn_codegen::derive("compliant_3rpr.lag", &text, &flexdyn_codegen::Options::default())
-    {
+    match flexdyn_codegen::derive(
+        "compliant_3rpr.lag",
+        &text,
+        &flexdyn_codegen::Options::default(),
+    ) {
         Ok(d) => d,
         Err(f) => panic!("derivation at r = {r} failed:\n{f}"),
     }
@@ -86,7 +92,11 @@ pub const PRESCRIBED: [&str; 9] = [
 
 /// The generated r = 3 model at the default parameters.
 pub fn generated(cfg: &Config) -> compliant_3rpr::Model {
-    assert_eq!(compliant_3rpr::PRESCRIBED, PRESCRIBED, "prescribed order changed");
+    assert_eq!(
+        compliant_3rpr::PRESCRIBED,
+        PRESCRIBED,
+        "prescribed order changed"
+    );
     sim::build_model::<9, 9, compliant_3rpr::Model>(cfg, &BTreeMap::new())
         .expect("generated model")
         .0
@@ -137,7 +147,11 @@ impl<const R: usize, const N: usize> Hand<R, N> {
         let int = |fs: &[(usize, usize, u8)], xp: u32| {
             let fs: Vec<Factor> = fs
                 .iter()
-                .map(|&(family, mode, deriv)| Factor { family, mode, deriv })
+                .map(|&(family, mode, deriv)| Factor {
+                    family,
+                    mode,
+                    deriv,
+                })
                 .collect();
             modal_integral(shapes, &fs, xp, 0.0, l).expect("modal integral")
         };
@@ -305,7 +319,11 @@ fn factors(m: &flexdyn_codegen::sym::ModalIntegral) -> Vec<Factor> {
 
 /// Evaluates the whole modal-integral table of a derivation by quadrature: what
 /// `Integrals::compute` does for a generated model, for any r.
-pub fn integral_table(d: &Derived, params: &BTreeMap<&'static str, f64>, shapes: &Basis) -> Vec<f64> {
+pub fn integral_table(
+    d: &Derived,
+    params: &BTreeMap<&'static str, f64>,
+    shapes: &Basis,
+) -> Vec<f64> {
     let lookup = |a: Atom| {
         params
             .get(flexdyn_codegen::interp::value_name(d, a).as_str())
@@ -430,8 +448,7 @@ pub fn count_ops(src: &str) -> Vec<(String, Ops)> {
         ops.powi += padded.matches(".powi(").count();
         let b = padded.as_bytes();
         for (k, _) in padded.match_indices('(') {
-            if k > 0 && (b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_' || b[k - 1] == b'>')
-            {
+            if k > 0 && (b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_' || b[k - 1] == b'>') {
                 ops.calls += 1;
             }
         }
