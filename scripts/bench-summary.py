@@ -44,7 +44,7 @@ ratio("rhs/generated_accelerations", "rhs/hand_accelerations",
 ratio("rhs/interpreter_evaluate", "rhs/generated_rhs", "interpreter / generated rhs")
 ratio("rhs/interpreter_evaluate", "rhs/generated_accelerations",
       "interpreter / generated accelerations")
-ratio("simulate/Rkf45/1e-8", "simulate/Rkf45_hand/1e-8", "RKF45 1e-8: generated / hand model")
+ratio("simulate/RKF45/1e-8", "simulate/Rkf45_hand_1e-8", "RKF45 1e-8: generated / hand model")
 prev = None
 for r in (1, 2, 3, 4, 8, 16, 32):
     k = f"generate/{r}"
