@@ -533,7 +533,7 @@ impl<'d> Emitter<'d> {
         let accel_body = if mass_const {
             quote! {
                 let f = self.rhs(t, q, qd, p);
-                let a = self.mass_factor.solve(&f);
+                let a = self.mass_inverse * f;
                 check_finite(t, &a)?;
                 Ok(a)
             }
@@ -550,7 +550,9 @@ impl<'d> Emitter<'d> {
         let mass_fields = if mass_const {
             quote! {
                 mass: SMatrix<f64, N, N>,
-                mass_factor: flexdyn_runtime::nalgebra::Cholesky<f64, flexdyn_runtime::nalgebra::Const<N>>,
+                /// `M⁻¹`, from the Cholesky factor, computed once: a matrix–vector product per
+                /// evaluation is cheaper than two triangular solves.
+                mass_inverse: SMatrix<f64, N, N>,
             }
         } else {
             TokenStream::new()
@@ -1337,9 +1339,9 @@ impl<'d> Emitter<'d> {
                 quote! {
                     let mut mass = SMatrix::<f64, N, N>::zeros();
                     #massign
-                    let mass_factor = mass.cholesky().ok_or(DynamicsError::ConstantMassNotPositiveDefinite)?;
+                    let mass_inverse = mass.cholesky().ok_or(DynamicsError::ConstantMassNotPositiveDefinite)?.inverse();
                 },
-                quote!(mass, mass_factor,),
+                quote!(mass, mass_inverse,),
             )
         } else {
             (TokenStream::new(), TokenStream::new())
@@ -1353,7 +1355,7 @@ impl<'d> Emitter<'d> {
         Ok(quote! {
             /// Builds the model for one parameter set and table of modal integrals: computes
             /// every constant subexpression and the constant stiffness once
-            /// (and, when the mass is constant, the mass matrix and its Cholesky factor).
+            /// (and, when the mass is constant, the mass matrix and its inverse, through Cholesky).
             #[allow(non_snake_case, unused_variables)]
             pub fn new(params: Params, integrals: Integrals) -> Result<Self, DynamicsError> {
                 #temps
