@@ -30,6 +30,17 @@ pub use config::{Config, ModelKind, SolverKind};
 
 use std::path::PathBuf;
 
+/// A number as a person reads it: plain when moderate, scientific when huge or tiny (so that
+/// `1e300` is not printed as three hundred digits).
+fn readable(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-4..1e7).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 fn unit_suffix(unit: &str) -> String {
     if unit == "1" {
         String::new()
@@ -76,7 +87,7 @@ pub enum AppError {
         expected: String,
     },
     /// A value outside its physical range.
-    #[error("`{key}` = {value}{} is out of range {range}", unit_suffix(unit))]
+    #[error("`{key}` = {}{} is out of range {range}", readable(*value), unit_suffix(unit))]
     OutOfRange {
         /// The key.
         key: String,
