@@ -318,6 +318,19 @@ where
         });
     };
     validate_times(t0, times)?;
+    // A non-finite initial state can never be integrated: say which coordinate, rather than
+    // letting the integrator report a bare state-component index later.
+    for (what, v) in [("q", q0), ("rate q'", qd0)] {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(OdeError::Dynamics {
+                t: t0,
+                source: DynamicsError::NonFinite {
+                    t: t0,
+                    what: format!("the initial {what}[{}] = {}", S::COORDINATES[i], v[i]),
+                },
+            });
+        }
+    }
     let adapter = FirstOrder::<S, Pr, N, P>::new(sys, prescription);
     let y0 = adapter.state(q0, qd0);
     let (states, stats) = match method {
