@@ -18,6 +18,8 @@ use flexdyn_codegen::syntax::parse_bytes;
 use flexdyn_codegen::{Options, derive};
 use proptest::prelude::*;
 
+mod mutate;
+
 /// Wall-clock budget of one case; exceeding it counts as a hang.
 const BUDGET: Duration = Duration::from_secs(10);
 
@@ -103,54 +105,6 @@ const FRAGMENTS: &[&str] = &[
     "\"doc\"",
 ];
 
-#[derive(Clone, Debug)]
-enum Edit {
-    Delete(usize, usize),
-    Insert(usize, usize),
-    Duplicate(usize, usize),
-}
-
-fn floor(s: &str, mut i: usize) -> usize {
-    i = i.min(s.len());
-    while !s.is_char_boundary(i) {
-        i -= 1;
-    }
-    i
-}
-
-fn apply(text: &str, edits: &[Edit]) -> String {
-    let mut s = text.to_string();
-    for e in edits {
-        let n = s.len().max(1);
-        match *e {
-            Edit::Delete(a, len) => {
-                let a = floor(&s, a % n);
-                let b = floor(&s, a + len % 40);
-                s.replace_range(a..b, "");
-            }
-            Edit::Insert(a, k) => {
-                let a = floor(&s, a % n);
-                s.insert_str(a, FRAGMENTS[k % FRAGMENTS.len()]);
-            }
-            Edit::Duplicate(a, len) => {
-                let a = floor(&s, a % n);
-                let b = floor(&s, a + len % 60);
-                let piece = s[a..b].to_string();
-                s.insert_str(b, &piece);
-            }
-        }
-    }
-    s
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Delete(a, b)),
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Insert(a, b)),
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Duplicate(a, b)),
-    ]
-}
-
 /// What one input came to.
 #[derive(Debug)]
 enum Outcome {
@@ -222,9 +176,9 @@ proptest! {
     #[test]
     fn mutated_models_derive_or_are_diagnosed(
         seed in 0..4usize,
-        edits in prop::collection::vec(edit(), 1..6),
+        edits in prop::collection::vec(mutate::edit(), 1..6),
     ) {
-        let text = apply(&seeds()[seed], &edits);
+        let text = mutate::apply(&seeds()[seed], &edits, FRAGMENTS);
         run(text.into_bytes())?;
     }
 

@@ -6,6 +6,8 @@ use flexdyn_codegen::diagnostics::{Diagnostic, render};
 use flexdyn_codegen::syntax::{parse, parse_bytes};
 use proptest::prelude::*;
 
+mod mutate;
+
 const SEED_MODELS: &[&str] = &[
     include_str!("../../models/compliant_3rpr.lag"),
     include_str!("../../models/cart_pendulum.lag"),
@@ -105,61 +107,12 @@ fn run(text: &str) -> Result<(), TestCaseError> {
     }
 }
 
-/// One edit at a char boundary: delete a range, insert a fragment, or duplicate a range.
-#[derive(Clone, Debug)]
-enum Edit {
-    Delete(usize, usize),
-    Insert(usize, usize),
-    Duplicate(usize, usize),
-}
-
-fn floor(s: &str, mut i: usize) -> usize {
-    i = i.min(s.len());
-    while !s.is_char_boundary(i) {
-        i -= 1;
-    }
-    i
-}
-
-fn apply(text: &str, edits: &[Edit]) -> String {
-    let mut s = text.to_string();
-    for e in edits {
-        let n = s.len().max(1);
-        match *e {
-            Edit::Delete(a, len) => {
-                let a = floor(&s, a % n);
-                let b = floor(&s, a + len % 40);
-                s.replace_range(a..b, "");
-            }
-            Edit::Insert(a, k) => {
-                let a = floor(&s, a % n);
-                s.insert_str(a, FRAGMENTS[k % FRAGMENTS.len()]);
-            }
-            Edit::Duplicate(a, len) => {
-                let a = floor(&s, a % n);
-                let b = floor(&s, a + len % 60);
-                let piece = s[a..b].to_string();
-                s.insert_str(b, &piece);
-            }
-        }
-    }
-    s
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Delete(a, b)),
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Insert(a, b)),
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Duplicate(a, b)),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
 
     #[test]
-    fn mutated_models_never_panic(seed in 0..SEED_MODELS.len(), edits in prop::collection::vec(edit(), 1..6)) {
-        let text = apply(SEED_MODELS[seed], &edits);
+    fn mutated_models_never_panic(seed in 0..SEED_MODELS.len(), edits in prop::collection::vec(mutate::edit(), 1..6)) {
+        let text = mutate::apply(SEED_MODELS[seed], &edits, FRAGMENTS);
         run(&text)?;
     }
 
