@@ -498,8 +498,15 @@ impl<'d> Emitter<'d> {
             "The parametric stiffness `K(t)`: stiffness whose coefficients depend on the prescribed motion or on time (in the paper, `−Q¹ β̇²`).",
             |e: &Equation| e.kt.clone(),
             quote!(t: f64, p: &Prescribed<P>),
+            quote!(N),
         );
-        let n_fn = self.coupling_fn();
+        let n_fn = self.matrix_fn(
+            quote!(coupling),
+            "The coupling `N` to the prescribed accelerations: `N a_p` enters the equations (in the paper, `(u Q² + Q³ + L_flex Q²) β̈`).",
+            |e: &Equation| e.coupling.clone(),
+            quote!(t: f64, q: &SVector<f64, N>, p: &Prescribed<P>),
+            quote!(P),
+        );
         let c_fn = self.vector_fn(
             quote!(coriolis),
             "The Coriolis and centrifugal terms `C`: products of velocities (in the paper, `2 u̇ β̇ Q²`).",
@@ -1070,6 +1077,7 @@ impl<'d> Emitter<'d> {
         doc_text: &str,
         row: impl Fn(&Equation) -> Vec<ExprId>,
         args: TokenStream,
+        cols: TokenStream,
     ) -> TokenStream {
         let mut entries = Vec::new();
         for (i, e) in self.d.equations.iter().enumerate() {
@@ -1086,47 +1094,12 @@ impl<'d> Emitter<'d> {
         let temps = self.temps(&b);
         let k = quote!(k);
         let assign = self.matrix_assign(&k, &entries, &b);
-        let body = fill(&temps, quote!(SMatrix::<f64, N, N>), &assign);
+        let body = fill(&temps, quote!(SMatrix::<f64, N, #cols>), &assign);
         let doc = doc(doc_text);
         quote! {
             #[doc = #doc]
             #[allow(unused_variables)]
-            pub fn #name(&self, #args) -> SMatrix<f64, N, N> {
-                #body
-            }
-        }
-    }
-
-    fn coupling_fn(&mut self) -> TokenStream {
-        let mut entries = Vec::new();
-        for (i, e) in self.d.equations.iter().enumerate() {
-            for (j, &id) in e.coupling.iter().enumerate() {
-                entries.push((i, j, id));
-            }
-        }
-        let roots: Vec<ExprId> = entries.iter().map(|e| e.2).collect();
-        let plan = self.plan(&roots, Mode::Method);
-        let b = Body {
-            plan: &plan,
-            mode: Mode::Method,
-        };
-        let temps = self.temps(&b);
-        let mut assign = TokenStream::new();
-        for &(i, j, id) in &entries {
-            if self.is_zero(id) {
-                continue;
-            }
-            let li = Literal::usize_unsuffixed(i);
-            let lj = Literal::usize_unsuffixed(j);
-            let (t, _) = self.expr(id, &b);
-            assign.extend(quote!(n[(#li, #lj)] = #t;));
-        }
-        let body = fill(&temps, quote!(SMatrix::<f64, N, P>), &assign);
-        quote! {
-            /// The coupling `N` to the prescribed accelerations: `N a_p` enters the equations
-            /// (in the paper, `(u Q² + Q³ + L_flex Q²) β̈`).
-            #[allow(unused_variables)]
-            pub fn coupling(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>) -> SMatrix<f64, N, P> {
+            pub fn #name(&self, #args) -> SMatrix<f64, N, #cols> {
                 #body
             }
         }
