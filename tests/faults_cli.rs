@@ -108,6 +108,9 @@ fn bad_command_lines_are_clear_errors() {
         &["/no/such/file.toml", "No such file"],
     );
     check(&["check", "/no/such/model.lag"], &["/no/such/model.lag"]);
+    // The cause of an I/O error is said once, not once in the message and again as its source.
+    let (_, err) = run(&["simulate", "--config", "/no/such/file.toml"]);
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
 }
 
 #[test]

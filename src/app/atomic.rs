@@ -15,17 +15,17 @@ use super::AppError;
 /// On any failure the temporary file is removed and the destination is left untouched. (The
 /// mechanics are the crate's [`crate::output::write_atomic`]; this adds the typed error.)
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), AppError> {
-    crate::output::write_atomic(path, bytes).map_err(|source| AppError::Io {
+    crate::output::write_atomic(path, bytes).map_err(|cause| AppError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })
 }
 
 /// Creates `dir` and its parents if they do not exist, as a typed error.
 pub fn ensure_dir(dir: &Path) -> Result<(), AppError> {
-    fs::create_dir_all(dir).map_err(|source| AppError::Io {
+    fs::create_dir_all(dir).map_err(|cause| AppError::Io {
         path: dir.to_path_buf(),
-        source,
+        cause,
     })
 }
 

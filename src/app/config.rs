@@ -376,9 +376,9 @@ impl Config {
     /// Reads a configuration file over a model's defaults. When the file names a `model` and
     /// `model` is `None`, the file's model supplies the defaults.
     pub fn from_file(path: &Path, model: Option<ModelKind>) -> Result<Self, AppError> {
-        let text = std::fs::read_to_string(path).map_err(|source| AppError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| AppError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })?;
         Self::from_toml_over_defaults(&text, &path.display().to_string(), model)
     }

@@ -112,13 +112,14 @@ pub enum AppError {
         /// The parser's message.
         message: String,
     },
-    /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    /// Reading or writing a file failed. The cause is part of the message and deliberately
+    /// not a `source`: a report that also printed the source chain would say it twice.
+    #[error("{}: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Drawing a plot failed.
     #[error("plot `{name}`: {message}")]
