@@ -79,6 +79,9 @@ fn default_simulation(c: &mut Criterion) {
          RKF45 rtol 1e-12 differs from it by {:.1e} (relative)",
         error(&check, &reference)
     );
+    // What the output times cost: the same run with only the end time to report.
+    let (_, evals_free) = run_ode(&model, &pr, &[0.0, t_end], Method::Rkf45, 1e-8);
+    println!("RKF45 rtol 1e-8 with 2 output times instead of {n}: {evals_free} evaluations");
     println!("| solver | rtol | rel. error vs reference | RHS evaluations / orders (grid) |");
     println!("| --- | --: | --: | --: |");
     for method in [Method::Rkf45, Method::Dopri5, Method::Dop853] {

@@ -297,6 +297,13 @@ pub struct InverseKinematics {
     /// Unit leg directions at the start pose, `(cos α_i, sin α_i)`; β is measured from them,
     /// so that β_i is exactly 0 at the start.
     start_direction: [Vector2<f64>; 3],
+    /// Base joints `A_i`, fixed by the geometry: computed once, not per solve.
+    base: [Vector2<f64>; 3],
+    /// The start orientation θ_p and the platform arms `ρ_i` there; a solve at another
+    /// orientation rotates them by the difference with one `sin_cos`, and a trajectory at
+    /// constant orientation (such as (5.4)) needs none.
+    start_theta: f64,
+    start_arm: [Vector2<f64>; 3],
 }
 
 /// Legs shorter than this fraction of their rest length are treated as degenerate.
@@ -311,6 +318,9 @@ impl InverseKinematics {
             geometry,
             alpha: [0.0; 3],
             start_direction: [Vector2::zeros(); 3],
+            base: geometry.base_joints(),
+            start_theta: start.theta,
+            start_arm: [0, 1, 2].map(|i| geometry.platform_arm(i, start.theta)),
         };
         let joints = geometry.platform_joints(&start);
         for (i, p) in joints.iter().enumerate() {
@@ -346,13 +356,18 @@ impl InverseKinematics {
     }
 
     /// Every chain's state for a platform motion, analytically (see the module docs).
+    #[inline]
     pub fn solve(&self, motion: &PlatformMotion) -> Result<[ChainState; 3], KinematicsError> {
         motion.check()?;
-        let g = &self.geometry;
+        let rest = self.geometry.rest_length();
         let (pose, rate, accel) = (motion.pose, motion.rate, motion.accel);
         let centre = Vector2::new(pose.x, pose.y);
         let v = Vector2::new(rate.x, rate.y);
         let a = Vector2::new(accel.x, accel.y);
+        // ρ_i = R(θ_p − θ_start) ρ_i(θ_start): one sin/cos for all three chains, none at the
+        // start orientation.
+        let rotation =
+            (pose.theta != self.start_theta).then(|| (pose.theta - self.start_theta).sin_cos());
         let mut out = [ChainState {
             u: 0.0,
             u_dot: 0.0,
@@ -365,25 +380,37 @@ impl InverseKinematics {
             direction: Vector2::zeros(),
         }; 3];
         for (i, chain) in out.iter_mut().enumerate() {
-            let rho = g.platform_arm(i, pose.theta);
+            let r0 = self.start_arm[i];
+            let rho = match rotation {
+                Some((s, c)) => Vector2::new(c * r0.x - s * r0.y, s * r0.x + c * r0.y),
+                None => r0,
+            };
             let j_rho = Vector2::new(-rho.y, rho.x);
-            let d = centre + rho - g.base_joint(i);
+            let d = centre + rho - self.base[i];
             let s = d.norm();
             self.check_length(i, s)?;
-            let e = d / s;
+            let inv_s = 1.0 / s;
+            let e = d * inv_s;
             let n = Vector2::new(-e.y, e.x);
             let d_dot = v + rate.theta * j_rho;
             let d_ddot = a + accel.theta * j_rho - rate.theta * rate.theta * rho;
             let u_dot = e.dot(&d_dot);
-            let beta_dot = n.dot(&d_dot) / s;
+            let beta_dot = n.dot(&d_dot) * inv_s;
             let u_ddot = e.dot(&d_ddot) + s * beta_dot * beta_dot;
-            let beta_ddot = (n.dot(&d_ddot) - 2.0 * u_dot * beta_dot) / s;
+            let beta_ddot = (n.dot(&d_ddot) - 2.0 * u_dot * beta_dot) * inv_s;
             let alpha = self.alpha[i];
-            // β as the angle from e_α to e: continuous through 0 and in (−π, π].
+            // β as the angle from e_α to e: continuous through 0 and in (−π, π]. Within a
+            // quarter turn of the start (always, in practice) `atan` of the ratio is the same
+            // angle at half the cost of `atan2`.
             let ea = self.start_direction[i];
-            let beta = (ea.x * e.y - ea.y * e.x).atan2(ea.dot(&e));
+            let (cross, dot) = (ea.x * e.y - ea.y * e.x, ea.dot(&e));
+            let beta = if dot > 0.0 {
+                (cross / dot).atan()
+            } else {
+                cross.atan2(dot)
+            };
             *chain = ChainState {
-                u: s - g.rest_length(),
+                u: s - rest,
                 u_dot,
                 u_ddot,
                 beta,

@@ -133,6 +133,7 @@ impl Paper54 {
 }
 
 impl Trajectory for Paper54 {
+    #[inline]
     fn motion(&self, t: f64) -> PlatformMotion {
         if t < 0.0 {
             return PlatformMotion::at_rest(Pose::new(self.c1, self.c2, self.theta_p));

@@ -3,7 +3,7 @@
 use flexdyn_runtime::nalgebra::{DVector, Dim, Matrix4, OVector, SVector, Vector2, Vector4};
 use flexdyn_runtime::nalgebra::{DefaultAllocator, allocator::Allocator};
 use flexdyn_runtime::ode::{
-    FEHLBERG, OdeError, Propagate, Rkf45Options, Stats, Tolerance, Tolerances, rkf45,
+    FEHLBERG, OdeError, Output, Propagate, Rkf45Options, Stats, Tolerance, Tolerances, rkf45,
 };
 use ode_solvers::{Dop853, OutputType, System};
 
@@ -317,6 +317,69 @@ fn many_output_times_cost_no_accuracy() {
     let e4 = (out.states[4] - sys.exact(2.5)).amax();
     println!("error at 2.5 with 5 outputs: {e4:e}");
     assert!(e4 < 3e-8, "{e4:e}");
+}
+
+#[test]
+fn hermite_output_takes_the_free_steps_and_keeps_the_accuracy() {
+    // The same 2001 outputs, interpolated: the steps are exactly those of a run asked for the
+    // end time only, and every output is as accurate as when stepping onto it.
+    let sys = Oscillator { omega: 3.0 };
+    let times = linspace(0.0, 4.0, 2001);
+    let step = Rkf45Options::with_tolerances(1e-9, 1e-9);
+    let hermite = Rkf45Options {
+        output: Output::SecondOrderHermite,
+        ..step.clone()
+    };
+    let y0 = Vector2::new(1.0, 0.0);
+    let mut osc = Oscillator { omega: 3.0 };
+    let out = rkf45(&mut osc, 0.0, &y0, &times, &hermite).unwrap();
+    let free = rkf45(&mut osc, 0.0, &y0, &[0.0, 4.0], &step).unwrap();
+    let stepped = rkf45(&mut osc, 0.0, &y0, &times, &step).unwrap();
+    assert_eq!(out.times, times);
+    assert_eq!(out.stats, free.stats);
+    assert_eq!(out.states.last(), free.states.last());
+    assert!(out.stats.evaluations * 3 < stepped.stats.evaluations);
+    let worst = |states: &[Vector2<f64>]| {
+        times
+            .iter()
+            .zip(states)
+            .map(|(&t, y)| (y - sys.exact(t)).amax())
+            .fold(0.0, f64::max)
+    };
+    let (e_h, e_s) = (worst(&out.states), worst(&stepped.states));
+    println!("max error over 2001 outputs: interpolated {e_h:e}, stepped onto {e_s:e}");
+    assert!(e_h < 3e-8, "interpolated {e_h:e}");
+    // Between the steps the interpolant is as good as the steps themselves: at the
+    // interpolated times the error is no worse than at the step ends nearby.
+    let e_free = (free.states[1] - sys.exact(4.0)).amax();
+    assert!(
+        e_h < 2.0 * e_free.max(1e-12),
+        "{e_h:e} vs {e_free:e} at the steps"
+    );
+    // Repeated and initial times, as in step mode.
+    let times = [0.0, 0.0, 1.0, 1.0, 2.5];
+    let out = rkf45(&mut osc, 0.0, &y0, &times, &hermite).unwrap();
+    assert_eq!(out.states[0], y0);
+    assert_eq!(out.states[1], y0);
+    assert_eq!(out.states[2], out.states[3]);
+    assert!((out.states[4] - sys.exact(2.5)).amax() < 3e-8);
+}
+
+#[test]
+fn hermite_output_refuses_a_state_that_is_not_q_and_its_rate() {
+    // y' = −y on two components: y'[0] is not y[1], so interpolating q from q̇ would be wrong.
+    let opts = Rkf45Options {
+        output: Output::SecondOrderHermite,
+        ..Rkf45Options::with_tolerances(1e-8, 1e-10)
+    };
+    let mut decay = Closure(|_t: f64, y: &Vector2<f64>, dy: &mut Vector2<f64>| {
+        *dy = -y;
+    });
+    let err = rkf45(&mut decay, 0.0, &Vector2::new(1.0, 2.0), &[0.0, 1.0], &opts).unwrap_err();
+    assert!(
+        matches!(err, OdeError::InvalidOption { name: "output", .. }),
+        "{err}"
+    );
 }
 
 #[test]

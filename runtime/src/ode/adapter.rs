@@ -1,15 +1,15 @@
 //! First-order views of generated models, and [`simulate`].
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::fmt;
 
 use nalgebra::allocator::Allocator;
-use nalgebra::{DVector, DefaultAllocator, Dim, OVector, SVector};
+use nalgebra::{DVector, DefaultAllocator, Dim, OMatrix, OVector, SMatrix, SVector};
 use ode_solvers::dop_shared::{IntegrationError, OutputType};
 use ode_solvers::{Dop853, Dopri5, System};
 
-use super::{OdeError, Rkf45Options, Stats, Tolerances, rkf45, validate_times};
-use crate::dynamics::{Dynamics, DynamicsError, Prescription};
+use super::{OdeError, Output, Rkf45Options, Stats, Tolerances, rkf45, validate_times};
+use crate::dynamics::{Dynamics, DynamicsError, Prescribed, Prescription};
 
 /// The integration method of [`simulate`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -35,10 +35,15 @@ impl fmt::Display for Method {
 /// A [`Dynamics`] model driven by a [`Prescription`], seen as the first-order system
 /// `y = [q; q̇]`, `y' = [q̇; q̈(t, q, q̇)]` of `2 N` components.
 ///
-/// It implements [`ode_solvers::System`] for any nalgebra vector `OVector<f64, D>` of length
-/// `2 N` (a `DVector`, or an `SVector<f64, S>` with `S = 2 N`), by value and by reference, so
-/// it runs under [`rkf45`] and under `ode_solvers`' `Dopri5`/`Dop853`. The evaluation itself
-/// copies into fixed-size vectors and allocates nothing.
+/// It implements [`ode_solvers::System`] for any nalgebra matrix of `2 N` components taken in
+/// storage order (a `DVector`, an `SVector<f64, S>` with `S = 2 N`, or the `SMatrix<f64, N, 2>`
+/// `[q q̇]` that [`simulate`] integrates with RKF45), by value and by reference, so it runs
+/// under [`rkf45`] and under `ode_solvers`' `Dopri5`/`Dop853`. The evaluation itself copies
+/// into fixed-size vectors and allocates nothing.
+///
+/// The prescription is a function of time only, and a step evaluates it twice at the time it
+/// lands on (its last stage and the derivative at the new point), so the latest value is kept
+/// and reused when the same time comes again.
 ///
 /// `System::system` cannot fail, so the first model error (singular mass, non-finite
 /// acceleration or prescribed value, wrong state length) is recorded with its time, the
@@ -49,6 +54,8 @@ pub struct FirstOrder<'a, S, Pr, const N: usize, const P: usize> {
     sys: &'a S,
     prescription: &'a Pr,
     error: RefCell<Option<OdeError>>,
+    /// The latest prescribed motion and its time.
+    last: Cell<Option<(f64, Prescribed<P>)>>,
 }
 
 impl<'a, S, Pr, const N: usize, const P: usize> FirstOrder<'a, S, Pr, N, P>
@@ -62,7 +69,20 @@ where
             sys,
             prescription,
             error: RefCell::new(None),
+            last: Cell::new(None),
         }
+    }
+
+    /// The prescribed motion at `t`, from the one-entry cache when `t` was the latest time.
+    fn prescribed(&self, t: f64) -> Prescribed<P> {
+        if let Some((tc, p)) = self.last.get()
+            && tc == t
+        {
+            return p;
+        }
+        let p = self.prescription.at(t);
+        self.last.set(Some((t, p)));
+        p
     }
 
     /// The state `[q; q̇]` as a `DVector` of length `2 N`.
@@ -107,9 +127,9 @@ where
         }
     }
 
-    fn eval<D: Dim>(&self, t: f64, y: &OVector<f64, D>, dy: &mut OVector<f64, D>)
+    fn eval<R: Dim, C: Dim>(&self, t: f64, y: &OMatrix<f64, R, C>, dy: &mut OMatrix<f64, R, C>)
     where
-        DefaultAllocator: Allocator<D>,
+        DefaultAllocator: Allocator<R, C>,
     {
         self.eval_slices(t, y.as_slice(), dy.as_mut_slice());
     }
@@ -131,15 +151,22 @@ where
             dy.fill(0.0);
             return;
         }
-        if y.iter().any(|v| !v.is_finite()) || !t.is_finite() {
+        if !(all_finite(y) && t.is_finite()) {
             dy.fill(f64::NAN);
             return;
         }
         let (q, qd) = split_slice::<N>(y);
-        let p = self.prescription.at(t);
-        let bad_p = (0..P).find(|&i| {
-            !(p.value[i].is_finite() && p.rate[i].is_finite() && p.accel[i].is_finite())
-        });
+        let p = self.prescribed(t);
+        let finite_p = all_finite(p.value.as_slice())
+            && all_finite(p.rate.as_slice())
+            && all_finite(p.accel.as_slice());
+        let bad_p = (!finite_p)
+            .then(|| {
+                (0..P).find(|&i| {
+                    !(p.value[i].is_finite() && p.rate[i].is_finite() && p.accel[i].is_finite())
+                })
+            })
+            .flatten();
         if let Some(i) = bad_p {
             self.record(OdeError::Dynamics {
                 t,
@@ -153,7 +180,10 @@ where
         }
         match self.sys.accelerations(t, &q, &qd, &p) {
             Ok(a) => {
-                if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+                if let Some(i) = (!all_finite(a.as_slice()))
+                    .then(|| a.iter().position(|v| !v.is_finite()))
+                    .flatten()
+                {
                     self.record(OdeError::Dynamics {
                         t,
                         source: DynamicsError::NonFinite {
@@ -203,38 +233,47 @@ where
     }
 }
 
-impl<S, Pr, D, const N: usize, const P: usize> System<f64, OVector<f64, D>>
+impl<S, Pr, R, C, const N: usize, const P: usize> System<f64, OMatrix<f64, R, C>>
     for FirstOrder<'_, S, Pr, N, P>
 where
     S: Dynamics<N, P>,
     Pr: Prescription<P>,
-    D: Dim,
-    DefaultAllocator: Allocator<D>,
+    R: Dim,
+    C: Dim,
+    DefaultAllocator: Allocator<R, C>,
 {
-    fn system(&self, t: f64, y: &OVector<f64, D>, dy: &mut OVector<f64, D>) {
+    fn system(&self, t: f64, y: &OMatrix<f64, R, C>, dy: &mut OMatrix<f64, R, C>) {
         self.eval(t, y, dy);
     }
 
-    fn solout(&mut self, _t: f64, _y: &OVector<f64, D>, _dy: &OVector<f64, D>) -> bool {
+    fn solout(&mut self, _t: f64, _y: &OMatrix<f64, R, C>, _dy: &OMatrix<f64, R, C>) -> bool {
         self.has_error()
     }
 }
 
-impl<S, Pr, D, const N: usize, const P: usize> System<f64, OVector<f64, D>>
+impl<S, Pr, R, C, const N: usize, const P: usize> System<f64, OMatrix<f64, R, C>>
     for &FirstOrder<'_, S, Pr, N, P>
 where
     S: Dynamics<N, P>,
     Pr: Prescription<P>,
-    D: Dim,
-    DefaultAllocator: Allocator<D>,
+    R: Dim,
+    C: Dim,
+    DefaultAllocator: Allocator<R, C>,
 {
-    fn system(&self, t: f64, y: &OVector<f64, D>, dy: &mut OVector<f64, D>) {
+    fn system(&self, t: f64, y: &OMatrix<f64, R, C>, dy: &mut OMatrix<f64, R, C>) {
         self.eval(t, y, dy);
     }
 
-    fn solout(&mut self, _t: f64, _y: &OVector<f64, D>, _dy: &OVector<f64, D>) -> bool {
+    fn solout(&mut self, _t: f64, _y: &OMatrix<f64, R, C>, _dy: &OMatrix<f64, R, C>) -> bool {
         self.has_error()
     }
+}
+
+/// Whether every value is finite, without branching per value (the common case is a clean
+/// scan of the whole slice; the caller looks for the culprit only when this says no).
+#[inline]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// `[q; q̇]` from a slice of length `2 N` (kept outside the generic `D` bounds, which would
@@ -263,7 +302,9 @@ pub struct Solution<const N: usize> {
 /// Integrates a model from `q(times[0]) = q0`, `q̇(times[0]) = qd0` and returns `q`, `q̇` at
 /// every time of `times` (non-decreasing; the first is the initial time).
 ///
-/// Default step settings ([`Rkf45Options::default`]) with the given tolerances; see
+/// Default step settings ([`Rkf45Options::default`]) with the given tolerances, except that
+/// RKF45 takes the steps its error control chooses and interpolates the outputs between them
+/// ([`Output::SecondOrderHermite`]) instead of shortening a step onto every output time; see
 /// [`simulate_with`] for the rest.
 ///
 /// # Errors
@@ -283,6 +324,7 @@ where
 {
     let options = Rkf45Options {
         tolerances,
+        output: Output::SecondOrderHermite,
         ..Rkf45Options::default()
     };
     simulate_with(sys, prescription, q0, qd0, times, method, &options)
@@ -332,9 +374,11 @@ where
         }
     }
     let adapter = FirstOrder::<S, Pr, N, P>::new(sys, prescription);
-    let y0 = adapter.state(q0, qd0);
     let (states, stats) = match method {
         Method::Rkf45 => {
+            // A fixed-size state `[q q̇]` (N × 2, column-major: the same component order as the
+            // vector `[q; q̇]`), so that the step loop works on the stack.
+            let y0 = SMatrix::<f64, N, 2>::from_columns(&[*q0, *qd0]);
             let mut by_ref = &adapter;
             let out = rkf45(&mut by_ref, t0, &y0, times, options);
             if let Some(e) = adapter.error() {
@@ -344,9 +388,24 @@ where
             if let Some(t) = out.stopped_at {
                 return Err(OdeError::Stopped { t });
             }
-            (out.states, out.stats)
+            return Ok(Solution {
+                times: times.to_vec(),
+                q: out
+                    .states
+                    .iter()
+                    .map(|y| y.column(0).into_owned())
+                    .collect(),
+                qd: out
+                    .states
+                    .iter()
+                    .map(|y| y.column(1).into_owned())
+                    .collect(),
+                stats: out.stats,
+                method,
+            });
         }
         Method::Dopri5 | Method::Dop853 => {
+            let y0 = adapter.state(q0, qd0);
             options.tolerances.validate(2 * N)?;
             let (Some(rtol), Some(atol)) = (
                 options.tolerances.rtol.scalar(),

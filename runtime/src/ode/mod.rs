@@ -34,7 +34,7 @@ mod adapter;
 mod rkf45;
 
 pub use adapter::{FirstOrder, Method, Solution, simulate, simulate_with};
-pub use rkf45::{FEHLBERG, OdeOutput, Propagate, Rkf45Options, Tableau, rkf45};
+pub use rkf45::{FEHLBERG, OdeOutput, Output, Propagate, Rkf45Options, Tableau, rkf45};
 
 use crate::dynamics::DynamicsError;
 

@@ -7,17 +7,26 @@
 //! a conservative bound. [`Propagate::Fourth`] gives Fehlberg's original choice, for which the
 //! estimate is the actual local error.
 //!
-//! **Output.** The integrator steps exactly onto every requested output time (the step is
-//! shortened to land on it), so outputs carry the full accuracy of the method, with no
-//! interpolation error; the price is at most one shortened step per output time.
+//! **Output.** By default ([`Output::Step`]) the integrator steps exactly onto every requested
+//! output time (the step is shortened to land on it), so outputs carry the full accuracy of the
+//! method, with no interpolation error; the price is at most one shortened step per output
+//! time. For a second-order system seen as `y = [q q̇]`, `y' = [q̇ q̈]`
+//! ([`Output::SecondOrderHermite`]) the steps are the error control's own and the outputs
+//! between them are interpolated: `q` by the quintic Hermite polynomial through `q, q̇, q̈` at
+//! both ends of the step (local error O(h⁶)), `q̇` by its derivative (O(h⁵)), both below the
+//! step's own error at the step sizes the tolerance selects.
 //!
-//! **Cost.** Six stage buffers and two state buffers are allocated once per call; the step loop
-//! allocates nothing, so with `SVector` states an integration touches the heap only for its
-//! output. An accepted step costs 6 evaluations (5 stages and the derivative at the new point,
-//! which is the next step's first stage), a rejected one 5.
+//! **Cost.** Six stage buffers, two state buffers and the per-component tolerances are
+//! allocated once per call; the step loop allocates nothing, so with fixed-size states
+//! (`SVector`, or `SMatrix` as [`simulate`](super::simulate) uses for `[q q̇]`) an integration
+//! touches the heap only for its output. An accepted step costs 6 evaluations (5 stages and the
+//! derivative at the new point, which is the next step's first stage), a rejected one 5. The
+//! last stage (`c = 1`) is evaluated at exactly the time the step lands on, so a system that
+//! caches its time-only inputs (as [`FirstOrder`](super::FirstOrder) does for the prescribed
+//! motion) computes them once for both.
 
 use nalgebra::allocator::Allocator;
-use nalgebra::{DefaultAllocator, Dim, OVector};
+use nalgebra::{DefaultAllocator, Dim, OMatrix};
 use ode_solvers::System;
 
 use super::{OdeError, Stats, Tolerances, validate_times};
@@ -80,6 +89,19 @@ pub enum Propagate {
     Fifth,
 }
 
+/// How [`rkf45`] obtains the state at the output times.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Output {
+    /// Shorten the step to land exactly on every output time (any system).
+    #[default]
+    Step,
+    /// Take the error control's steps and interpolate the outputs (landing only on the last
+    /// one). Only for a state of `2 m` components `[q q̇]` whose derivative is `[q̇ q̈]`, i.e.
+    /// `y'[i] = y[i + m]` for `i < m`, as [`FirstOrder`](super::FirstOrder) gives; checked at
+    /// the initial point ([`OdeError::InvalidOption`] otherwise).
+    SecondOrderHermite,
+}
+
 /// Settings of [`rkf45`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rkf45Options {
@@ -102,6 +124,8 @@ pub struct Rkf45Options {
     pub fac_min: f64,
     /// Largest factor by which one step may grow the next, > 1.
     pub fac_max: f64,
+    /// How the output times are reached.
+    pub output: Output,
 }
 
 impl Default for Rkf45Options {
@@ -116,6 +140,7 @@ impl Default for Rkf45Options {
             safety: 0.9,
             fac_min: 0.2,
             fac_max: 5.0,
+            output: Output::Step,
         }
     }
 }
@@ -178,15 +203,32 @@ pub struct OdeOutput<V> {
     pub stopped_at: Option<f64>,
 }
 
-fn first_non_finite<D: Dim>(v: &OVector<f64, D>) -> Option<usize>
+fn first_non_finite<R: Dim, C: Dim>(v: &OMatrix<f64, R, C>) -> Option<usize>
 where
-    DefaultAllocator: Allocator<D>,
+    DefaultAllocator: Allocator<R, C>,
 {
     v.iter().position(|x| !x.is_finite())
 }
 
+/// A tolerance spread over a state's components (once per call, so the step loop reads an
+/// array instead of matching the enum per component).
+fn spread<R: Dim, C: Dim>(tol: &super::Tolerance, like: &OMatrix<f64, R, C>) -> OMatrix<f64, R, C>
+where
+    DefaultAllocator: Allocator<R, C>,
+{
+    let mut out = like.clone();
+    for (i, v) in out.iter_mut().enumerate() {
+        *v = tol.at(i);
+    }
+    out
+}
+
 /// Integrates `y' = f(t, y)`, `y(t0) = y0`, forward to every time of `times` (non-decreasing,
 /// none before `t0`; a time equal to `t0` returns `y0`).
+///
+/// The state is any nalgebra matrix (a vector, or e.g. `[q q̇]` as two columns); its components
+/// are taken in storage order (column-major), which is also the order of per-component
+/// tolerances.
 ///
 /// `system.solout` is called after every accepted step; returning `true` stops the
 /// integration, and the output then holds the times reached, with `stopped_at` set.
@@ -194,17 +236,18 @@ where
 /// # Errors
 /// Invalid options or times; [`OdeError::StepSizeUnderflow`], [`OdeError::TooManySteps`] and
 /// [`OdeError::NonFiniteDerivative`], each with the time reached.
-pub fn rkf45<D, S>(
+pub fn rkf45<R, C, S>(
     system: &mut S,
     t0: f64,
-    y0: &OVector<f64, D>,
+    y0: &OMatrix<f64, R, C>,
     times: &[f64],
     options: &Rkf45Options,
-) -> Result<OdeOutput<OVector<f64, D>>, OdeError>
+) -> Result<OdeOutput<OMatrix<f64, R, C>>, OdeError>
 where
-    D: Dim,
-    S: System<f64, OVector<f64, D>>,
-    DefaultAllocator: Allocator<D>,
+    R: Dim,
+    C: Dim,
+    S: System<f64, OMatrix<f64, R, C>>,
+    DefaultAllocator: Allocator<R, C>,
 {
     let n = y0.len();
     options.validate(n)?;
@@ -215,8 +258,8 @@ where
         Propagate::Fourth => tab.b4,
     };
     let e: [f64; 6] = std::array::from_fn(|j| tab.b5[j] - tab.b4[j]);
-    let rtol = &options.tolerances.rtol;
-    let atol = &options.tolerances.atol;
+    let rtol = spread(&options.tolerances.rtol, y0);
+    let atol = spread(&options.tolerances.atol, y0);
 
     let mut stats = Stats::default();
     let mut out = OdeOutput {
@@ -241,9 +284,10 @@ where
     }
     let t_end = times[times.len() - 1];
     let span = t_end - t0;
+    let interpolate = options.output == Output::SecondOrderHermite;
 
     // Buffers, allocated once.
-    let mut k: [OVector<f64, D>; 6] = std::array::from_fn(|_| y0.clone());
+    let mut k: [OMatrix<f64, R, C>; 6] = std::array::from_fn(|_| y0.clone());
     let mut f_cur = y0.clone();
     let mut y_new = y0.clone();
     let mut y_stage = y0.clone();
@@ -253,18 +297,26 @@ where
     if let Some(c) = first_non_finite(&f_cur) {
         return Err(OdeError::NonFiniteDerivative { t, component: c });
     }
+    if interpolate && !is_second_order(&y, &f_cur) {
+        return Err(OdeError::InvalidOption {
+            name: "output",
+            value: n as f64,
+            expected: "Output::Step unless the state is [q q̇] with derivative [q̇ q̈] \
+                       (value: the number of components)",
+        });
+    }
 
     let mut h = match options.h_init {
         Some(h) => h,
         None => {
             // Hairer, Nørsett & Wanner, Solving ODEs I, II.4, with order 4.
-            let norm = |v: &OVector<f64, D>| -> f64 {
+            let norm = |v: &OMatrix<f64, R, C>| -> f64 {
                 if n == 0 {
                     return 0.0;
                 }
                 let s: f64 = (0..n)
                     .map(|i| {
-                        let sc = atol.at(i) + rtol.at(i) * y[i].abs();
+                        let sc = atol[i] + rtol[i] * y[i].abs();
                         (v[i] / sc).powi(2)
                     })
                     .sum();
@@ -278,8 +330,9 @@ where
                 0.01 * d0 / d1
             };
             h0 = h0.min(span).min(options.h_max);
-            y_stage.copy_from(&y);
-            y_stage.axpy(h0, &f_cur, 1.0);
+            for i in 0..n {
+                y_stage[i] = y[i] + h0 * f_cur[i];
+            }
             system.system(t + h0, &y_stage, &mut k[1]);
             stats.evaluations += 1;
             k[1] -= &f_cur;
@@ -308,7 +361,8 @@ where
     let mut non_finite_stage: Option<(f64, usize)> = None;
 
     while idx < times.len() {
-        let target = times[idx];
+        // With interpolation only the last output time is a step boundary.
+        let target = if interpolate { t_end } else { times[idx] };
         let h_floor = options
             .h_min
             .max(10.0 * f64::EPSILON * t.abs().max(span.abs()));
@@ -344,16 +398,25 @@ where
             });
         }
 
-        // The five new stages (the first is f_cur).
+        // The five new stages (the first is f_cur), each stage state in one pass. The last
+        // node is c = 1: it is evaluated at t_new itself, the time the step ends on.
+        let t_new = if lands { target } else { t + h_try };
         k[0].copy_from(&f_cur);
         for s in 1..6 {
-            y_stage.copy_from(&y);
-            for (a, kj) in tab.a[s].iter().zip(&k).take(s) {
-                if *a != 0.0 {
-                    y_stage.axpy(h_try * a, kj, 1.0);
+            let a = &tab.a[s];
+            for i in 0..n {
+                let mut incr = 0.0;
+                for (aj, kj) in a.iter().zip(&k).take(s) {
+                    incr += aj * kj[i];
                 }
+                y_stage[i] = y[i] + h_try * incr;
             }
-            system.system(t + tab.c[s] * h_try, &y_stage, &mut k[s]);
+            let ts = if tab.c[s] == 1.0 {
+                t_new
+            } else {
+                t + tab.c[s] * h_try
+            };
+            system.system(ts, &y_stage, &mut k[s]);
         }
         stats.evaluations += 5;
 
@@ -370,14 +433,13 @@ where
             let yi = y[i];
             let yn = yi + h_try * incr;
             y_new[i] = yn;
-            let sc = atol.at(i) + rtol.at(i) * yi.abs().max(yn.abs());
+            let sc = atol[i] + rtol[i] * yi.abs().max(yn.abs());
             let r = h_try * err / sc;
             acc += r * r;
         }
         let err = if n == 0 { 0.0 } else { (acc / n as f64).sqrt() };
 
         if err.is_finite() && err <= 1.0 {
-            let t_new = if lands { target } else { t + h_try };
             system.system(t_new, &y_new, &mut k[0]);
             stats.evaluations += 1;
             if let Some(c) = first_non_finite(&k[0]) {
@@ -386,12 +448,22 @@ where
                     component: c,
                 });
             }
+            if interpolate {
+                while idx < times.len() && times[idx] < t_new {
+                    let theta = (times[idx] - t) / (t_new - t);
+                    let mut yo = y_new.clone();
+                    second_order_hermite(&y, &f_cur, &y_new, &k[0], t_new - t, theta, &mut yo);
+                    out.times.push(times[idx]);
+                    out.states.push(yo);
+                    idx += 1;
+                }
+            }
             std::mem::swap(&mut f_cur, &mut k[0]);
             std::mem::swap(&mut y, &mut y_new);
             t = t_new;
             stats.accepted += 1;
             non_finite_stage = None;
-            if lands {
+            if lands || interpolate {
                 while idx < times.len() && times[idx] <= t {
                     out.times.push(times[idx]);
                     out.states.push(y.clone());
@@ -443,4 +515,60 @@ where
     }
     out.stats = stats;
     Ok(out)
+}
+
+/// Whether `y'[i] = y[i + m]` for the first half of an even-length state: the `[q q̇]` layout
+/// that [`Output::SecondOrderHermite`] relies on.
+fn is_second_order<R: Dim, C: Dim>(y: &OMatrix<f64, R, C>, f: &OMatrix<f64, R, C>) -> bool
+where
+    DefaultAllocator: Allocator<R, C>,
+{
+    let n = y.len();
+    let m = n / 2;
+    n % 2 == 0 && (0..m).all(|i| f[i] == y[i + m])
+}
+
+/// The state at `t0 + θ h` inside an accepted step from `(y0, f0)` to `(y1, f1)`, for the
+/// `[q q̇]` layout: `q` from the quintic Hermite interpolant of `q, q̇ = y[m..], q̈ = f[m..]` at
+/// both ends, `q̇` from its derivative.
+fn second_order_hermite<R: Dim, C: Dim>(
+    y0: &OMatrix<f64, R, C>,
+    f0: &OMatrix<f64, R, C>,
+    y1: &OMatrix<f64, R, C>,
+    f1: &OMatrix<f64, R, C>,
+    h: f64,
+    theta: f64,
+    out: &mut OMatrix<f64, R, C>,
+) where
+    DefaultAllocator: Allocator<R, C>,
+{
+    let (t, t2) = (theta, theta * theta);
+    let (t3, t4, t5) = (t2 * t, t2 * t2, t2 * t2 * t);
+    // Basis for: value at 0, h·slope at 0, h²·curvature at 0 and 1, h·slope at 1, value at 1.
+    let w = [
+        1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5,
+        t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5,
+        0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5),
+        0.5 * (t3 - 2.0 * t4 + t5),
+        -4.0 * t3 + 7.0 * t4 - 3.0 * t5,
+        10.0 * t3 - 15.0 * t4 + 6.0 * t5,
+    ];
+    // Their derivatives in θ.
+    let d = [
+        -30.0 * t2 + 60.0 * t3 - 30.0 * t4,
+        1.0 - 18.0 * t2 + 32.0 * t3 - 15.0 * t4,
+        0.5 * (2.0 * t - 9.0 * t2 + 12.0 * t3 - 5.0 * t4),
+        0.5 * (3.0 * t2 - 8.0 * t3 + 5.0 * t4),
+        -12.0 * t2 + 28.0 * t3 - 15.0 * t4,
+        30.0 * t2 - 60.0 * t3 + 30.0 * t4,
+    ];
+    let m = y0.len() / 2;
+    for i in 0..m {
+        let (p0, v0, a0) = (y0[i], y0[i + m], f0[i + m]);
+        let (p1, v1, a1) = (y1[i], y1[i + m], f1[i + m]);
+        let (hv0, hv1, hha0, hha1) = (h * v0, h * v1, h * h * a0, h * h * a1);
+        out[i] = w[0] * p0 + w[1] * hv0 + w[2] * hha0 + w[3] * hha1 + w[4] * hv1 + w[5] * p1;
+        out[i + m] =
+            (d[0] * p0 + d[1] * hv0 + d[2] * hha0 + d[3] * hha1 + d[4] * hv1 + d[5] * p1) / h;
+    }
 }
