@@ -54,8 +54,9 @@ pub struct FirstOrder<'a, S, Pr, const N: usize, const P: usize> {
     sys: &'a S,
     prescription: &'a Pr,
     error: RefCell<Option<OdeError>>,
-    /// The latest prescribed motion and its time.
-    last: Cell<Option<(f64, Prescribed<P>)>>,
+    /// The time of the latest prescribed motion (NaN before the first), and the motion.
+    last_t: Cell<f64>,
+    last: Cell<Prescribed<P>>,
 }
 
 impl<'a, S, Pr, const N: usize, const P: usize> FirstOrder<'a, S, Pr, N, P>
@@ -69,19 +70,19 @@ where
             sys,
             prescription,
             error: RefCell::new(None),
-            last: Cell::new(None),
+            last_t: Cell::new(f64::NAN),
+            last: Cell::new(Prescribed::zero()),
         }
     }
 
     /// The prescribed motion at `t`, from the one-entry cache when `t` was the latest time.
     fn prescribed(&self, t: f64) -> Prescribed<P> {
-        if let Some((tc, p)) = self.last.get()
-            && tc == t
-        {
-            return p;
+        if self.last_t.get() == t {
+            return self.last.get();
         }
         let p = self.prescription.at(t);
-        self.last.set(Some((t, p)));
+        self.last_t.set(t);
+        self.last.set(p);
         p
     }
 

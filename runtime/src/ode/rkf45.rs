@@ -16,7 +16,7 @@
 //! both ends of the step (local error O(h⁶)), `q̇` by its derivative (O(h⁵)), both below the
 //! step's own error at the step sizes the tolerance selects.
 //!
-//! **Cost.** Six stage buffers, two state buffers and the per-component tolerances are
+//! **Cost.** Six stage buffers, four state buffers and the per-component tolerances are
 //! allocated once per call; the step loop allocates nothing, so with fixed-size states
 //! (`SVector`, or `SMatrix` as [`simulate`](super::simulate) uses for `[q q̇]`) an integration
 //! touches the heap only for its output. An accepted step costs 6 evaluations (5 stages and the
@@ -210,6 +210,17 @@ where
     v.iter().position(|x| !x.is_finite())
 }
 
+/// `y += a x` over every component (nalgebra's `axpy` is for vectors only).
+#[inline(always)]
+fn axpy<R: Dim, C: Dim>(y: &mut OMatrix<f64, R, C>, a: f64, x: &OMatrix<f64, R, C>)
+where
+    DefaultAllocator: Allocator<R, C>,
+{
+    for (yi, xi) in y.iter_mut().zip(x.iter()) {
+        *yi += a * xi;
+    }
+}
+
 /// A tolerance spread over a state's components (once per call, so the step loop reads an
 /// array instead of matching the enum per component).
 fn spread<R: Dim, C: Dim>(tol: &super::Tolerance, like: &OMatrix<f64, R, C>) -> OMatrix<f64, R, C>
@@ -291,6 +302,8 @@ where
     let mut f_cur = y0.clone();
     let mut y_new = y0.clone();
     let mut y_stage = y0.clone();
+    let mut err_v = y0.clone();
+    let mut scale = y0.clone();
 
     system.system(t, &y, &mut f_cur);
     stats.evaluations += 1;
@@ -398,18 +411,15 @@ where
             });
         }
 
-        // The five new stages (the first is f_cur), each stage state in one pass. The last
-        // node is c = 1: it is evaluated at t_new itself, the time the step ends on.
+        // The five new stages (the first is f_cur). Whole-state operations, which nalgebra
+        // unrolls and vectorises for fixed-size states. The last node is c = 1: it is
+        // evaluated at t_new itself, the time the step ends on.
         let t_new = if lands { target } else { t + h_try };
         k[0].copy_from(&f_cur);
         for s in 1..6 {
-            let a = &tab.a[s];
-            for i in 0..n {
-                let mut incr = 0.0;
-                for (aj, kj) in a.iter().zip(&k).take(s) {
-                    incr += aj * kj[i];
-                }
-                y_stage[i] = y[i] + h_try * incr;
+            y_stage.copy_from(&y);
+            for (a, kj) in tab.a[s].iter().zip(&k).take(s) {
+                axpy(&mut y_stage, h_try * a, kj);
             }
             let ts = if tab.c[s] == 1.0 {
                 t_new
@@ -420,23 +430,28 @@ where
         }
         stats.evaluations += 5;
 
-        // New state and scaled RMS error in one pass.
-        let mut acc = 0.0;
-        for i in 0..n {
-            let mut incr = 0.0;
-            let mut err = 0.0;
-            for j in 0..6 {
-                let kij = k[j][i];
-                incr += b[j] * kij;
-                err += e[j] * kij;
+        // New state, and the error estimate scaled by atol + rtol · max(|y|, |y_new|).
+        y_new.copy_from(&y);
+        err_v.fill(0.0);
+        for j in 0..6 {
+            if b[j] != 0.0 {
+                axpy(&mut y_new, h_try * b[j], &k[j]);
             }
-            let yi = y[i];
-            let yn = yi + h_try * incr;
-            y_new[i] = yn;
-            let sc = atol[i] + rtol[i] * yi.abs().max(yn.abs());
-            let r = h_try * err / sc;
-            acc += r * r;
+            if e[j] != 0.0 {
+                axpy(&mut err_v, h_try * e[j], &k[j]);
+            }
         }
+        scale.zip_zip_apply(&y, &y_new, |sc, yi, yn| *sc = yi.abs().max(yn.abs()));
+        scale.component_mul_assign(&rtol);
+        scale += &atol;
+        err_v.component_div_assign(&scale);
+        // Four partial sums in a fixed order: shorter dependency chain, and the same bits for
+        // every storage of the state.
+        let mut part = [0.0; 4];
+        for (i, r) in err_v.iter().enumerate() {
+            part[i % 4] += r * r;
+        }
+        let acc = (part[0] + part[1]) + (part[2] + part[3]);
         let err = if n == 0 { 0.0 } else { (acc / n as f64).sqrt() };
 
         if err.is_finite() && err <= 1.0 {
