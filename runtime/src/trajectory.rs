@@ -287,6 +287,7 @@ impl<T: Trajectory> Drive<T> {
     }
 
     /// The platform motion and every chain's prescribed motion at time `t` (seconds).
+    #[inline]
     pub fn at(&self, t: f64) -> Result<DriveState, DriveError> {
         if !t.is_finite() {
             return Err(DriveError::NonFiniteTime { t });
