@@ -2,11 +2,13 @@
 //!
 //! - [`rkf45`] integrates anything that implements [`ode_solvers::System`] with the
 //!   Fehlberg 4(5) pair ([`Rkf45Options`] sets tolerances, step limits, step budget), stepping
-//!   exactly onto every requested output time.
+//!   exactly onto every requested output time, or, for a `[q q̇]` state, taking its own steps
+//!   and interpolating the outputs ([`Output`]).
 //! - [`FirstOrder`] turns a [`Dynamics`](crate::Dynamics) model and a
 //!   [`Prescription`](crate::Prescription) into the first-order system `y = [q; q̇]`, so the
 //!   same model runs under [`rkf45`] and under `ode_solvers`' `Dopri5` and `Dop853`.
-//! - [`simulate`] does both in one call and returns `q`, `q̇` at the requested times.
+//! - [`simulate`] does both in one call and returns `q`, `q̇` at the requested times (RKF45 on
+//!   a fixed-size `[q q̇]` state with interpolated outputs).
 //!
 //! Every failure is an [`OdeError`] that says where (the time) and why.
 //!
