@@ -133,6 +133,7 @@ impl Paper54 {
 }
 
 impl Trajectory for Paper54 {
+    #[inline]
     fn motion(&self, t: f64) -> PlatformMotion {
         if t < 0.0 {
             return PlatformMotion::at_rest(Pose::new(self.c1, self.c2, self.theta_p));
@@ -286,6 +287,7 @@ impl<T: Trajectory> Drive<T> {
     }
 
     /// The platform motion and every chain's prescribed motion at time `t` (seconds).
+    #[inline]
     pub fn at(&self, t: f64) -> Result<DriveState, DriveError> {
         if !t.is_finite() {
             return Err(DriveError::NonFiniteTime { t });
