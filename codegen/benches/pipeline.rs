@@ -44,7 +44,8 @@ fn pipeline(c: &mut Criterion) {
     g.sample_size(10)
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(2));
-    for r in [3, 32] {
+    // r = 8, 16, 32 give the growth exponent of each phase.
+    for r in [3, 8, 16, 32] {
         let text = model_text(r);
         g.bench_with_input(BenchmarkId::new("parse", r), &text, |b, text| {
             b.iter(|| flexdyn_codegen::parse("m.lag", black_box(text)).is_ok())

@@ -68,10 +68,13 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
             }]);
         }
     }
-    let l = ctx.sub(kinetic, potential);
-    let l = ctx
-        .expand(l)
-        .map_err(|e| vec![sym_error(e, lowered.kinetic_span)])?;
+    // T and V are expanded: L = T − V is their term-by-term combination (what expanding
+    // `T − V` gives, without distributing −1 over a second copy of V).
+    let m1 = -BigRational::one();
+    let mut l = TermMap::default();
+    l.push_one(ctx, kinetic);
+    l.push(ctx, potential, &m1);
+    let l = l.build(ctx);
 
     // coordinate atom → the terms of L that contain it
     let mut by_atom: HashMap<Atom, Vec<ExprId>> = HashMap::new();
@@ -104,7 +107,6 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
         let dp = ctx.dt(p);
         let mut r = TermMap::default();
         r.push_one(ctx, dp);
-        let m1 = -BigRational::one();
         for &t in by_atom.get(&q).map(Vec::as_slice).unwrap_or(&[]) {
             let d = ctx.diff(t, q);
             r.push(ctx, d, &m1);

@@ -344,3 +344,48 @@ fn derivation_diagnostics() {
         "accelerations",
     );
 }
+
+/// The machine-integer fast path of the coefficients falls back to exact big rationals on
+/// overflow: every result here leaves `i64` and is compared with `BigRational` arithmetic.
+#[test]
+fn coefficients_overflowing_i64_stay_exact() {
+    use num_bigint::BigInt;
+    use num_rational::BigRational;
+    let big = |n: i128, d: i128| BigRational::new(BigInt::from(n), BigInt::from(d));
+    let mut c = ctx();
+    let a = c.atom(atom(&c, "a"));
+    let b = c.atom(atom(&c, "b"));
+    let p62 = 1i128 << 62;
+    // products: (2^62 a) (3 · 2^62 b) = 3 · 2^124 a b
+    let x = c.int(p62 as i64);
+    let ax = c.mul2(x, a);
+    let y = c.int(3 * (p62 as i64 / 2));
+    let by = c.mul2(y, b);
+    let two = c.int(2);
+    let by = c.mul2(by, two);
+    let prod = c.mul_terms(ax, by);
+    let (coef, _) = c.split_coeff(prod);
+    assert_eq!(coef, big(3 * p62, 1) * big(p62, 1));
+    // sums: 2^62 a + 2^62 a + 2^62 a = 3 · 2^62 a (past i64::MAX), and back down exactly
+    let s = c.add(vec![ax, ax, ax]);
+    let (coef, _) = c.split_coeff(s);
+    assert_eq!(coef, big(3 * p62, 1));
+    let m = c.int(-(p62 as i64));
+    let ma = c.mul2(m, a);
+    let back = c.add(vec![s, ma, ma, ma]);
+    assert_eq!(back, c.zero());
+    // fractions whose cross products leave i64: 1/(2^62 - 1) + 1/(2^62 - 3)
+    let (d1, d2) = (p62 - 1, p62 - 3);
+    let f1 = c.rational(1, d1 as i64);
+    let f2 = c.rational(1, d2 as i64);
+    let f = c.add2(f1, f2);
+    assert_eq!(c.as_num(f), Some(&(big(1, d1) + big(1, d2))));
+    // and a product of such fractions with a big numerator collapses back to a small one
+    let g = c.mul2(f, f1);
+    let g = c.div(g, f1);
+    assert_eq!(g, f);
+    // i64::MIN survives negation through the big path
+    let min = c.int(i64::MIN);
+    let neg = c.neg(min);
+    assert_eq!(c.as_num(neg), Some(&big(-(i64::MIN as i128), 1)));
+}

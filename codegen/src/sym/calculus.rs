@@ -20,23 +20,43 @@ impl Ctx {
 
     /// The atoms occurring in `e` (integration variables bound inside it included), sorted.
     pub fn atoms(&mut self, e: ExprId) -> Rc<[Atom]> {
-        if let Some(a) = self.atoms.get(&e) {
+        if let Some(Some(a)) = self.atoms.get(e.index()) {
             return a.clone();
         }
         let out: Rc<[Atom]> = match self.node(e) {
-            Node::Num(_) => Rc::from(Vec::new()),
-            Node::Atom(a) => Rc::from(vec![*a]),
+            Node::Num(_) => self.no_atoms.clone(),
+            Node::Atom(a) => Rc::from([*a]),
+            // one child: share its set
+            Node::Pow(b, _) | Node::Func(_, b) | Node::Basis { arg: b, .. } => {
+                let b = *b;
+                self.atoms(b)
+            }
             _ => {
+                let mut kids = self.take_ids();
+                self.children_into(e, &mut kids);
                 let mut all: Vec<Atom> = Vec::new();
-                for c in self.children(e) {
-                    all.extend(self.atoms(c).iter().copied());
+                let mut widest: Option<Rc<[Atom]>> = None;
+                for &c in &kids {
+                    let a = self.atoms(c);
+                    all.extend(a.iter().copied());
+                    if widest.as_ref().is_none_or(|w| w.len() < a.len()) {
+                        widest = Some(a);
+                    }
                 }
+                self.put_ids(kids);
                 all.sort();
                 all.dedup();
-                Rc::from(all)
+                // the union is a superset of every child's set: equal length means equal
+                match widest {
+                    Some(w) if w.len() == all.len() => w,
+                    _ => Rc::from(all),
+                }
             }
         };
-        self.atoms.insert(e, out.clone());
+        if self.atoms.len() <= e.index() {
+            self.atoms.resize(self.nodes.len().max(e.index() + 1), None);
+        }
+        self.atoms[e.index()] = Some(out.clone());
         out
     }
 
@@ -72,8 +92,49 @@ impl Ctx {
     /// The partial derivative `∂e/∂a`, treating every other atom as independent (so
     /// `∂q̇/∂q = 0`). Integration variables bound by an integral are not affected.
     pub fn diff(&mut self, e: ExprId, a: Atom) -> ExprId {
+        if let Some(d) = self.diff_monomial(e, a) {
+            return d;
+        }
         let mut memo = FxMap::default();
         self.deriv(e, Wrt::Atom(a), &mut memo)
+    }
+
+    /// `∂t/∂a` for a term whose only dependence on `a` is a direct factor `a^n`: the same
+    /// canonical product the product rule gives, `n a^(n-1) · rest`, without the walk.
+    fn diff_monomial(&mut self, t: ExprId, a: Atom) -> Option<ExprId> {
+        if !matches!(self.node(t), Node::Mul(_) | Node::Pow(..) | Node::Atom(_)) {
+            return None;
+        }
+        let target = self.atom(a);
+        let mut fs = self.take_ids();
+        self.factors_into(t, &mut fs);
+        let mut hit = None;
+        let mut ok = true;
+        for (i, &f) in fs.iter().enumerate() {
+            let (base, n) = match self.node(f) {
+                Node::Pow(b, n) => (*b, *n),
+                _ => (f, 1),
+            };
+            if base == target && hit.is_none() {
+                hit = Some((i, n));
+            } else if self.depends_on(f, a) {
+                ok = false;
+                break;
+            }
+        }
+        let out = match (ok, hit) {
+            (true, Some((i, n))) => {
+                let c = self.int(n);
+                let p = self.pow(target, n - 1);
+                fs[i] = p;
+                fs.push(c);
+                Some(self.mul_slice(&fs))
+            }
+            (true, None) => Some(self.zero()),
+            _ => None,
+        };
+        self.put_ids(fs);
+        out
     }
 
     /// The total time derivative `de/dt`: coordinates and prescribed functions gain one
@@ -98,7 +159,12 @@ impl Ctx {
         if self.skip(e, wrt) {
             return self.zero();
         }
-        let node = self.node(e).clone();
+        let node = match self.node(e) {
+            // the children are read by index below; no copy of the list
+            Node::Add(_) => Node::Add(Vec::new()),
+            Node::Mul(_) => Node::Mul(Vec::new()),
+            n => n.clone(),
+        };
         let d = match node {
             Node::Num(_) => self.zero(),
             Node::Atom(a) => match wrt {
@@ -122,38 +188,47 @@ impl Ctx {
                     _ => self.zero(),
                 },
             },
-            Node::Add(ts) => {
+            Node::Add(_) => {
+                let mut ts = self.take_ids();
+                self.children_into(e, &mut ts);
                 let mut acc = TermMap::default();
-                for t in ts {
+                for &t in &ts {
                     let dt = self.deriv(t, wrt, memo);
                     acc.push_one(self, dt);
                 }
+                self.put_ids(ts);
                 acc.build(self)
             }
-            Node::Mul(fs) => {
+            Node::Mul(_) => {
+                let mut fs = self.take_ids();
+                self.children_into(e, &mut fs);
+                let mut prod = self.take_ids();
                 let mut acc = TermMap::default();
                 for i in 0..fs.len() {
                     let df = self.deriv(fs[i], wrt, memo);
                     if self.is_zero(df) {
                         continue;
                     }
-                    let mut prod = fs.clone();
+                    prod.clear();
+                    prod.extend_from_slice(&fs);
                     prod[i] = df;
-                    let p = self.mul(prod);
+                    let p = self.mul_slice(&prod);
                     acc.push_one(self, p);
                 }
+                self.put_ids(fs);
+                self.put_ids(prod);
                 acc.build(self)
             }
             Node::Pow(b, n) => {
                 let db = self.deriv(b, wrt, memo);
                 let c = self.int(n);
                 let p = self.pow(b, n - 1);
-                self.mul(vec![c, p, db])
+                self.mul_slice(&[c, p, db])
             }
             Node::Func(f, a) => {
                 let da = self.deriv(a, wrt, memo);
                 let outer = self.func_deriv(f, a);
-                self.mul(vec![outer, da])
+                self.mul_slice(&[outer, da])
             }
             Node::Basis {
                 family,
@@ -163,7 +238,7 @@ impl Ctx {
             } => {
                 let da = self.deriv(arg, wrt, memo);
                 let b = self.basis(family, mode, deriv + 1, arg);
-                self.mul(vec![b, da])
+                self.mul_slice(&[b, da])
             }
             Node::Integral { var, lo, hi, body } => {
                 if wrt == Wrt::Atom(Atom::Var(var)) {
@@ -239,26 +314,79 @@ impl Ctx {
         if let Some(&x) = self.expanded.get(&e) {
             return Ok(x);
         }
-        let node = self.node(e).clone();
+        let node = match self.node(e) {
+            // a monomial of atoms is already expanded
+            Node::Mul(fs) if fs.iter().all(|&f| self.is_monomial_factor(f)) => {
+                self.expanded.insert(e, e);
+                return Ok(e);
+            }
+            // the children are read below; no copy of the list
+            Node::Add(_) => Node::Add(Vec::new()),
+            Node::Mul(_) => Node::Mul(Vec::new()),
+            n => n.clone(),
+        };
         let out = match node {
             Node::Num(_) | Node::Atom(_) => e,
-            Node::Add(ts) => {
-                let mut acc = TermMap::default();
-                for t in ts {
-                    let x = self.expand(t)?;
-                    acc.push_one(self, x);
-                    self.check_size(acc.len())?;
+            Node::Add(_) => {
+                let mut ts = self.take_ids();
+                self.children_into(e, &mut ts);
+                let mut xs = self.take_ids();
+                let mut res = Ok(());
+                for &t in &ts {
+                    match self.expand(t) {
+                        Ok(x) => xs.push(x),
+                        Err(err) => {
+                            res = Err(err);
+                            break;
+                        }
+                    }
                 }
-                acc.build(self)
+                // A canonical sum whose terms are all expanded is its own expansion.
+                let same = xs == ts;
+                let ts_len = ts.len();
+                self.put_ids(ts);
+                if res.is_ok() && !same {
+                    let mut acc = TermMap::default();
+                    for &x in &xs {
+                        acc.push_one(self, x);
+                        res = self.check_size(acc.len());
+                        if res.is_err() {
+                            break;
+                        }
+                    }
+                    if res.is_ok() {
+                        let sum = acc.build(self);
+                        self.put_ids(xs);
+                        return Ok(self.note_expanded(e, sum));
+                    }
+                }
+                self.put_ids(xs);
+                res?;
+                // as if its terms had been pushed one by one
+                self.check_size(ts_len.min(self.max_terms.saturating_add(1)))?;
+                e
             }
-            // a monomial of atoms is already expanded
-            Node::Mul(fs) if fs.iter().all(|&f| self.is_monomial_factor(f)) => e,
-            Node::Mul(fs) => {
+            Node::Mul(_) => {
+                let mut fs = self.take_ids();
+                self.children_into(e, &mut fs);
                 let mut xs = Vec::with_capacity(fs.len());
-                for f in fs {
-                    xs.push(self.expand(f)?);
+                let mut res = Ok(());
+                for &f in &fs {
+                    match self.expand(f) {
+                        Ok(x) => xs.push(x),
+                        Err(err) => {
+                            res = Err(err);
+                            break;
+                        }
+                    }
                 }
-                self.expand_product(&xs)?
+                // a product of expanded non-sums is its own expansion
+                let same = res.is_ok()
+                    && xs == fs
+                    && !xs.iter().any(|&x| matches!(self.node(x), Node::Add(_)));
+                self.put_ids(fs);
+                res?;
+                if same { e } else { self.expand_product(&xs)? }
             }
             Node::Pow(b, n) => {
                 let x = self.expand(b)?;
@@ -287,9 +415,14 @@ impl Ctx {
                 self.integral(var, l, h, b)
             }
         };
+        Ok(self.note_expanded(e, out))
+    }
+
+    /// Records that `e` expands to `out` (and `out` to itself).
+    fn note_expanded(&mut self, e: ExprId, out: ExprId) -> ExprId {
         self.expanded.insert(e, out);
         self.expanded.insert(out, out);
-        Ok(out)
+        out
     }
 
     fn is_monomial_factor(&self, f: ExprId) -> bool {
@@ -314,8 +447,8 @@ impl Ctx {
     /// The expanded product of already-expanded factors.
     fn expand_product(&mut self, xs: &[ExprId]) -> Result<ExprId, SymError> {
         // Non-sum factors multiply every term: gather them first.
-        let mut plain = Vec::new();
-        let mut sums = Vec::new();
+        let mut plain = self.take_ids();
+        let mut sums = self.take_ids();
         for &x in xs {
             if matches!(self.node(x), Node::Add(_)) {
                 sums.push(x);
@@ -323,11 +456,20 @@ impl Ctx {
                 plain.push(x);
             }
         }
-        let mut acc = self.mul(plain);
-        for s in sums {
-            let a_terms = self.terms(acc);
-            let s_terms = self.terms(s);
-            self.check_size(a_terms.len().saturating_mul(s_terms.len()))?;
+        let mut acc = self.mul_slice(&plain);
+        self.put_ids(plain);
+        let mut a_terms = self.take_ids();
+        let mut s_terms = self.take_ids();
+        let mut res = Ok(());
+        for &s in &sums {
+            a_terms.clear();
+            s_terms.clear();
+            self.terms_into(acc, &mut a_terms);
+            self.terms_into(s, &mut s_terms);
+            res = self.check_size(a_terms.len().saturating_mul(s_terms.len()));
+            if res.is_err() {
+                break;
+            }
             let mut map = TermMap::default();
             for &a in &a_terms {
                 for &b in &s_terms {
@@ -337,7 +479,10 @@ impl Ctx {
             }
             acc = map.build(self);
         }
-        Ok(acc)
+        self.put_ids(sums);
+        self.put_ids(a_terms);
+        self.put_ids(s_terms);
+        res.map(|()| acc)
     }
 
     // ----- substitution ---------------------------------------------------------------------
@@ -380,12 +525,17 @@ impl Ctx {
                 self.integral(*var, l, h, b)
             }
             _ => {
-                let kids = self.children(e);
-                let mut new = Vec::with_capacity(kids.len());
-                for k in kids {
-                    new.push(self.subs_rec(k, map, memo));
+                let mut kids = self.take_ids();
+                self.children_into(e, &mut kids);
+                let mut new = self.take_ids();
+                for &k in &kids {
+                    let x = self.subs_rec(k, map, memo);
+                    new.push(x);
                 }
-                self.rebuild(&node, &new)
+                let out = self.rebuild(&node, &new);
+                self.put_ids(kids);
+                self.put_ids(new);
+                out
             }
         };
         memo.insert(e, out);
@@ -438,8 +588,11 @@ impl Ctx {
     pub fn degree_in(&mut self, t: ExprId, a: Atom) -> Option<(i64, ExprId)> {
         let target = self.atom(a);
         let mut degree = 0;
-        let mut rest = Vec::new();
-        for f in self.factors(t) {
+        let mut fs = self.take_ids();
+        self.factors_into(t, &mut fs);
+        let mut rest = self.take_ids();
+        let mut ok = true;
+        for &f in &fs {
             let (base, e) = match self.node(f) {
                 Node::Pow(b, e) => (*b, *e),
                 _ => (f, 1),
@@ -447,12 +600,16 @@ impl Ctx {
             if base == target {
                 degree += e;
             } else if self.depends_on(f, a) {
-                return None;
+                ok = false;
+                break;
             } else {
                 rest.push(f);
             }
         }
-        Some((degree, self.mul(rest)))
+        let out = ok.then(|| (degree, self.mul_slice(&rest)));
+        self.put_ids(fs);
+        self.put_ids(rest);
+        out
     }
 
     /// The coefficient of `a^degree` in the expanded polynomial `e` (terms where `a` occurs

@@ -44,6 +44,43 @@ pub struct Linearizer {
     taken: HashSet<String>,
 }
 
+impl Ctx {
+    /// Whether `e` holds an `Integral` node (cached per node).
+    pub(crate) fn contains_integral(&mut self, e: ExprId) -> bool {
+        const UNKNOWN: u8 = 0;
+        const NO: u8 = 1;
+        const YES: u8 = 2;
+        match self.has_integral.get(e.index()) {
+            Some(&NO) => return false,
+            Some(&YES) => return true,
+            _ => {}
+        }
+        let yes = match self.node(e) {
+            Node::Num(_) | Node::Atom(_) => false,
+            Node::Integral { .. } => true,
+            _ => {
+                let mut kids = self.take_ids();
+                self.children_into(e, &mut kids);
+                let mut yes = false;
+                for &k in &kids {
+                    if self.contains_integral(k) {
+                        yes = true;
+                        break;
+                    }
+                }
+                self.put_ids(kids);
+                yes
+            }
+        };
+        if self.has_integral.len() <= e.index() {
+            self.has_integral
+                .resize(self.len().max(e.index() + 1), UNKNOWN);
+        }
+        self.has_integral[e.index()] = if yes { YES } else { NO };
+        yes
+    }
+}
+
 impl Linearizer {
     /// Expands `e` and replaces every integral in it by a sum of modal integrals (or, where
     /// the integrand has no basis function, by the exact integral of the power of the
@@ -64,9 +101,18 @@ impl Linearizer {
         if let Some(&x) = memo.get(&e) {
             return Ok(x);
         }
-        let node = ctx.node(e).clone();
+        // A canonical node rebuilt from unchanged children is itself: skip what holds no
+        // integral.
+        if !ctx.contains_integral(e) {
+            return Ok(e);
+        }
+        let node = match ctx.node(e) {
+            // the children are read below; no copy of the list
+            Node::Add(_) => Node::Add(Vec::new()),
+            Node::Mul(_) => Node::Mul(Vec::new()),
+            n => n.clone(),
+        };
         let out = match node {
-            Node::Num(_) | Node::Atom(_) => e,
             Node::Integral { var, lo, hi, body } => {
                 let body = self.linearize(ctx, body)?;
                 self.integrate(ctx, var, lo, hi, body)?
@@ -74,10 +120,14 @@ impl Linearizer {
             _ => {
                 let kids = ctx.children(e);
                 let mut new = Vec::with_capacity(kids.len());
-                for k in kids {
+                for &k in &kids {
                     new.push(self.walk(ctx, k, memo)?);
                 }
-                ctx.rebuild(&node, &new)
+                if new == kids {
+                    e
+                } else {
+                    ctx.rebuild(&node, &new)
+                }
             }
         };
         memo.insert(e, out);

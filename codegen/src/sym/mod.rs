@@ -347,19 +347,79 @@ pub struct Names {
 #[derive(Clone, Debug)]
 pub struct Ctx {
     nodes: Vec<Node>,
-    /// Hash of a node → the first node with that hash; `collisions` holds the rest.
+    /// Hash of a node ([`node_hash`]) → the first node with that hash; `collisions` holds the
+    /// rest. Sums and products are looked up by their children's ids, without building a
+    /// `Node` (so a hit allocates nothing).
     ids: FxMap<u64, ExprId>,
     collisions: FxMap<u64, Vec<ExprId>>,
+    /// Small numbers `(n, d)` → their node: coefficients are interned without a `BigRational`.
+    small_nums: FxMap<(i64, i64), ExprId>,
     /// `Mul` node → the product of its factors after the numeric coefficient.
     rest_of: FxMap<ExprId, ExprId>,
     expanded: FxMap<ExprId, ExprId>,
-    atoms: FxMap<ExprId, Rc<[Atom]>>,
+    /// The atoms of each node, by id, filled on demand.
+    atoms: Vec<Option<Rc<[Atom]>>>,
+    /// Per node: 0 not yet known, 1 holds no integral, 2 holds one.
+    has_integral: Vec<u8>,
+    /// The atoms of a number: none.
+    no_atoms: Rc<[Atom]>,
+    scratch: Scratch,
     zero: ExprId,
     one: ExprId,
     /// The largest number of terms an expansion may produce.
     pub max_terms: usize,
     /// Names for printing.
     pub names: Names,
+}
+
+/// Reusable buffers for the constructors. A constructor takes one and puts it back, so a
+/// reentrant call simply gets a fresh one; a clone of the arena starts with none.
+#[derive(Default)]
+struct Scratch {
+    ids: Vec<Vec<ExprId>>,
+    pairs: Vec<Vec<(ExprId, i64)>>,
+}
+
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Scratch::default()
+    }
+}
+
+impl std::fmt::Debug for Scratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Scratch")
+    }
+}
+
+/// Buffers kept for reuse; more are simply dropped.
+const SCRATCH_KEEP: usize = 16;
+
+const TAG_ADD: u64 = 2;
+const TAG_MUL: u64 = 3;
+
+/// The interning hash of a sum (`TAG_ADD`) or product (`TAG_MUL`) with these children.
+fn list_hash(tag: u64, kids: &[ExprId]) -> u64 {
+    let mut h = FxHasher::default();
+    h.add(tag);
+    h.add(kids.len() as u64);
+    for k in kids {
+        h.add(u64::from(k.0));
+    }
+    h.finish()
+}
+
+/// The interning hash of any node (lists as [`list_hash`], the rest by `Node`'s `Hash`).
+fn node_hash(node: &Node) -> u64 {
+    match node {
+        Node::Add(v) => list_hash(TAG_ADD, v),
+        Node::Mul(v) => list_hash(TAG_MUL, v),
+        _ => {
+            let mut h = FxHasher::default();
+            node.hash(&mut h);
+            h.finish()
+        }
+    }
 }
 
 impl Default for Ctx {
@@ -375,16 +435,20 @@ impl Ctx {
             nodes: Vec::new(),
             ids: FxMap::default(),
             collisions: FxMap::default(),
+            small_nums: FxMap::default(),
             rest_of: FxMap::default(),
             expanded: FxMap::default(),
-            atoms: FxMap::default(),
+            atoms: Vec::new(),
+            has_integral: Vec::new(),
+            no_atoms: Rc::from(Vec::new()),
+            scratch: Scratch::default(),
             zero: ExprId(0),
             one: ExprId(0),
             max_terms: Options::default().max_terms,
             names: Names::default(),
         };
-        ctx.zero = ctx.intern(Node::Num(BigRational::zero()));
-        ctx.one = ctx.intern(Node::Num(BigRational::one()));
+        ctx.zero = ctx.small_num(0, 1);
+        ctx.one = ctx.small_num(1, 1);
         ctx
     }
 
@@ -410,34 +474,78 @@ impl Ctx {
         self.nodes.is_empty()
     }
 
-    fn intern(&mut self, node: Node) -> ExprId {
-        let mut h = FxHasher::default();
-        node.hash(&mut h);
-        let h = h.finish();
-        if let Some(&id) = self.ids.get(&h) {
-            if self.nodes[id.index()] == node {
-                return id;
-            }
-            if let Some(list) = self.collisions.get(&h) {
-                for &other in list {
-                    if self.nodes[other.index()] == node {
-                        return other;
-                    }
-                }
-            }
-            let id = self.push_node(node);
-            self.collisions.entry(h).or_default().push(id);
-            return id;
+    fn find(&self, h: u64, same: impl Fn(&Node) -> bool) -> Option<ExprId> {
+        let &id = self.ids.get(&h)?;
+        if same(&self.nodes[id.index()]) {
+            return Some(id);
         }
-        let id = self.push_node(node);
-        self.ids.insert(h, id);
+        self.collisions
+            .get(&h)?
+            .iter()
+            .copied()
+            .find(|o| same(&self.nodes[o.index()]))
+    }
+
+    fn insert(&mut self, h: u64, node: Node) -> ExprId {
+        let id = ExprId(u32::try_from(self.nodes.len()).unwrap_or(u32::MAX));
+        self.nodes.push(node);
+        match self.ids.entry(h) {
+            std::collections::hash_map::Entry::Vacant(v) => {
+                v.insert(id);
+            }
+            std::collections::hash_map::Entry::Occupied(_) => {
+                self.collisions.entry(h).or_default().push(id);
+            }
+        }
         id
     }
 
-    fn push_node(&mut self, node: Node) -> ExprId {
-        let id = ExprId(u32::try_from(self.nodes.len()).unwrap_or(u32::MAX));
-        self.nodes.push(node);
-        id
+    fn intern(&mut self, node: Node) -> ExprId {
+        let h = node_hash(&node);
+        match self.find(h, |n| *n == node) {
+            Some(id) => id,
+            None => self.insert(h, node),
+        }
+    }
+
+    /// Interns the canonical product (`mul`) or sum with these children, comparing by id;
+    /// allocates only for a new node.
+    fn intern_list(&mut self, mul: bool, kids: &[ExprId]) -> ExprId {
+        let h = list_hash(if mul { TAG_MUL } else { TAG_ADD }, kids);
+        let found = self.find(h, |n| match n {
+            Node::Mul(v) => mul && v[..] == *kids,
+            Node::Add(v) => !mul && v[..] == *kids,
+            _ => false,
+        });
+        match found {
+            Some(id) => id,
+            None => {
+                let v = kids.to_vec();
+                self.insert(h, if mul { Node::Mul(v) } else { Node::Add(v) })
+            }
+        }
+    }
+
+    pub(crate) fn take_ids(&mut self) -> Vec<ExprId> {
+        self.scratch.ids.pop().unwrap_or_default()
+    }
+
+    pub(crate) fn put_ids(&mut self, mut v: Vec<ExprId>) {
+        if self.scratch.ids.len() < SCRATCH_KEEP {
+            v.clear();
+            self.scratch.ids.push(v);
+        }
+    }
+
+    fn take_pairs(&mut self) -> Vec<(ExprId, i64)> {
+        self.scratch.pairs.pop().unwrap_or_default()
+    }
+
+    fn put_pairs(&mut self, mut v: Vec<(ExprId, i64)>) {
+        if self.scratch.pairs.len() < SCRATCH_KEEP {
+            v.clear();
+            self.scratch.pairs.push(v);
+        }
     }
 
     // ----- leaves ---------------------------------------------------------------------------
@@ -454,12 +562,34 @@ impl Ctx {
 
     /// An exact rational.
     pub fn num(&mut self, r: BigRational) -> ExprId {
-        self.intern(Node::Num(r))
+        match small_parts(&r) {
+            Some((n, d)) => self.small_num(n, d),
+            None => self.intern(Node::Num(r)),
+        }
+    }
+
+    /// The number `n/d` given as machine integers (as stored: callers pass reduced forms).
+    fn small_num(&mut self, n: i64, d: i64) -> ExprId {
+        if let Some(&id) = self.small_nums.get(&(n, d)) {
+            return id;
+        }
+        let r = BigRational::new_raw(BigInt::from(n), BigInt::from(d));
+        let id = self.intern(Node::Num(r));
+        self.small_nums.insert((n, d), id);
+        id
+    }
+
+    /// The number behind a [`Coef`].
+    pub(crate) fn num_coef(&mut self, c: &Coef) -> ExprId {
+        match c {
+            Coef::Small(n, d) => self.small_num(*n, *d),
+            Coef::Big(r) => self.intern(Node::Num(r.clone())),
+        }
     }
 
     /// An integer.
     pub fn int(&mut self, i: i64) -> ExprId {
-        self.num(BigRational::from_integer(BigInt::from(i)))
+        self.small_num(i, 1)
     }
 
     /// The rational `n/d` (`d ≠ 0`; a zero denominator gives 0 rather than panicking).
@@ -467,7 +597,10 @@ impl Ctx {
         if d == 0 {
             return self.zero;
         }
-        self.num(BigRational::new(BigInt::from(n), BigInt::from(d)))
+        match Coef::from_i128(i128::from(n), i128::from(d)) {
+            Some(c) => self.num_coef(&c),
+            None => self.num(BigRational::new(BigInt::from(n), BigInt::from(d))),
+        }
     }
 
     /// A leaf.
@@ -501,54 +634,87 @@ impl Ctx {
     /// `coeff * rest` split of a term: a product's numeric coefficient and the product of its
     /// other factors (`None` for a bare number).
     pub fn split_coeff(&mut self, id: ExprId) -> (BigRational, Option<ExprId>) {
-        match self.node(id) {
-            Node::Num(r) => (r.clone(), None),
-            Node::Mul(fs) => {
-                if let Node::Num(c) = self.node(fs[0]) {
-                    let c = c.clone();
+        let (c, r) = self.split(id);
+        (c.into_big(), r)
+    }
+
+    /// [`Ctx::split_coeff`] with the coefficient as a [`Coef`] (no allocation when small).
+    pub(crate) fn split(&mut self, id: ExprId) -> (Coef, Option<ExprId>) {
+        let (len, second) = match self.node(id) {
+            Node::Num(r) => return (Coef::from_big(r), None),
+            Node::Mul(fs) => match self.node(fs[0]) {
+                Node::Num(c) => {
+                    let c = Coef::from_big(c);
                     if let Some(&r) = self.rest_of.get(&id) {
                         return (c, Some(r));
                     }
-                    let Node::Mul(fs) = self.node(id) else {
-                        return (c, Some(id));
-                    };
-                    let rest: Vec<ExprId> = fs[1..].to_vec();
-                    let rest = if rest.len() == 1 {
-                        rest[0]
-                    } else {
-                        self.intern(Node::Mul(rest))
-                    };
-                    self.rest_of.insert(id, rest);
-                    (c, Some(rest))
-                } else {
-                    (BigRational::one(), Some(id))
+                    (fs.len(), fs[1])
                 }
+                _ => return (Coef::ONE, Some(id)),
+            },
+            _ => return (Coef::ONE, Some(id)),
+        };
+        let rest = if len == 2 {
+            second
+        } else {
+            let mut buf = self.take_ids();
+            if let Node::Mul(fs) = &self.nodes[id.index()] {
+                buf.extend_from_slice(&fs[1..]);
             }
-            _ => (BigRational::one(), Some(id)),
-        }
+            let r = self.intern_list(true, &buf);
+            self.put_ids(buf);
+            r
+        };
+        self.rest_of.insert(id, rest);
+        let Node::Mul(fs) = &self.nodes[id.index()] else {
+            return (Coef::ONE, Some(id));
+        };
+        let Node::Num(c) = self.node(fs[0]) else {
+            return (Coef::ONE, Some(id));
+        };
+        (Coef::from_big(c), Some(rest))
     }
 
     /// The terms of a sum (a non-sum is its own single term; 0 has none).
     pub fn terms(&self, id: ExprId) -> Vec<ExprId> {
+        let mut v = Vec::new();
+        self.terms_into(id, &mut v);
+        v
+    }
+
+    /// Appends the terms of `id` (as [`Ctx::terms`]) to `out`.
+    pub(crate) fn terms_into(&self, id: ExprId, out: &mut Vec<ExprId>) {
         match self.node(id) {
-            Node::Add(ts) => ts.clone(),
-            _ if id == self.zero => Vec::new(),
-            _ => vec![id],
+            Node::Add(ts) => out.extend_from_slice(ts),
+            _ if id == self.zero => {}
+            _ => out.push(id),
         }
     }
 
     /// The factors of a product (a non-product is its own single factor).
     pub fn factors(&self, id: ExprId) -> Vec<ExprId> {
+        let mut v = Vec::new();
+        self.factors_into(id, &mut v);
+        v
+    }
+
+    /// Appends the factors of `id` (as [`Ctx::factors`]) to `out`.
+    pub(crate) fn factors_into(&self, id: ExprId, out: &mut Vec<ExprId>) {
         match self.node(id) {
-            Node::Mul(fs) => fs.clone(),
-            _ => vec![id],
+            Node::Mul(fs) => out.extend_from_slice(fs),
+            _ => out.push(id),
         }
     }
 
     /// Canonical sum of `terms`.
     pub fn add(&mut self, terms: Vec<ExprId>) -> ExprId {
+        self.add_slice(&terms)
+    }
+
+    /// Canonical sum of `terms`.
+    pub(crate) fn add_slice(&mut self, terms: &[ExprId]) -> ExprId {
         let mut acc = TermMap::default();
-        for t in terms {
+        for &t in terms {
             acc.push_one(self, t);
         }
         acc.build(self)
@@ -556,34 +722,41 @@ impl Ctx {
 
     /// `a + b`.
     pub fn add2(&mut self, a: ExprId, b: ExprId) -> ExprId {
-        self.add(vec![a, b])
+        self.add_slice(&[a, b])
     }
 
     /// `a - b`.
     pub fn sub(&mut self, a: ExprId, b: ExprId) -> ExprId {
         let nb = self.neg(b);
-        self.add(vec![a, nb])
+        self.add_slice(&[a, nb])
     }
 
     /// `-a`.
     pub fn neg(&mut self, a: ExprId) -> ExprId {
         let m1 = self.int(-1);
-        self.mul(vec![m1, a])
+        self.mul_slice(&[m1, a])
     }
 
     /// `r * a` for an exact rational `r`.
     pub fn scale(&mut self, r: &BigRational, a: ExprId) -> ExprId {
         let c = self.num(r.clone());
-        self.mul(vec![c, a])
+        self.mul_slice(&[c, a])
     }
 
     /// Canonical product of `factors`.
     pub fn mul(&mut self, factors: Vec<ExprId>) -> ExprId {
-        let mut coeff = BigRational::one();
+        self.mul_slice(&factors)
+    }
+
+    /// Canonical product of `factors`.
+    pub(crate) fn mul_slice(&mut self, factors: &[ExprId]) -> ExprId {
+        let mut coeff = Coef::ONE;
         // base → exponent, in first-seen order (sorted structurally below)
-        let mut bases: Vec<(ExprId, i64)> = Vec::new();
+        let mut bases = self.take_pairs();
         let mut index: FxMap<ExprId, usize> = FxMap::default();
-        let mut stack: Vec<(ExprId, i64)> = factors.into_iter().rev().map(|f| (f, 1)).collect();
+        let mut stack = self.take_pairs();
+        stack.extend(factors.iter().rev().map(|&f| (f, 1)));
+        let mut zero = false;
         while let Some((f, e)) = stack.pop() {
             match self.node(f) {
                 Node::Num(r) => {
@@ -594,12 +767,14 @@ impl Ctx {
                             bases.push((p, 1));
                             continue;
                         }
-                        return self.zero;
+                        zero = true;
+                        break;
                     }
+                    let c = Coef::from_big(r);
                     coeff = if e == 1 {
-                        rmul(&coeff, r)
+                        coeff.mul(&c)
                     } else {
-                        rmul(&coeff, &rat_pow(r, e))
+                        coeff.mul(&c.pow(e))
                     };
                 }
                 Node::Mul(fs) => {
@@ -633,48 +808,78 @@ impl Ctx {
                 }
             }
         }
-        if coeff.is_zero() {
+        self.put_pairs(stack);
+        if zero || coeff.is_zero() {
+            self.put_pairs(bases);
             return self.zero;
         }
-        let mut out: Vec<ExprId> = Vec::with_capacity(bases.len() + 1);
-        for (b, e) in bases {
+        let mut out = self.take_ids();
+        for &(b, e) in &bases {
             match e {
                 0 => {}
                 1 => out.push(b),
-                _ => out.push(self.intern(Node::Pow(b, e))),
+                _ => {
+                    let p = self.intern(Node::Pow(b, e));
+                    out.push(p);
+                }
             }
         }
+        self.put_pairs(bases);
         out.sort_by(|&a, &b| self.cmp_factor(a, b));
         if !coeff.is_one() {
-            let c = self.num(coeff);
+            let c = self.num_coef(&coeff);
             out.insert(0, c);
         }
-        match out.len() {
+        let r = match out.len() {
             0 => self.one,
             1 => out[0],
-            _ => self.intern(Node::Mul(out)),
-        }
+            _ => self.intern_list(true, &out),
+        };
+        self.put_ids(out);
+        r
     }
 
     /// `a * b` for two canonical non-sum terms, by merging their sorted factor lists (the
     /// hot path of expansion); same result as [`Ctx::mul`].
     pub fn mul_terms(&mut self, a: ExprId, b: ExprId) -> ExprId {
         if matches!(self.node(a), Node::Add(_)) || matches!(self.node(b), Node::Add(_)) {
-            return self.mul(vec![a, b]);
+            return self.mul_slice(&[a, b]);
         }
-        let (ca, ra) = self.split_coeff(a);
-        let (cb, rb) = self.split_coeff(b);
-        let c = rmul(&ca, &cb);
+        let (ca, ra) = self.split(a);
+        let (cb, rb) = self.split(b);
+        let c = ca.mul(&cb);
         if c.is_zero() {
             return self.zero;
         }
-        let fa = ra.map(|r| self.factors(r)).unwrap_or_default();
-        let fb = rb.map(|r| self.factors(r)).unwrap_or_default();
+        let mut fa = self.take_ids();
+        let mut fb = self.take_ids();
+        if let Some(r) = ra {
+            self.factors_into(r, &mut fa);
+        }
+        if let Some(r) = rb {
+            self.factors_into(r, &mut fb);
+        }
+        let r = self.merge_factors(&c, &fa, &fb, ra, rb);
+        self.put_ids(fa);
+        self.put_ids(fb);
+        r
+    }
+
+    /// `c * Π fa * Π fb` for sorted, coefficient-free factor lists (of `ra` and `rb`).
+    fn merge_factors(
+        &mut self,
+        c: &Coef,
+        fa: &[ExprId],
+        fb: &[ExprId],
+        ra: Option<ExprId>,
+        rb: Option<ExprId>,
+    ) -> ExprId {
         let split = |ctx: &Ctx, f: ExprId| match ctx.node(f) {
             Node::Pow(b, e) => (*b, *e),
             _ => (f, 1),
         };
-        let mut out: Vec<ExprId> = Vec::with_capacity(fa.len() + fb.len() + 1);
+        let mut out = self.take_ids();
+        out.reserve(fa.len() + fb.len() + 1);
         let (mut i, mut j) = (0, 0);
         while i < fa.len() && j < fb.len() {
             let (ba, ea) = split(self, fa[i]);
@@ -691,13 +896,18 @@ impl Ctx {
                 std::cmp::Ordering::Equal => {
                     if matches!(self.node(ba), Node::Num(_)) {
                         // only the unevaluated 1/0 has a numeric base: use the general path
-                        let cn = self.num(c);
-                        return self.mul(vec![cn, ra.unwrap_or(self.one), rb.unwrap_or(self.one)]);
+                        self.put_ids(out);
+                        let cn = self.num_coef(c);
+                        let (one, ra, rb) = (self.one, ra, rb);
+                        return self.mul_slice(&[cn, ra.unwrap_or(one), rb.unwrap_or(one)]);
                     }
                     match ea + eb {
                         0 => {}
                         1 => out.push(ba),
-                        e => out.push(self.intern(Node::Pow(ba, e))),
+                        e => {
+                            let p = self.intern(Node::Pow(ba, e));
+                            out.push(p);
+                        }
                     }
                     i += 1;
                     j += 1;
@@ -707,25 +917,27 @@ impl Ctx {
         out.extend_from_slice(&fa[i..]);
         out.extend_from_slice(&fb[j..]);
         if !c.is_one() {
-            let cn = self.num(c);
+            let cn = self.num_coef(c);
             out.insert(0, cn);
         }
-        match out.len() {
+        let r = match out.len() {
             0 => self.one,
             1 => out[0],
-            _ => self.intern(Node::Mul(out)),
-        }
+            _ => self.intern_list(true, &out),
+        };
+        self.put_ids(out);
+        r
     }
 
     /// `a * b`.
     pub fn mul2(&mut self, a: ExprId, b: ExprId) -> ExprId {
-        self.mul(vec![a, b])
+        self.mul_slice(&[a, b])
     }
 
     /// `a / b` (`b` a non-zero expression).
     pub fn div(&mut self, a: ExprId, b: ExprId) -> ExprId {
         let ib = self.pow(b, -1);
-        self.mul(vec![a, ib])
+        self.mul_slice(&[a, ib])
     }
 
     /// `base ^ exp` for an integer exponent.
@@ -743,20 +955,25 @@ impl Ctx {
                     }
                     return self.intern(Node::Pow(base, exp));
                 }
-                let v = rat_pow(r, exp);
-                self.num(v)
+                let v = Coef::from_big(r).pow(exp);
+                self.num_coef(&v)
             }
             Node::Pow(b, k) => {
                 let (b, k) = (*b, *k);
                 self.pow(b, k * exp)
             }
-            Node::Mul(fs) => {
-                let fs = fs.clone();
-                let mut out = Vec::with_capacity(fs.len());
-                for f in fs {
-                    out.push(self.pow(f, exp));
+            Node::Mul(_) => {
+                let mut fs = self.take_ids();
+                self.factors_into(base, &mut fs);
+                let mut out = self.take_ids();
+                for &f in &fs {
+                    let p = self.pow(f, exp);
+                    out.push(p);
                 }
-                self.mul(out)
+                let r = self.mul_slice(&out);
+                self.put_ids(fs);
+                self.put_ids(out);
+                r
             }
             _ => self.intern(Node::Pow(base, exp)),
         }
@@ -810,8 +1027,8 @@ impl Ctx {
     pub fn rebuild(&mut self, node: &Node, kids: &[ExprId]) -> ExprId {
         match node {
             Node::Num(_) | Node::Atom(_) => self.intern(node.clone()),
-            Node::Add(_) => self.add(kids.to_vec()),
-            Node::Mul(_) => self.mul(kids.to_vec()),
+            Node::Add(_) => self.add_slice(kids),
+            Node::Mul(_) => self.mul_slice(kids),
             Node::Pow(_, e) => self.pow(kids[0], *e),
             Node::Func(f, _) => self.func(*f, kids[0]),
             Node::Basis {
@@ -826,76 +1043,170 @@ impl Ctx {
 
     /// The children of a node, in a fixed order (the order [`Ctx::rebuild`] expects).
     pub fn children(&self, id: ExprId) -> Vec<ExprId> {
+        let mut v = Vec::new();
+        self.children_into(id, &mut v);
+        v
+    }
+
+    /// Appends the children of `id` (as [`Ctx::children`]) to `out`.
+    pub(crate) fn children_into(&self, id: ExprId, out: &mut Vec<ExprId>) {
         match self.node(id) {
-            Node::Num(_) | Node::Atom(_) => Vec::new(),
-            Node::Add(v) | Node::Mul(v) => v.clone(),
-            Node::Pow(b, _) => vec![*b],
-            Node::Func(_, a) => vec![*a],
-            Node::Basis { arg, .. } => vec![*arg],
-            Node::Integral { lo, hi, body, .. } => vec![*lo, *hi, *body],
+            Node::Num(_) | Node::Atom(_) => {}
+            Node::Add(v) | Node::Mul(v) => out.extend_from_slice(v),
+            Node::Pow(b, _) => out.push(*b),
+            Node::Func(_, a) => out.push(*a),
+            Node::Basis { arg, .. } => out.push(*arg),
+            Node::Integral { lo, hi, body, .. } => out.extend_from_slice(&[*lo, *hi, *body]),
         }
     }
 }
 
-fn small(r: &BigRational) -> Option<(i128, i128)> {
-    Some((
-        i128::from(r.numer().to_i64()?),
-        i128::from(r.denom().to_i64()?),
-    ))
+/// Numerator and denominator of `r` as machine integers, if both fit.
+fn small_parts(r: &BigRational) -> Option<(i64, i64)> {
+    Some((r.numer().to_i64()?, r.denom().to_i64()?))
 }
 
-fn gcd(mut a: i128, mut b: i128) -> i128 {
-    a = a.abs();
-    b = b.abs();
+fn gcd(a: u128, b: u128) -> u128 {
+    if let (Ok(a), Ok(b)) = (u64::try_from(a), u64::try_from(b)) {
+        return u128::from(gcd64(a, b));
+    }
+    let (mut a, mut b) = (a, b);
     while b != 0 {
         (a, b) = (b, a % b);
     }
     a
 }
 
-/// `n/d` from machine integers (`d > 0`), if the reduced form fits in `i64`.
-fn from_small(n: i128, d: i128) -> Option<BigRational> {
-    let g = gcd(n, d).max(1);
-    let (n, d) = (n / g, d / g);
-    let (n, d) = (i64::try_from(n).ok()?, i64::try_from(d).ok()?);
-    Some(BigRational::new_raw(BigInt::from(n), BigInt::from(d)))
+fn gcd64(mut a: u64, mut b: u64) -> u64 {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
 }
 
-/// `a * b`, with a fast path for small numbers (the common case).
-pub(crate) fn rmul(a: &BigRational, b: &BigRational) -> BigRational {
-    if a.is_one() {
-        return b.clone();
-    }
-    if b.is_one() {
-        return a.clone();
-    }
-    if let (Some((an, ad)), Some((bn, bd))) = (small(a), small(b))
-        && let (Some(n), Some(d)) = (an.checked_mul(bn), ad.checked_mul(bd))
-        && let Some(r) = from_small(n, d)
-    {
-        return r;
-    }
-    a * b
+/// An exact rational coefficient: an `i64` numerator and denominator while they fit (no
+/// allocation), a `BigRational` beyond. Arithmetic is exact: a result that overflows the
+/// machine integers falls back to `BigRational`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Coef {
+    /// `n/d` in lowest terms, `d > 0`.
+    Small(i64, i64),
+    /// A reduced rational whose numerator or denominator does not fit an `i64`.
+    Big(BigRational),
 }
 
-/// `a + b`, with a fast path for small numbers.
-pub(crate) fn radd(a: &BigRational, b: &BigRational) -> BigRational {
-    if a.is_zero() {
-        return b.clone();
+impl Default for Coef {
+    fn default() -> Self {
+        Coef::ZERO
     }
-    if b.is_zero() {
-        return a.clone();
-    }
-    if let (Some((an, ad)), Some((bn, bd))) = (small(a), small(b)) {
-        if ad == 1 && bd == 1 {
-            if let Some(n) = an.checked_add(bn).and_then(|n| i64::try_from(n).ok()) {
-                return BigRational::new_raw(BigInt::from(n), BigInt::from(1));
-            }
-        } else if let Some(r) = from_small(an * bd + bn * ad, ad * bd) {
-            return r;
+}
+
+impl Coef {
+    pub(crate) const ZERO: Coef = Coef::Small(0, 1);
+    pub(crate) const ONE: Coef = Coef::Small(1, 1);
+
+    pub(crate) fn from_big(r: &BigRational) -> Coef {
+        match small_parts(r) {
+            Some((n, d)) => Coef::Small(n, d),
+            None => Coef::Big(r.clone()),
         }
     }
-    a + b
+
+    fn from_big_owned(r: BigRational) -> Coef {
+        match small_parts(&r) {
+            Some((n, d)) => Coef::Small(n, d),
+            None => Coef::Big(r),
+        }
+    }
+
+    /// `n/d` in lowest terms (`d ≠ 0`), if it fits the machine integers.
+    fn from_i128(n: i128, d: i128) -> Option<Coef> {
+        let g = gcd(n.unsigned_abs(), d.unsigned_abs());
+        let g = i128::try_from(g).ok()?.max(1);
+        let (n, d) = if d < 0 {
+            (-(n / g), -(d / g))
+        } else {
+            (n / g, d / g)
+        };
+        Some(Coef::Small(i64::try_from(n).ok()?, i64::try_from(d).ok()?))
+    }
+
+    pub(crate) fn to_big(&self) -> BigRational {
+        match self {
+            Coef::Small(n, d) => BigRational::new_raw(BigInt::from(*n), BigInt::from(*d)),
+            Coef::Big(r) => r.clone(),
+        }
+    }
+
+    pub(crate) fn into_big(self) -> BigRational {
+        match self {
+            Coef::Small(n, d) => BigRational::new_raw(BigInt::from(n), BigInt::from(d)),
+            Coef::Big(r) => r,
+        }
+    }
+
+    pub(crate) fn is_zero(&self) -> bool {
+        matches!(self, Coef::Small(0, _))
+    }
+
+    pub(crate) fn is_one(&self) -> bool {
+        matches!(self, Coef::Small(1, 1))
+    }
+
+    /// `self * o`, exactly.
+    pub(crate) fn mul(&self, o: &Coef) -> Coef {
+        if let (Coef::Small(a, b), Coef::Small(c, d)) = (self, o) {
+            if *b == 1
+                && *d == 1
+                && let Some(p) = a.checked_mul(*c)
+            {
+                return Coef::Small(p, 1);
+            }
+            // |a c| ≤ 2^126 and 0 < b d < 2^126: no i128 overflow.
+            let n = i128::from(*a) * i128::from(*c);
+            let den = i128::from(*b) * i128::from(*d);
+            if let Some(r) = Coef::from_i128(n, den) {
+                return r;
+            }
+        }
+        if self.is_one() {
+            return o.clone();
+        }
+        if o.is_one() {
+            return self.clone();
+        }
+        Coef::from_big_owned(self.to_big() * o.to_big())
+    }
+
+    /// `self + o`, exactly.
+    pub(crate) fn add(&self, o: &Coef) -> Coef {
+        if let (Coef::Small(a, b), Coef::Small(c, d)) = (self, o) {
+            if *b == 1
+                && *d == 1
+                && let Some(s) = a.checked_add(*c)
+            {
+                return Coef::Small(s, 1);
+            }
+            // Each product is below 2^126 in magnitude, so the sum fits an i128.
+            let n = i128::from(*a) * i128::from(*d) + i128::from(*c) * i128::from(*b);
+            let den = i128::from(*b) * i128::from(*d);
+            if let Some(r) = Coef::from_i128(n, den) {
+                return r;
+            }
+        }
+        if self.is_zero() {
+            return o.clone();
+        }
+        if o.is_zero() {
+            return self.clone();
+        }
+        Coef::from_big_owned(self.to_big() + o.to_big())
+    }
+
+    /// `self ^ e` exactly (`self ≠ 0` when `e < 0`).
+    pub(crate) fn pow(&self, e: i64) -> Coef {
+        Coef::from_big_owned(rat_pow(&self.to_big(), e))
+    }
 }
 
 /// `r^e` exactly (`r ≠ 0` when `e < 0`).
@@ -918,11 +1229,14 @@ fn rat_pow(r: &BigRational, e: i64) -> BigRational {
     }
 }
 
+/// Terms kept in a plain list (searched linearly) before an index is built.
+const TERMMAP_LINEAR: usize = 16;
+
 /// Accumulates `coeff * rest` terms, combining like terms, then interns one canonical sum.
 #[derive(Default)]
 pub struct TermMap {
-    constant: BigRational,
-    rests: Vec<(ExprId, BigRational)>,
+    constant: Coef,
+    rests: Vec<(ExprId, Coef)>,
     index: FxMap<ExprId, usize>,
 }
 
@@ -934,31 +1248,53 @@ impl TermMap {
 
     /// Add `scale * term` (a sum is added term by term).
     pub fn push(&mut self, ctx: &mut Ctx, term: ExprId, scale: &BigRational) {
-        self.push_scaled(ctx, term, Some(scale));
+        self.push_scaled(ctx, term, Some(&Coef::from_big(scale)));
     }
 
-    fn push_scaled(&mut self, ctx: &mut Ctx, term: ExprId, scale: Option<&BigRational>) {
-        if let Node::Add(ts) = ctx.node(term) {
-            let ts = ts.clone();
-            for t in ts {
-                self.push_scaled(ctx, t, scale);
-            }
-            return;
+    /// Add `scale * term` (a sum is added term by term).
+    pub(crate) fn push_scaled(&mut self, ctx: &mut Ctx, term: ExprId, scale: Option<&Coef>) {
+        let n = match ctx.node(term) {
+            Node::Add(ts) => ts.len(),
+            _ => return self.push_term(ctx, term, scale),
+        };
+        for i in 0..n {
+            // the terms of a sum are never sums
+            let Node::Add(ts) = ctx.node(term) else {
+                return;
+            };
+            let t = ts[i];
+            self.push_term(ctx, t, scale);
         }
-        let (c, rest) = ctx.split_coeff(term);
+    }
+
+    fn push_term(&mut self, ctx: &mut Ctx, term: ExprId, scale: Option<&Coef>) {
+        let (c, rest) = ctx.split(term);
         let c = match scale {
-            Some(s) => rmul(&c, s),
+            Some(s) => c.mul(s),
             None => c,
         };
-        match rest {
-            None => self.constant = radd(&self.constant, &c),
-            Some(r) => {
-                if let Some(&i) = self.index.get(&r) {
-                    self.rests[i].1 = radd(&self.rests[i].1, &c);
-                } else {
-                    self.index.insert(r, self.rests.len());
-                    self.rests.push((r, c));
+        let Some(r) = rest else {
+            self.constant = self.constant.add(&c);
+            return;
+        };
+        let found = if self.index.is_empty() {
+            let found = self.rests.iter().position(|(x, _)| *x == r);
+            if found.is_none() && self.rests.len() >= TERMMAP_LINEAR {
+                for (i, (x, _)) in self.rests.iter().enumerate() {
+                    self.index.insert(*x, i);
                 }
+            }
+            found
+        } else {
+            self.index.get(&r).copied()
+        };
+        match found {
+            Some(i) => self.rests[i].1 = self.rests[i].1.add(&c),
+            None => {
+                if !self.index.is_empty() {
+                    self.index.insert(r, self.rests.len());
+                }
+                self.rests.push((r, c));
             }
         }
     }
@@ -975,41 +1311,37 @@ impl TermMap {
 
     /// The canonical sum.
     pub fn build(self, ctx: &mut Ctx) -> ExprId {
-        let mut rests: Vec<(ExprId, BigRational)> = self
-            .rests
-            .into_iter()
-            .filter(|(_, c)| !c.is_zero())
-            .collect();
+        let mut rests = self.rests;
+        rests.retain(|(_, c)| !c.is_zero());
         rests.sort_by(|a, b| ctx.cmp_expr(a.0, b.0));
-        let mut out = Vec::with_capacity(rests.len() + 1);
+        let mut out = ctx.take_ids();
+        out.reserve(rests.len() + 1);
         if !self.constant.is_zero() {
-            out.push(ctx.num(self.constant));
+            let c = ctx.num_coef(&self.constant);
+            out.push(c);
         }
-        for (r, c) in rests {
+        let mut fs = ctx.take_ids();
+        for (r, c) in &rests {
             if c.is_one() {
-                out.push(r);
+                out.push(*r);
             } else {
                 // `r` is a canonical coefficient-free product or factor: prepend the number.
-                let cn = ctx.num(c);
-                let fs = match ctx.node(r) {
-                    Node::Mul(fs) => {
-                        let mut v = Vec::with_capacity(fs.len() + 1);
-                        v.push(cn);
-                        v.extend_from_slice(fs);
-                        v
-                    }
-                    _ => vec![cn, r],
-                };
-                let t = ctx.intern(Node::Mul(fs));
-                ctx.rest_of.insert(t, r);
+                fs.clear();
+                fs.push(ctx.num_coef(c));
+                ctx.factors_into(*r, &mut fs);
+                let t = ctx.intern_list(true, &fs);
+                ctx.rest_of.insert(t, *r);
                 out.push(t);
             }
         }
-        match out.len() {
+        let sum = match out.len() {
             0 => ctx.zero,
             1 => out[0],
-            _ => ctx.intern(Node::Add(out)),
-        }
+            _ => ctx.intern_list(false, &out),
+        };
+        ctx.put_ids(out);
+        ctx.put_ids(fs);
+        sum
     }
 }
 
@@ -1082,5 +1414,45 @@ pub fn rat_to_f64(r: &BigRational) -> f64 {
                 / scaled.denom().to_f64().unwrap_or(f64::NAN);
             v * 10f64.powi(s)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn big(n: i128, d: i128) -> BigRational {
+        BigRational::new(BigInt::from(n), BigInt::from(d))
+    }
+
+    /// Overflowing machine arithmetic falls back to `Big` (exactly), and a big result that
+    /// fits again comes back as `Small`, so equal values have one representation.
+    #[test]
+    fn coef_overflow_falls_back_exactly() {
+        let max = Coef::Small(i64::MAX, 1);
+        let s = max.add(&Coef::ONE);
+        assert!(matches!(s, Coef::Big(_)));
+        assert_eq!(s.to_big(), big(i128::from(i64::MAX) + 1, 1));
+        let p = max.mul(&max);
+        assert!(matches!(p, Coef::Big(_)));
+        assert_eq!(
+            p.to_big(),
+            big(i128::from(i64::MAX) * i128::from(i64::MAX), 1)
+        );
+        let q = Coef::Small(1, i64::MAX).add(&Coef::Small(1, i64::MAX - 1));
+        assert!(matches!(q, Coef::Big(_)));
+        assert_eq!(
+            q.to_big(),
+            big(1, i128::from(i64::MAX)) + big(1, i128::from(i64::MAX) - 1)
+        );
+        let back = p.mul(&Coef::Small(1, i64::MAX));
+        assert_eq!(back, max);
+        let neg = Coef::Small(i64::MIN, 1).mul(&Coef::Small(-1, 1));
+        assert_eq!(neg.to_big(), big(-i128::from(i64::MIN), 1));
+        assert_eq!(Coef::Small(2, 3).add(&Coef::Small(1, 3)), Coef::ONE);
+        assert_eq!(
+            Coef::Small(-2, 3).mul(&Coef::Small(3, 2)).to_big(),
+            big(-1, 1)
+        );
     }
 }
