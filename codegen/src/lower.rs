@@ -9,6 +9,7 @@
 //! flat, Rust-safe names (`delta_1_2`).
 
 use std::collections::BTreeMap;
+use std::rc::Rc;
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
@@ -129,7 +130,8 @@ pub fn sym_error(e: SymError, span: Span) -> DeriveError {
 struct Lowerer<'a> {
     checked: &'a Checked,
     ctx: Ctx,
-    tables: BTreeMap<String, Table>,
+    /// Shared, so that a lookup does not copy the index names.
+    tables: BTreeMap<String, Rc<Table>>,
     vars: BTreeMap<String, u32>,
     families: BTreeMap<String, u32>,
     depth: usize,
@@ -222,7 +224,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
                 }
             }
             lw.tables
-                .insert(d.name.name.clone(), Table { kind, first, dims });
+                .insert(d.name.name.clone(), Rc::new(Table { kind, first, dims }));
         }
     }
     if !errors.is_empty() {
@@ -528,11 +530,12 @@ impl Lowerer<'_> {
         if let Some(&v) = self.vars.get(n) {
             return Ok(self.ctx.atom(Atom::Var(v)));
         }
-        if let Some(sym) = self.checked.symbols.get(n)
+        // `checked` outlives `self`'s borrow: the field's definition is used in place.
+        let checked = self.checked;
+        if let Some(sym) = checked.symbols.get(n)
             && let SymbolKind::Field { value } = &sym.kind
         {
-            let (di, da, v) = (sym.indices.clone(), sym.args.clone(), value.clone());
-            return self.field(n, &di, &da, &v, indices, &[], env, span);
+            return self.field(n, &sym.indices, &sym.args, value, indices, &[], env, span);
         }
         if n == "t" && indices.is_empty() && !self.checked.symbols.contains_key("t") {
             return Ok(self.ctx.atom(Atom::Time));
@@ -645,11 +648,11 @@ impl Lowerer<'_> {
             let arg = self.expr(&args[0], env)?;
             return Ok(self.ctx.basis(fam, mode, 0, arg));
         }
-        if let Some(sym) = self.checked.symbols.get(f)
+        let checked = self.checked;
+        if let Some(sym) = checked.symbols.get(f)
             && let SymbolKind::Field { value } = &sym.kind
         {
-            let (di, da, v) = (sym.indices.clone(), sym.args.clone(), value.clone());
-            return self.field(f, &di, &da, &v, indices, args, env, span);
+            return self.field(f, &sym.indices, &sym.args, value, indices, args, env, span);
         }
         match f {
             "der" => {

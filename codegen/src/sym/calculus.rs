@@ -4,7 +4,7 @@
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::rc::Rc;
 
-use super::{Atom, Ctx, ExprId, Func, FxMap, Node, SymError, TermMap, rat_to_f64};
+use super::{Atom, Coef, Ctx, ExprId, Func, FxMap, Node, SymError, TermMap, rat_to_f64};
 
 /// What a derivative is taken with respect to.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -117,24 +117,51 @@ impl Ctx {
             };
             if base == target && hit.is_none() {
                 hit = Some((i, n));
-            } else if self.depends_on(f, a) {
+            } else if !self.is_monomial_factor(f) && self.depends_on(f, a) {
                 ok = false;
                 break;
             }
         }
         let out = match (ok, hit) {
-            (true, Some((i, n))) => {
-                let c = self.int(n);
-                let p = self.pow(target, n - 1);
-                fs[i] = p;
-                fs.push(c);
-                Some(self.mul_slice(&fs))
-            }
+            (true, Some((i, n))) => Some(self.lower_degree(&mut fs, i, target, n)),
             (true, None) => Some(self.zero()),
             _ => None,
         };
         self.put_ids(fs);
         out
+    }
+
+    /// `n · Π fs` with `fs[i] = target^n` lowered to `target^(n−1)`, for the canonical factor
+    /// list `fs` of a term: the factor keeps its place (the order compares bases first),
+    /// so the product is interned as is, without sorting again.
+    fn lower_degree(&mut self, fs: &mut Vec<ExprId>, i: usize, target: ExprId, n: i64) -> ExprId {
+        let c = match self.node(fs[0]) {
+            Node::Num(r) => Coef::from_big(r),
+            _ => Coef::ONE,
+        };
+        let c = c.mul(&Coef::Small(n, 1));
+        match n - 1 {
+            0 => {
+                fs.remove(i);
+            }
+            1 => fs[i] = target,
+            k => fs[i] = self.intern(Node::Pow(target, k)),
+        }
+        if fs
+            .first()
+            .is_some_and(|&f| matches!(self.node(f), Node::Num(_)))
+        {
+            fs.remove(0);
+        }
+        if !c.is_one() {
+            let cn = self.num_coef(&c);
+            fs.insert(0, cn);
+        }
+        match fs.len() {
+            0 => self.one(),
+            1 => fs[0],
+            _ => self.intern_list(true, fs),
+        }
     }
 
     /// The total time derivative `de/dt`: coordinates and prescribed functions gain one
@@ -311,7 +338,7 @@ impl Ctx {
     ///
     /// Fails with [`SymError::TooLarge`] rather than exhausting memory.
     pub fn expand(&mut self, e: ExprId) -> Result<ExprId, SymError> {
-        if let Some(&x) = self.expanded.get(&e) {
+        if let Some(x) = self.expanded.get(e) {
             return Ok(x);
         }
         let node = match self.node(e) {

@@ -40,7 +40,8 @@ pub struct ModalIntegral {
 pub struct Linearizer {
     /// The table so far, in order of first appearance.
     pub integrals: Vec<ModalIntegral>,
-    index: FxMap<(Vec<Factor>, u32, ExprId, ExprId), u32>,
+    /// (x power, lo, hi) → sorted factors → table position.
+    index: FxMap<(u32, ExprId, ExprId), FxMap<Vec<Factor>, u32>>,
     taken: HashSet<String>,
 }
 
@@ -154,11 +155,42 @@ impl Linearizer {
         }
         let x_id = ctx.atom(x);
         let mut acc = TermMap::default();
-        for t in ctx.terms(body) {
-            let mut outside = Vec::new();
-            let mut factors = Vec::new();
+        let mut terms = ctx.take_ids();
+        ctx.terms_into(body, &mut terms);
+        let mut fs = ctx.take_ids();
+        let mut outside = ctx.take_ids();
+        let mut factors = Vec::new();
+        let res = self.integrate_terms(
+            ctx,
+            (x, x_id, &var_name, var, lo, hi),
+            &terms,
+            (&mut fs, &mut outside, &mut factors),
+            &mut acc,
+        );
+        ctx.put_ids(terms);
+        ctx.put_ids(fs);
+        ctx.put_ids(outside);
+        res?;
+        Ok(acc.build(ctx))
+    }
+
+    /// The terms of [`Linearizer::integrate`], into `acc`, with reused buffers.
+    #[allow(clippy::type_complexity)]
+    fn integrate_terms(
+        &mut self,
+        ctx: &mut Ctx,
+        (x, x_id, var_name, var, lo, hi): (Atom, ExprId, &str, u32, ExprId, ExprId),
+        terms: &[ExprId],
+        (fs, outside, factors): (&mut Vec<ExprId>, &mut Vec<ExprId>, &mut Vec<Factor>),
+        acc: &mut TermMap,
+    ) -> Result<(), SymError> {
+        for &t in terms {
+            outside.clear();
+            factors.clear();
+            fs.clear();
+            ctx.factors_into(t, fs);
             let mut power: i64 = 0;
-            for f in ctx.factors(t) {
+            for &f in fs.iter() {
                 if !ctx.depends_on(f, x) {
                     outside.push(f);
                     continue;
@@ -168,7 +200,7 @@ impl Linearizer {
                     _ => (f, 1),
                 };
                 let bad = || SymError::NotIntegrable {
-                    var: var_name.clone(),
+                    var: var_name.to_string(),
                     factor: ctx.text(f),
                 };
                 if n < 1 {
@@ -208,26 +240,26 @@ impl Linearizer {
                 ctx.atom(Atom::ModalIntegral(i))
             };
             outside.push(value);
-            let term = ctx.mul(outside);
+            let term = ctx.mul_slice(outside);
             acc.push_one(ctx, term);
         }
-        Ok(acc.build(ctx))
+        Ok(())
     }
 
     fn intern(
         &mut self,
         ctx: &mut Ctx,
-        factors: Vec<Factor>,
+        factors: &[Factor],
         x_power: u32,
         lo: ExprId,
         hi: ExprId,
         var: u32,
     ) -> u32 {
-        let key = (factors, x_power, lo, hi);
-        if let Some(&i) = self.index.get(&key) {
+        let key = (x_power, lo, hi);
+        if let Some(&i) = self.index.get(&key).and_then(|m| m.get(factors)) {
             return i;
         }
-        let factors = key.0.clone();
+        let factors = factors.to_vec();
         let basis = |f: &Factor| {
             ctx.names
                 .bases
@@ -276,7 +308,10 @@ impl Linearizer {
         }
         let i = self.integrals.len() as u32;
         ctx.names.integrals.push(name.clone());
-        self.index.insert(key, i);
+        self.index
+            .entry(key)
+            .or_default()
+            .insert(factors.clone(), i);
         self.taken.insert(name.clone());
         self.integrals.push(ModalIntegral {
             name,

@@ -347,6 +347,8 @@ pub struct Names {
 #[derive(Clone, Debug)]
 pub struct Ctx {
     nodes: Vec<Node>,
+    /// Per node, its [`order::head`]: most comparisons of the canonical order stop there.
+    heads: Vec<u64>,
     /// Hash of a node ([`node_hash`]) → the first node with that hash; `collisions` holds the
     /// rest. Sums and products are looked up by their children's ids, without building a
     /// `Node` (so a hit allocates nothing).
@@ -355,8 +357,9 @@ pub struct Ctx {
     /// Small numbers `(n, d)` → their node: coefficients are interned without a `BigRational`.
     small_nums: FxMap<(i64, i64), ExprId>,
     /// `Mul` node → the product of its factors after the numeric coefficient.
-    rest_of: FxMap<ExprId, ExprId>,
-    expanded: FxMap<ExprId, ExprId>,
+    rest_of: IdMap,
+    /// Node → its expansion.
+    expanded: IdMap,
     /// The atoms of each node, by id, filled on demand.
     atoms: Vec<Option<Rc<[Atom]>>>,
     /// Per node: 0 not yet known, 1 holds no integral, 2 holds one.
@@ -370,6 +373,30 @@ pub struct Ctx {
     pub max_terms: usize,
     /// Names for printing.
     pub names: Names,
+}
+
+/// A dense map from node to node, indexed by id (the caches are filled for most nodes).
+#[derive(Clone, Debug, Default)]
+struct IdMap(Vec<u32>);
+
+impl IdMap {
+    const NONE: u32 = u32::MAX;
+
+    fn get(&self, k: ExprId) -> Option<ExprId> {
+        match self.0.get(k.index()) {
+            Some(&v) if v != IdMap::NONE => Some(ExprId(v)),
+            _ => None,
+        }
+    }
+
+    fn insert(&mut self, k: ExprId, v: ExprId) {
+        if self.0.len() <= k.index() {
+            // grow geometrically, like a Vec
+            let n = (k.index() + 1).max(2 * self.0.len());
+            self.0.resize(n, IdMap::NONE);
+        }
+        self.0[k.index()] = v.0;
+    }
 }
 
 /// Reusable buffers for the constructors. A constructor takes one and puts it back, so a
@@ -433,11 +460,12 @@ impl Ctx {
     pub fn new() -> Ctx {
         let mut ctx = Ctx {
             nodes: Vec::new(),
+            heads: Vec::new(),
             ids: FxMap::default(),
             collisions: FxMap::default(),
             small_nums: FxMap::default(),
-            rest_of: FxMap::default(),
-            expanded: FxMap::default(),
+            rest_of: IdMap::default(),
+            expanded: IdMap::default(),
             atoms: Vec::new(),
             has_integral: Vec::new(),
             no_atoms: Rc::from(Vec::new()),
@@ -488,6 +516,7 @@ impl Ctx {
 
     fn insert(&mut self, h: u64, node: Node) -> ExprId {
         let id = ExprId(u32::try_from(self.nodes.len()).unwrap_or(u32::MAX));
+        self.heads.push(order::head(&node));
         self.nodes.push(node);
         match self.ids.entry(h) {
             std::collections::hash_map::Entry::Vacant(v) => {
@@ -645,7 +674,7 @@ impl Ctx {
             Node::Mul(fs) => match self.node(fs[0]) {
                 Node::Num(c) => {
                     let c = Coef::from_big(c);
-                    if let Some(&r) = self.rest_of.get(&id) {
+                    if let Some(r) = self.rest_of.get(id) {
                         return (c, Some(r));
                     }
                     (fs.len(), fs[1])

@@ -24,6 +24,45 @@ fn atom_key(a: Atom) -> (u8, u32, u8) {
     }
 }
 
+/// Set in a [`head`] whose payload orders its kind exactly (up to the tie-breaking fields).
+const EXACT: u64 = 1 << 59;
+
+/// A summary of a base node for fast comparison: the kind's rank in the top 4 bits; for
+/// atoms, basis functions, functions and integrals also [`EXACT`] and the leading fields
+/// packed in order. Two exact heads that differ order their nodes; anything else is
+/// decided by the full comparison.
+pub(super) fn head(n: &Node) -> u64 {
+    let rank = u64::from(rank(n)) << 60;
+    let payload = match n {
+        Node::Atom(a) => {
+            let (kind, index, order) = atom_key(*a);
+            Some((u64::from(kind) << 40) | (u64::from(index) << 8) | u64::from(order))
+        }
+        Node::Basis {
+            family,
+            mode,
+            deriv,
+            ..
+        } => match (
+            u64::try_from(*mode),
+            *family < (1 << 11),
+            *deriv < (1 << 16),
+        ) {
+            (Ok(m), true, true) if m < (1 << 24) => {
+                Some((u64::from(*family) << 40) | (m << 16) | u64::from(*deriv))
+            }
+            _ => None,
+        },
+        Node::Func(f, _) => Some(*f as u64),
+        Node::Integral { var, .. } => Some(u64::from(*var)),
+        _ => None,
+    };
+    match payload {
+        Some(p) => rank | EXACT | p,
+        None => rank,
+    }
+}
+
 fn rank(n: &Node) -> u8 {
     match n {
         Node::Num(_) => 0,
@@ -95,11 +134,14 @@ impl Ctx {
         if a == b {
             return Ordering::Equal;
         }
-        let (na, nb) = (self.node(a), self.node(b));
-        let r = rank(na).cmp(&rank(nb));
-        if r != Ordering::Equal {
-            return r;
+        let (ha, hb) = (self.heads[a.index()], self.heads[b.index()]);
+        if ha >> 60 != hb >> 60 {
+            return ha.cmp(&hb);
         }
+        if ha & hb & EXACT != 0 && ha != hb {
+            return ha.cmp(&hb);
+        }
+        let (na, nb) = (self.node(a), self.node(b));
         match (na, nb) {
             (Node::Num(x), Node::Num(y)) => x.cmp(y),
             (Node::Atom(x), Node::Atom(y)) => atom_key(*x).cmp(&atom_key(*y)),
