@@ -373,7 +373,7 @@ impl Ctx {
                 let ts_len = ts.len();
                 self.put_ids(ts);
                 if res.is_ok() && !same {
-                    let mut acc = TermMap::default();
+                    let mut acc = TermMap::with_capacity(xs.len());
                     for &x in &xs {
                         acc.push_one(self, x);
                         res = self.check_size(acc.len());
@@ -497,7 +497,7 @@ impl Ctx {
             if res.is_err() {
                 break;
             }
-            let mut map = TermMap::default();
+            let mut map = TermMap::with_capacity(a_terms.len() * s_terms.len());
             for &a in &a_terms {
                 for &b in &s_terms {
                     let p = self.mul_terms(a, b);

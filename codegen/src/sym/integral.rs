@@ -154,9 +154,9 @@ impl Linearizer {
             }
         }
         let x_id = ctx.atom(x);
-        let mut acc = TermMap::default();
         let mut terms = ctx.take_ids();
         ctx.terms_into(body, &mut terms);
+        let mut acc = TermMap::with_capacity(terms.len());
         let mut fs = ctx.take_ids();
         let mut outside = ctx.take_ids();
         let mut factors = Vec::new();

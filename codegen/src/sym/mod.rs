@@ -612,7 +612,7 @@ impl Ctx {
     pub(crate) fn num_coef(&mut self, c: &Coef) -> ExprId {
         match c {
             Coef::Small(n, d) => self.small_num(*n, *d),
-            Coef::Big(r) => self.intern(Node::Num(r.clone())),
+            Coef::Big(r) => self.intern(Node::Num((**r).clone())),
         }
     }
 
@@ -1120,8 +1120,9 @@ fn gcd64(mut a: u64, mut b: u64) -> u64 {
 pub(crate) enum Coef {
     /// `n/d` in lowest terms, `d > 0`.
     Small(i64, i64),
-    /// A reduced rational whose numerator or denominator does not fit an `i64`.
-    Big(BigRational),
+    /// A reduced rational whose numerator or denominator does not fit an `i64` (boxed: it
+    /// is rare, and keeps a `Coef` small).
+    Big(Box<BigRational>),
 }
 
 impl Default for Coef {
@@ -1137,14 +1138,14 @@ impl Coef {
     pub(crate) fn from_big(r: &BigRational) -> Coef {
         match small_parts(r) {
             Some((n, d)) => Coef::Small(n, d),
-            None => Coef::Big(r.clone()),
+            None => Coef::Big(Box::new(r.clone())),
         }
     }
 
     fn from_big_owned(r: BigRational) -> Coef {
         match small_parts(&r) {
             Some((n, d)) => Coef::Small(n, d),
-            None => Coef::Big(r),
+            None => Coef::Big(Box::new(r)),
         }
     }
 
@@ -1163,14 +1164,14 @@ impl Coef {
     pub(crate) fn to_big(&self) -> BigRational {
         match self {
             Coef::Small(n, d) => BigRational::new_raw(BigInt::from(*n), BigInt::from(*d)),
-            Coef::Big(r) => r.clone(),
+            Coef::Big(r) => (**r).clone(),
         }
     }
 
     pub(crate) fn into_big(self) -> BigRational {
         match self {
             Coef::Small(n, d) => BigRational::new_raw(BigInt::from(n), BigInt::from(d)),
-            Coef::Big(r) => r,
+            Coef::Big(r) => *r,
         }
     }
 
@@ -1270,6 +1271,20 @@ pub struct TermMap {
 }
 
 impl TermMap {
+    /// An empty map with room for about `n` distinct terms (a bound the caller knows).
+    pub(crate) fn with_capacity(n: usize) -> TermMap {
+        let n = n.min(1 << 16);
+        TermMap {
+            constant: Coef::ZERO,
+            rests: Vec::with_capacity(n),
+            index: if n > TERMMAP_LINEAR {
+                FxMap::with_capacity_and_hasher(n, Default::default())
+            } else {
+                FxMap::default()
+            },
+        }
+    }
+
     /// Add `term` (a sum is added term by term).
     pub fn push_one(&mut self, ctx: &mut Ctx, term: ExprId) {
         self.push_scaled(ctx, term, None);
