@@ -40,8 +40,46 @@ pub struct ModalIntegral {
 pub struct Linearizer {
     /// The table so far, in order of first appearance.
     pub integrals: Vec<ModalIntegral>,
-    index: FxMap<(Vec<Factor>, u32, ExprId, ExprId), u32>,
+    /// (x power, lo, hi) → sorted factors → table position.
+    index: FxMap<(u32, ExprId, ExprId), FxMap<Vec<Factor>, u32>>,
     taken: HashSet<String>,
+}
+
+impl Ctx {
+    /// Whether `e` holds an `Integral` node (cached per node).
+    pub(crate) fn contains_integral(&mut self, e: ExprId) -> bool {
+        const UNKNOWN: u8 = 0;
+        const NO: u8 = 1;
+        const YES: u8 = 2;
+        match self.has_integral.get(e.index()) {
+            Some(&NO) => return false,
+            Some(&YES) => return true,
+            _ => {}
+        }
+        let yes = match self.node(e) {
+            Node::Num(_) | Node::Atom(_) => false,
+            Node::Integral { .. } => true,
+            _ => {
+                let mut kids = self.take_ids();
+                self.children_into(e, &mut kids);
+                let mut yes = false;
+                for &k in &kids {
+                    if self.contains_integral(k) {
+                        yes = true;
+                        break;
+                    }
+                }
+                self.put_ids(kids);
+                yes
+            }
+        };
+        if self.has_integral.len() <= e.index() {
+            self.has_integral
+                .resize(self.len().max(e.index() + 1), UNKNOWN);
+        }
+        self.has_integral[e.index()] = if yes { YES } else { NO };
+        yes
+    }
 }
 
 impl Linearizer {
@@ -64,9 +102,18 @@ impl Linearizer {
         if let Some(&x) = memo.get(&e) {
             return Ok(x);
         }
-        let node = ctx.node(e).clone();
+        // A canonical node rebuilt from unchanged children is itself: skip what holds no
+        // integral.
+        if !ctx.contains_integral(e) {
+            return Ok(e);
+        }
+        let node = match ctx.node(e) {
+            // the children are read below; no copy of the list
+            Node::Add(_) => Node::Add(Vec::new()),
+            Node::Mul(_) => Node::Mul(Vec::new()),
+            n => n.clone(),
+        };
         let out = match node {
-            Node::Num(_) | Node::Atom(_) => e,
             Node::Integral { var, lo, hi, body } => {
                 let body = self.linearize(ctx, body)?;
                 self.integrate(ctx, var, lo, hi, body)?
@@ -74,10 +121,14 @@ impl Linearizer {
             _ => {
                 let kids = ctx.children(e);
                 let mut new = Vec::with_capacity(kids.len());
-                for k in kids {
+                for &k in &kids {
                     new.push(self.walk(ctx, k, memo)?);
                 }
-                ctx.rebuild(&node, &new)
+                if new == kids {
+                    e
+                } else {
+                    ctx.rebuild(&node, &new)
+                }
             }
         };
         memo.insert(e, out);
@@ -103,12 +154,43 @@ impl Linearizer {
             }
         }
         let x_id = ctx.atom(x);
-        let mut acc = TermMap::default();
-        for t in ctx.terms(body) {
-            let mut outside = Vec::new();
-            let mut factors = Vec::new();
+        let mut terms = ctx.take_ids();
+        ctx.terms_into(body, &mut terms);
+        let mut acc = TermMap::with_capacity(terms.len());
+        let mut fs = ctx.take_ids();
+        let mut outside = ctx.take_ids();
+        let mut factors = Vec::new();
+        let res = self.integrate_terms(
+            ctx,
+            (x, x_id, &var_name, var, lo, hi),
+            &terms,
+            (&mut fs, &mut outside, &mut factors),
+            &mut acc,
+        );
+        ctx.put_ids(terms);
+        ctx.put_ids(fs);
+        ctx.put_ids(outside);
+        res?;
+        Ok(acc.build(ctx))
+    }
+
+    /// The terms of [`Linearizer::integrate`], into `acc`, with reused buffers.
+    #[allow(clippy::type_complexity)]
+    fn integrate_terms(
+        &mut self,
+        ctx: &mut Ctx,
+        (x, x_id, var_name, var, lo, hi): (Atom, ExprId, &str, u32, ExprId, ExprId),
+        terms: &[ExprId],
+        (fs, outside, factors): (&mut Vec<ExprId>, &mut Vec<ExprId>, &mut Vec<Factor>),
+        acc: &mut TermMap,
+    ) -> Result<(), SymError> {
+        for &t in terms {
+            outside.clear();
+            factors.clear();
+            fs.clear();
+            ctx.factors_into(t, fs);
             let mut power: i64 = 0;
-            for f in ctx.factors(t) {
+            for &f in fs.iter() {
                 if !ctx.depends_on(f, x) {
                     outside.push(f);
                     continue;
@@ -118,7 +200,7 @@ impl Linearizer {
                     _ => (f, 1),
                 };
                 let bad = || SymError::NotIntegrable {
-                    var: var_name.clone(),
+                    var: var_name.to_string(),
                     factor: ctx.text(f),
                 };
                 if n < 1 {
@@ -158,26 +240,26 @@ impl Linearizer {
                 ctx.atom(Atom::ModalIntegral(i))
             };
             outside.push(value);
-            let term = ctx.mul(outside);
+            let term = ctx.mul_slice(outside);
             acc.push_one(ctx, term);
         }
-        Ok(acc.build(ctx))
+        Ok(())
     }
 
     fn intern(
         &mut self,
         ctx: &mut Ctx,
-        factors: Vec<Factor>,
+        factors: &[Factor],
         x_power: u32,
         lo: ExprId,
         hi: ExprId,
         var: u32,
     ) -> u32 {
-        let key = (factors, x_power, lo, hi);
-        if let Some(&i) = self.index.get(&key) {
+        let key = (x_power, lo, hi);
+        if let Some(&i) = self.index.get(&key).and_then(|m| m.get(factors)) {
             return i;
         }
-        let factors = key.0.clone();
+        let factors = factors.to_vec();
         let basis = |f: &Factor| {
             ctx.names
                 .bases
@@ -226,7 +308,10 @@ impl Linearizer {
         }
         let i = self.integrals.len() as u32;
         ctx.names.integrals.push(name.clone());
-        self.index.insert(key, i);
+        self.index
+            .entry(key)
+            .or_default()
+            .insert(factors.clone(), i);
         self.taken.insert(name.clone());
         self.integrals.push(ModalIntegral {
             name,
