@@ -28,6 +28,41 @@ pub struct Factor {
     pub deriv: u8,
 }
 
+impl Factor {
+    /// The `deriv`-th derivative of shape `mode` of `family` (a `const fn`, so generated
+    /// tables are constants).
+    pub const fn new(family: usize, mode: usize, deriv: u8) -> Self {
+        Self {
+            family,
+            mode,
+            deriv,
+        }
+    }
+}
+
+/// One entry of a modal-integral table: `∫ x^x_power Π factors dx` over the bounds
+/// `intervals[interval]` given to [`modal_table`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ModalEntry<'a> {
+    /// The shape factors of the integrand.
+    pub factors: &'a [Factor],
+    /// The power of x.
+    pub x_power: u32,
+    /// Which of the table's intervals the integral is over.
+    pub interval: usize,
+}
+
+impl<'a> ModalEntry<'a> {
+    /// An entry (a `const fn`, so generated tables are constants).
+    pub const fn new(factors: &'a [Factor], x_power: u32, interval: usize) -> Self {
+        Self {
+            factors,
+            x_power,
+            interval,
+        }
+    }
+}
+
 /// Why a quadrature could not be carried out.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum QuadratureError {
@@ -77,6 +112,14 @@ pub enum QuadratureError {
     /// A composite rule with zero panels was requested.
     #[error("a composite rule needs at least one panel")]
     NoPanels,
+    /// A table entry names an interval the table does not have.
+    #[error("interval {interval} is out of range: the table has intervals 0..{available}")]
+    IntervalOutOfRange {
+        /// The interval asked for.
+        interval: usize,
+        /// How many intervals the table has.
+        available: usize,
+    },
 }
 
 /// Largest order [`GaussLegendre::new`] accepts: Newton on the Legendre recurrence is accurate
@@ -275,21 +318,7 @@ pub fn modal_integral<S: ModeShapes + ?Sized>(
     if !(a.is_finite() && b.is_finite()) {
         return Err(QuadratureError::NonFiniteBound { a, b });
     }
-    let (modes, families) = (shapes.modes(), shapes.families());
-    for f in factors {
-        if f.family >= families {
-            return Err(QuadratureError::FamilyOutOfRange {
-                family: f.family,
-                available: families,
-            });
-        }
-        if f.mode == 0 || f.mode > modes {
-            return Err(QuadratureError::ModeOutOfRange {
-                mode: f.mode,
-                available: modes,
-            });
-        }
-    }
+    check_factors(shapes, factors)?;
     let order = MODAL_ORDER + (x_power as usize).div_ceil(2);
     let rule = GaussLegendre::cached(order);
     let power = i32::try_from(x_power).unwrap_or(i32::MAX);
@@ -306,6 +335,131 @@ pub fn modal_integral<S: ModeShapes + ?Sized>(
         modal_panels(factors),
     );
     finite(value, a, b)
+}
+
+/// Checks that every factor names a family and a mode that `shapes` has.
+fn check_factors<S: ModeShapes + ?Sized>(
+    shapes: &S,
+    factors: &[Factor],
+) -> Result<(), QuadratureError> {
+    let (modes, families) = (shapes.modes(), shapes.families());
+    for f in factors {
+        if f.family >= families {
+            return Err(QuadratureError::FamilyOutOfRange {
+                family: f.family,
+                available: families,
+            });
+        }
+        if f.mode == 0 || f.mode > modes {
+            return Err(QuadratureError::ModeOutOfRange {
+                mode: f.mode,
+                available: modes,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A whole table of modal integrals at once: entry `k` of the result is
+/// `∫ x^p Π factors dx` of `entries[k]` over `intervals[entries[k].interval]`.
+///
+/// Per interval, one composite rule serves every entry on it: [`MODAL_ORDER`] points (plus
+/// half the largest power of x) on the largest [`modal_panels`] count among them, so each
+/// entry gets at least the rule [`modal_integral`] would give it. Each distinct shape is
+/// evaluated once per node and the products are formed there: O(shapes · nodes) shape
+/// evaluations for the table instead of O(entries · factors · nodes). The results agree with
+/// [`modal_integral`] to rounding (relative to `∫|integrand|`; the unit tests check it).
+pub fn modal_table<S: ModeShapes + ?Sized, const M: usize>(
+    shapes: &S,
+    entries: &[ModalEntry<'_>; M],
+    intervals: &[(f64, f64)],
+) -> Result<[f64; M], QuadratureError> {
+    for e in entries {
+        if e.interval >= intervals.len() {
+            return Err(QuadratureError::IntervalOutOfRange {
+                interval: e.interval,
+                available: intervals.len(),
+            });
+        }
+        check_factors(shapes, e.factors)?;
+    }
+    let mut out = [0.0; M];
+    // Scratch, reused across intervals: the distinct shapes of an interval, each entry's
+    // factors as indices into them, the shape values at a node, per-panel sums.
+    let mut distinct: Vec<Factor> = Vec::new();
+    let mut slots: Vec<usize> = Vec::new();
+    let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(M);
+    let mut values: Vec<f64> = Vec::new();
+    let mut panel_sum = vec![0.0; M];
+    for (iv, &(a, b)) in intervals.iter().enumerate() {
+        if !entries.iter().any(|e| e.interval == iv) {
+            continue;
+        }
+        if !(a.is_finite() && b.is_finite()) {
+            return Err(QuadratureError::NonFiniteBound { a, b });
+        }
+        let on = |e: &&ModalEntry<'_>| e.interval == iv;
+        let panels = entries
+            .iter()
+            .filter(on)
+            .map(|e| modal_panels(e.factors))
+            .max()
+            .unwrap_or(1);
+        let max_power = entries.iter().filter(on).map(|e| e.x_power).max();
+        let max_power = max_power.unwrap_or(0);
+        let rule = GaussLegendre::cached(MODAL_ORDER + (max_power as usize).div_ceil(2));
+        distinct.clear();
+        distinct.extend(entries.iter().filter(on).flat_map(|e| e.factors.iter()));
+        distinct.sort_unstable();
+        distinct.dedup();
+        // `slots[ranges[k].0..ranges[k].1]` are entry k's factors (empty off this interval).
+        slots.clear();
+        ranges.clear();
+        for e in entries {
+            let from = slots.len();
+            if e.interval == iv {
+                let index = |f: &Factor| distinct.binary_search(f).unwrap_or(0);
+                slots.extend(e.factors.iter().map(index));
+            }
+            ranges.push((from, slots.len()));
+        }
+        values.clear();
+        values.resize(distinct.len(), 0.0);
+        let h = (b - a) / panels as f64;
+        for p in 0..panels {
+            let lo = a + p as f64 * h;
+            let hi = if p + 1 == panels { b } else { lo + h };
+            let (half, mid) = (0.5 * (hi - lo), 0.5 * (lo + hi));
+            panel_sum.fill(0.0);
+            for (t, w) in rule.nodes().iter().zip(rule.weights()) {
+                let x = mid + half * t;
+                for (v, f) in values.iter_mut().zip(&distinct) {
+                    *v = shapes.shape(f.family, f.mode, f.deriv, x);
+                }
+                for (k, e) in entries.iter().enumerate() {
+                    if e.interval != iv {
+                        continue;
+                    }
+                    let mut v = x.powi(i32::try_from(e.x_power).unwrap_or(i32::MAX));
+                    for &s in &slots[ranges[k].0..ranges[k].1] {
+                        v *= values[s];
+                    }
+                    panel_sum[k] += w * v;
+                }
+            }
+            for (k, e) in entries.iter().enumerate() {
+                if e.interval == iv {
+                    out[k] += panel_sum[k] * half;
+                }
+            }
+        }
+        for (k, e) in entries.iter().enumerate() {
+            if e.interval == iv {
+                out[k] = finite(out[k], a, b)?;
+            }
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -351,5 +505,121 @@ mod tests {
             composite(|x| x, 0.0, f64::NAN, 3, 1),
             Err(QuadratureError::NonFiniteBound { .. })
         ));
+    }
+
+    /// Every integral of a 3-RPR-like table at r modes, on a real Timoshenko basis, by
+    /// [`modal_table`] against one [`modal_integral`] each, relative to `∫|integrand|`.
+    #[test]
+    fn table_agrees_with_one_integral_at_a_time() {
+        use crate::basis::{FrequencyEquation, LinkProperties, Normalisation, TimoshenkoBasis};
+        let link = LinkProperties::table1();
+        let len = link.length;
+        for r in [3usize, 12] {
+            let b = TimoshenkoBasis::new(&link, r, FrequencyEquation::Full, Normalisation::MaxPhi)
+                .unwrap();
+            let mut factors: Vec<Vec<Factor>> = Vec::new();
+            let mut powers = Vec::new();
+            for j in 1..=r {
+                factors.push(vec![Factor::new(0, j, 0)]);
+                powers.push(1);
+                for k in j..=r {
+                    for (fj, fk) in [((0, 0), (0, 0)), ((0, 1), (1, 0)), ((1, 1), (1, 1))] {
+                        factors.push(vec![Factor::new(fj.0, j, fj.1), Factor::new(fk.0, k, fk.1)]);
+                        powers.push(0);
+                    }
+                }
+            }
+            factors.push(vec![]);
+            powers.push(2);
+            // The same table twice, the second copy over a shorter interval.
+            let n = factors.len();
+            let entries: Vec<ModalEntry<'_>> = (0..2 * n)
+                .map(|k| ModalEntry::new(&factors[k % n], powers[k % n], k / n))
+                .collect();
+            let intervals = [(0.0, len), (0.1 * len, 0.7 * len)];
+            let check = |got: &[f64]| {
+                for (e, &g) in entries.iter().zip(got) {
+                    let (a, b_) = intervals[e.interval];
+                    let one = modal_integral(&b, e.factors, e.x_power, a, b_).unwrap();
+                    let abs = composite(
+                        |x| {
+                            let v: f64 = e
+                                .factors
+                                .iter()
+                                .map(|f| b.shape(f.family, f.mode, f.deriv, x))
+                                .product();
+                            (v * x.powi(e.x_power as i32)).abs()
+                        },
+                        a,
+                        b_,
+                        MODAL_ORDER,
+                        4 * modal_panels(e.factors),
+                    )
+                    .unwrap();
+                    assert!((g - one).abs() <= 1e-13 * abs, "{e:?}: {g} vs {one}");
+                }
+            };
+            match r {
+                3 => {
+                    let table: [ModalEntry<'_>; 44] = entries.clone().try_into().unwrap();
+                    check(&modal_table(&b, &table, &intervals).unwrap());
+                }
+                _ => {
+                    let table: [ModalEntry<'_>; 494] = entries.clone().try_into().unwrap();
+                    check(&modal_table(&b, &table, &intervals).unwrap());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bad_tables_are_typed_errors() {
+        use crate::basis::{FrequencyEquation, LinkProperties, Normalisation, TimoshenkoBasis};
+        let link = LinkProperties::table1();
+        let b =
+            TimoshenkoBasis::new(&link, 2, FrequencyEquation::Full, Normalisation::MaxPhi).unwrap();
+        let ok = [Factor::new(0, 1, 0)];
+        assert_eq!(
+            modal_table(&b, &[ModalEntry::new(&ok, 0, 1)], &[(0.0, 1.0)]),
+            Err(QuadratureError::IntervalOutOfRange {
+                interval: 1,
+                available: 1
+            })
+        );
+        assert_eq!(
+            modal_table(
+                &b,
+                &[ModalEntry::new(&[Factor::new(0, 3, 0)], 0, 0)],
+                &[(0.0, 1.0)]
+            ),
+            Err(QuadratureError::ModeOutOfRange {
+                mode: 3,
+                available: 2
+            })
+        );
+        assert_eq!(
+            modal_table(
+                &b,
+                &[ModalEntry::new(&[Factor::new(2, 1, 0)], 0, 0)],
+                &[(0.0, 1.0)]
+            ),
+            Err(QuadratureError::FamilyOutOfRange {
+                family: 2,
+                available: 2
+            })
+        );
+        assert!(matches!(
+            modal_table(&b, &[ModalEntry::new(&ok, 0, 0)], &[(0.0, f64::INFINITY)]),
+            Err(QuadratureError::NonFiniteBound { .. })
+        ));
+        // An interval no entry uses is not evaluated (its bounds do not matter).
+        assert!(
+            modal_table(
+                &b,
+                &[ModalEntry::new(&ok, 0, 0)],
+                &[(0.0, 1.0), (f64::NAN, 0.0)]
+            )
+            .is_ok()
+        );
     }
 }

@@ -490,6 +490,11 @@ impl<'d> Emitter<'d> {
 
         let params = self.params_struct();
         let integrals = self.integrals_struct();
+        let table_use = if d.integrals.is_empty() {
+            TokenStream::new()
+        } else {
+            quote!(use flexdyn_runtime::quadrature::{Factor, ModalEntry};)
+        };
 
         // Bodies of the methods (they fill the constant pool as they go).
         let mass_fn = self.mass_fn(mass_const);
@@ -631,6 +636,7 @@ impl<'d> Emitter<'d> {
                 Dynamics, DynamicsError, LinearParametric, ModeShapes, NotLinearParametric,
                 ParamError, Prescribed,
             };
+            #table_use
 
             #[doc = #name_doc]
             pub const NAME: &str = #name;
@@ -923,17 +929,34 @@ impl<'d> Emitter<'d> {
         let docs: Vec<String> = d.integrals.iter().map(|m| doc(&m.text)).collect();
         let ni = Literal::usize_unsuffixed(fields.len());
         let idx: Vec<Literal> = (0..fields.len()).map(Literal::usize_unsuffixed).collect();
-        let plan_roots: Vec<ExprId> = d.integrals.iter().flat_map(|m| [m.lo, m.hi]).collect();
+        // The distinct integration intervals, in first-use order.
+        let mut intervals: Vec<(ExprId, ExprId)> = Vec::new();
+        let mut interval_of = Vec::with_capacity(d.integrals.len());
+        for m in &d.integrals {
+            let k = match intervals.iter().position(|&iv| iv == (m.lo, m.hi)) {
+                Some(k) => k,
+                None => {
+                    intervals.push((m.lo, m.hi));
+                    intervals.len() - 1
+                }
+            };
+            interval_of.push(k);
+        }
+        let plan_roots: Vec<ExprId> = intervals.iter().flat_map(|&(lo, hi)| [lo, hi]).collect();
         let plan = self.plan(&plan_roots, Mode::Ctor);
         let body = Body {
             plan: &plan,
             mode: Mode::Ctor,
         };
         let temps = self.temps(&body);
-        let mut computes = Vec::new();
-        for m in &d.integrals {
-            let (lo, _) = self.expr(m.lo, &body);
-            let (hi, _) = self.expr(m.hi, &body);
+        let mut bounds = Vec::new();
+        for &(lo, hi) in &intervals {
+            let (lo, _) = self.expr(lo, &body);
+            let (hi, _) = self.expr(hi, &body);
+            bounds.push(quote!((#lo, #hi)));
+        }
+        let mut entries = Vec::new();
+        for (m, &iv) in d.integrals.iter().zip(&interval_of) {
             let mut factors = Vec::new();
             for f in &m.factors {
                 let fam = Literal::usize_unsuffixed(f.family as usize);
@@ -942,11 +965,29 @@ impl<'d> Emitter<'d> {
                 }
                 let mode = Literal::usize_unsuffixed(f.mode.max(0) as usize);
                 let der = Literal::u8_unsuffixed(f.deriv.min(255) as u8);
-                factors.push(quote!(flexdyn_runtime::quadrature::Factor { family: #fam, mode: #mode, deriv: #der }));
+                factors.push(quote!(Factor::new(#fam, #mode, #der)));
             }
             let xp = Literal::u32_unsuffixed(m.x_power);
-            computes.push(quote!(flexdyn_runtime::quadrature::modal_integral(shapes, &[#(#factors),*], #xp, #lo, #hi)?));
+            let iv = Literal::usize_unsuffixed(iv);
+            entries.push(quote!(ModalEntry::new(&[#(#factors),*], #xp, #iv)));
         }
+        let (table, compute_body) = if fields.is_empty() {
+            (TokenStream::new(), quote!(Ok(Self {})))
+        } else {
+            (
+                quote! {
+                    /// The table, in the order of `NAMES`: each integral's shape factors
+                    /// (family, mode, x-derivative), power of x and interval (the bounds
+                    /// `compute` passes).
+                    pub const TABLE: [ModalEntry<'static>; #ni] = [#(#entries),*];
+                },
+                quote! {
+                    #temps
+                    let v = flexdyn_runtime::quadrature::modal_table(shapes, &Self::TABLE, &[#(#bounds),*])?;
+                    Ok(Self { #(#fields: v[#idx],)* })
+                },
+            )
+        };
         let get_body = if fields.is_empty() {
             quote! {
                 let _ = name;
@@ -979,12 +1020,13 @@ impl<'d> Emitter<'d> {
                 /// Integral names, in table order.
                 pub const NAMES: [&'static str; #ni] = [#(#names),*];
 
+                #table
+
                 /// Evaluates every integral with the given mode shapes (family numbers are the
-                /// model's basis declaration order).
+                /// model's basis declaration order), the whole table in one pass of quadrature.
                 #[allow(non_snake_case, unused_variables)]
                 pub fn compute<S: ModeShapes + ?Sized>(#params_arg: &Params, shapes: &S) -> Result<Self, flexdyn_runtime::quadrature::QuadratureError> {
-                    #temps
-                    Ok(Self { #(#fields: #computes,)* })
+                    #compute_body
                 }
 
                 /// Builds the table from a lookup by name (for values computed elsewhere).
