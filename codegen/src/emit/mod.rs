@@ -11,6 +11,7 @@
 //! runtime's `Dynamics` (and, when the equations have that form, `LinearParametric`) traits.
 //! Everything that depends on neither time nor state is computed once, in `Model::new`.
 
+mod ast;
 mod cse;
 
 use std::fmt::Write as _;
@@ -18,6 +19,7 @@ use std::fmt::Write as _;
 use num_traits::{Signed, ToPrimitive, Zero};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
+use syn::{Expr, Stmt, parse_quote};
 
 use crate::classify::{Derived, Equation};
 use crate::sym::{Atom, Ctx, ExprId, Func, Node};
@@ -49,9 +51,13 @@ pub const GENERATOR: &str = concat!("flexdyn-codegen ", env!("CARGO_PKG_VERSION"
 pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
     let mut e = Emitter::new(d);
     let tokens = e.module()?;
-    let file: syn::File = syn::parse2(tokens).map_err(|err| EmitError {
+    let mut file: syn::File = syn::parse2(tokens).map_err(|err| EmitError {
         model: d.name.clone(),
         detail: format!("generated tokens do not parse: {err}"),
+    })?;
+    splice(&mut file, &mut e.bodies).map_err(|detail| EmitError {
+        model: d.name.clone(),
+        detail,
     })?;
     let mut out = String::new();
     let _ = writeln!(
@@ -88,6 +94,8 @@ struct Emitter<'d> {
     pool: Pool,
     /// Grouped constant products and sums made during rendering, by their pool slot.
     grouped: std::collections::HashMap<ExprId, usize>,
+    /// Function bodies built as `syn` statements, spliced into the parsed scaffolding.
+    bodies: Vec<Vec<Stmt>>,
     err: Option<String>,
 }
 
@@ -105,6 +113,7 @@ impl<'d> Emitter<'d> {
             an: Analysis::new(),
             pool: Pool::default(),
             grouped: Default::default(),
+            bodies: Vec::new(),
             err: None,
         }
     }
@@ -121,72 +130,60 @@ impl<'d> Emitter<'d> {
 
     // ----- expressions -------------------------------------------------------------------
 
-    fn num_lit(&mut self, r: &num_rational::BigRational) -> TokenStream {
+    fn num_lit(&mut self, r: &num_rational::BigRational) -> Expr {
         let v = r.abs().to_f64().unwrap_or(f64::NAN);
         if !v.is_finite() {
             self.fail(format!("the number {r} does not fit an f64"));
         }
-        let lit = Literal::f64_unsuffixed(v);
-        if r.is_negative() {
-            quote!(-#lit)
-        } else {
-            quote!(#lit)
-        }
+        let lit = ast::lit(Literal::f64_unsuffixed(v));
+        if r.is_negative() { ast::neg(lit) } else { lit }
     }
 
-    fn atom(&mut self, a: &Atom, mode: Mode) -> TokenStream {
+    fn atom(&mut self, a: &Atom, mode: Mode) -> Expr {
         let d = self.d;
+        let owner = |local: &str| match mode {
+            Mode::Ctor => ast::var(local),
+            Mode::Method => ast::field(ast::var("self"), local),
+        };
         match *a {
-            Atom::Param(i) => {
-                let f = format_ident!("{}", d.params[i as usize].name);
-                match mode {
-                    Mode::Ctor => quote!(params.#f),
-                    Mode::Method => quote!(self.params.#f),
-                }
-            }
-            Atom::ModalIntegral(i) => {
-                let f = format_ident!("{}", d.integrals[i as usize].name);
-                match mode {
-                    Mode::Ctor => quote!(integrals.#f),
-                    Mode::Method => quote!(self.integrals.#f),
-                }
-            }
+            Atom::Param(i) => ast::field(owner("params"), &d.params[i as usize].name),
+            Atom::ModalIntegral(i) => ast::field(owner("integrals"), &d.integrals[i as usize].name),
             Atom::Coord { index, order } => {
-                let i = Literal::usize_unsuffixed(index as usize);
+                let i = ast::usize_lit(index as usize);
                 match order {
-                    0 => quote!(q[#i]),
-                    1 => quote!(qd[#i]),
+                    0 => ast::index(ast::var("q"), i),
+                    1 => ast::index(ast::var("qd"), i),
                     _ => {
                         self.fail("an acceleration outside the mass matrix");
-                        quote!(0.0)
+                        zero()
                     }
                 }
             }
             Atom::Prescribed { index, order } => {
-                let i = Literal::usize_unsuffixed(index as usize);
-                match order {
-                    0 => quote!(p.value[#i]),
-                    1 => quote!(p.rate[#i]),
-                    2 => quote!(p.accel[#i]),
+                let i = ast::usize_lit(index as usize);
+                let part = match order {
+                    0 => "value",
+                    1 => "rate",
+                    2 => "accel",
                     _ => {
                         self.fail("a prescribed derivative above the second");
-                        quote!(0.0)
+                        return zero();
                     }
-                }
+                };
+                ast::index(ast::field(ast::var("p"), part), i)
             }
-            Atom::Time => quote!(t),
+            Atom::Time => ast::var("t"),
             Atom::Var(_) => {
                 self.fail("an integration variable left after linearisation");
-                quote!(0.0)
+                zero()
             }
         }
     }
 
     /// Renders `id` with the precedence of its top operator.
-    fn expr(&mut self, id: ExprId, b: &Body<'_>) -> (TokenStream, Prec) {
+    fn expr(&mut self, id: ExprId, b: &Body<'_>) -> (Expr, Prec) {
         if let Some(&k) = b.plan.temp_of.get(&id) {
-            let v = format_ident!("t{}", k);
-            return (quote!(#v), Prec::Atom);
+            return (ast::var(&format!("t{k}")), Prec::Atom);
         }
         let grouped = if b.mode == Mode::Method {
             self.grouped.get(&id)
@@ -194,14 +191,14 @@ impl<'d> Emitter<'d> {
             None
         };
         if let Some(&k) = b.plan.hoisted.get(&id).or(grouped) {
-            let k = Literal::usize_unsuffixed(k);
-            return (quote!(self.c[#k]), Prec::Atom);
+            let c = ast::field(ast::var("self"), "c");
+            return (ast::index(c, ast::usize_lit(k)), Prec::Atom);
         }
         self.node(id, b)
     }
 
     /// Renders the node itself (ignoring whether it is a temporary).
-    fn node(&mut self, id: ExprId, b: &Body<'_>) -> (TokenStream, Prec) {
+    fn node(&mut self, id: ExprId, b: &Body<'_>) -> (Expr, Prec) {
         let node = self.ctx.node(id).clone();
         match &node {
             Node::Num(r) => {
@@ -215,29 +212,19 @@ impl<'d> Emitter<'d> {
             Node::Atom(a) => (self.atom(a, b.mode), Prec::Atom),
             Node::Add(terms) => {
                 let terms = self.group_constant_terms(terms, b);
-                let mut out = TokenStream::new();
-                for (n, &term) in terms.iter().enumerate() {
-                    let (neg, toks) = self.signed_term(term, b);
-                    if n == 0 {
-                        if neg {
-                            out.extend(quote!(-#toks));
-                        } else {
-                            out.extend(toks);
-                        }
-                    } else if neg {
-                        out.extend(quote!(- #toks));
-                    } else {
-                        out.extend(quote!(+ #toks));
-                    }
+                let mut out: Option<Expr> = None;
+                for &term in &terms {
+                    let (neg, e) = self.signed_term(term, b);
+                    push_signed(&mut out, neg, e);
                 }
-                (out, Prec::Add)
+                (out.unwrap_or_else(zero), Prec::Add)
             }
             Node::Mul(_) => {
-                let (neg, toks) = self.signed_term_inline(id, b);
+                let (neg, e) = self.signed_term_inline(id, b);
                 if neg {
-                    (quote!(-#toks), Prec::Unary)
+                    (ast::neg(e), Prec::Unary)
                 } else {
-                    (toks, Prec::Mul)
+                    (e, Prec::Mul)
                 }
             }
             Node::Pow(base, n) => {
@@ -245,55 +232,47 @@ impl<'d> Emitter<'d> {
                 let bt = self.postfix_receiver(bt, bp, *base);
                 let n =
                     Literal::i32_unsuffixed((*n).clamp(i32::MIN as i64, i32::MAX as i64) as i32);
-                (quote!(#bt.powi(#n)), Prec::Atom)
+                (ast::method(bt, "powi", vec![ast::lit(n)]), Prec::Atom)
             }
             Node::Func(f, arg) => {
                 let (at, ap) = self.expr(*arg, b);
                 let at = self.postfix_receiver(at, ap, *arg);
-                let m = format_ident!(
-                    "{}",
-                    match f {
-                        Func::Sin => "sin",
-                        Func::Cos => "cos",
-                        Func::Tan => "tan",
-                        Func::Sinh => "sinh",
-                        Func::Cosh => "cosh",
-                        Func::Tanh => "tanh",
-                        Func::Exp => "exp",
-                        Func::Ln => "ln",
-                        Func::Sqrt => "sqrt",
-                    }
-                );
-                (quote!(#at.#m()), Prec::Atom)
+                let m = match f {
+                    Func::Sin => "sin",
+                    Func::Cos => "cos",
+                    Func::Tan => "tan",
+                    Func::Sinh => "sinh",
+                    Func::Cosh => "cosh",
+                    Func::Tanh => "tanh",
+                    Func::Exp => "exp",
+                    Func::Ln => "ln",
+                    Func::Sqrt => "sqrt",
+                };
+                (ast::method(at, m, Vec::new()), Prec::Atom)
             }
             Node::Basis { .. } | Node::Integral { .. } => {
                 self.fail("a basis function or integral left after linearisation");
-                (quote!(0.0), Prec::Atom)
+                (zero(), Prec::Atom)
             }
         }
     }
 
     /// A method receiver: parenthesised unless atomic; number literals get an `f64` suffix.
-    fn postfix_receiver(&mut self, toks: TokenStream, prec: Prec, id: ExprId) -> TokenStream {
+    fn postfix_receiver(&mut self, e: Expr, prec: Prec, id: ExprId) -> Expr {
         if let Node::Num(r) = self.ctx.node(id) {
             let v = r.to_f64().unwrap_or(f64::NAN);
-            let lit = Literal::f64_suffixed(v);
-            return quote!((#lit));
+            return ast::paren(ast::lit(Literal::f64_suffixed(v)));
         }
-        if prec == Prec::Atom {
-            toks
-        } else {
-            quote!((#toks))
-        }
+        if prec == Prec::Atom { e } else { ast::paren(e) }
     }
 
-    fn wrap(toks: TokenStream, prec: Prec, min: Prec) -> TokenStream {
-        if prec < min { quote!((#toks)) } else { toks }
+    fn wrap(e: Expr, prec: Prec, min: Prec) -> Expr {
+        if prec < min { ast::paren(e) } else { e }
     }
 
-    /// A product (or any term) as `(is_negative, magnitude tokens)`, with factors of negative
+    /// A product (or any term) as `(is_negative, magnitude)`, with factors of negative
     /// power moved to a denominator: `-3 * a * b^-2` renders as `(true, 3.0 * a / b.powi(2))`.
-    fn signed_term(&mut self, id: ExprId, b: &Body<'_>) -> (bool, TokenStream) {
+    fn signed_term(&mut self, id: ExprId, b: &Body<'_>) -> (bool, Expr) {
         if b.plan.temp_of.contains_key(&id) || b.plan.hoisted.contains_key(&id) {
             let (t, _) = self.expr(id, b);
             return (false, t);
@@ -303,7 +282,7 @@ impl<'d> Emitter<'d> {
 
     /// [`Self::signed_term`] of the node itself, even when it is a temporary (used to define
     /// the temporary).
-    fn signed_term_inline(&mut self, id: ExprId, b: &Body<'_>) -> (bool, TokenStream) {
+    fn signed_term_inline(&mut self, id: ExprId, b: &Body<'_>) -> (bool, Expr) {
         let node = self.ctx.node(id).clone();
         match &node {
             Node::Num(r) => {
@@ -313,9 +292,9 @@ impl<'d> Emitter<'d> {
             Node::Mul(factors) => {
                 let factors = self.group_constant_factors(factors, b);
                 let mut neg = false;
-                let mut coef: Option<TokenStream> = None;
-                let mut num: Vec<TokenStream> = Vec::new();
-                let mut den: Vec<TokenStream> = Vec::new();
+                let mut coef: Option<Expr> = None;
+                let mut num: Vec<Expr> = Vec::new();
+                let mut den: Vec<Expr> = Vec::new();
                 for &f in &factors {
                     let fnode = self.ctx.node(f).clone();
                     let named = b.plan.temp_of.contains_key(&f)
@@ -336,7 +315,7 @@ impl<'d> Emitter<'d> {
                             } else {
                                 let bt = self.postfix_receiver(bt, bp, *base);
                                 let k = Literal::i32_unsuffixed((-*n).min(i32::MAX as i64) as i32);
-                                den.push(quote!(#bt.powi(#k)));
+                                den.push(ast::method(bt, "powi", vec![ast::lit(k)]));
                             }
                         }
                         _ => {
@@ -345,39 +324,26 @@ impl<'d> Emitter<'d> {
                         }
                     }
                 }
-                let mut out = TokenStream::new();
-                let mut first = true;
-                if let Some(c) = coef {
-                    out.extend(c);
-                    first = false;
-                }
+                let mut out: Option<Expr> = coef;
                 for t in num {
-                    if first {
-                        out.extend(t);
-                        first = false;
+                    out = Some(match out {
+                        None => t,
+                        Some(o) => ast::join(o, ast::Op::Mul, t),
+                    });
+                }
+                let mut out = out.unwrap_or_else(|| ast::lit(Literal::f64_unsuffixed(1.0)));
+                let mut den = den.into_iter();
+                if let Some(first) = den.next() {
+                    let rest: Vec<Expr> = den.collect();
+                    let d = if rest.is_empty() {
+                        first
                     } else {
-                        out.extend(quote!(* #t));
-                    }
-                }
-                if first {
-                    out.extend(quote!(1.0));
-                }
-                match den.len() {
-                    0 => {}
-                    1 => {
-                        let d = &den[0];
-                        out.extend(quote!(/ #d));
-                    }
-                    _ => {
-                        let mut dt = TokenStream::new();
-                        for (k, d) in den.iter().enumerate() {
-                            if k > 0 {
-                                dt.extend(quote!(*));
-                            }
-                            dt.extend(d.clone());
-                        }
-                        out.extend(quote!(/ (#dt)));
-                    }
+                        ast::paren(
+                            rest.into_iter()
+                                .fold(first, |acc, d| ast::join(acc, ast::Op::Mul, d)),
+                        )
+                    };
+                    out = ast::join(out, ast::Op::Div, d);
                 }
                 (neg, out)
             }
@@ -446,14 +412,21 @@ impl<'d> Emitter<'d> {
     }
 
     /// `let tK = …;` for every temporary of a plan, in order.
-    fn temps(&mut self, b: &Body<'_>) -> TokenStream {
-        let mut out = TokenStream::new();
+    fn temps(&mut self, b: &Body<'_>) -> Vec<Stmt> {
+        let mut out = Vec::with_capacity(b.plan.temps.len());
         for (k, &id) in b.plan.temps.iter().enumerate() {
             let (t, _) = self.node(id, b);
-            let v = format_ident!("t{}", k);
-            out.extend(quote!(let #v = #t;));
+            out.push(ast::let_stmt(&format!("t{k}"), t));
         }
         out
+    }
+
+    /// Hands a function body over to [`splice`]: the scaffolding parsed from tokens holds
+    /// only a placeholder statement for it.
+    fn body(&mut self, stmts: Vec<Stmt>) -> TokenStream {
+        let k = Literal::usize_unsuffixed(self.bodies.len());
+        self.bodies.push(stmts);
+        quote!(__flexdyn_body!(#k);)
     }
 
     fn plan(&mut self, roots: &[ExprId], mode: Mode) -> Plan {
@@ -493,7 +466,9 @@ impl<'d> Emitter<'d> {
         let table_use = if d.integrals.is_empty() {
             TokenStream::new()
         } else {
-            quote!(use flexdyn_runtime::quadrature::{Factor, ModalEntry};)
+            quote!(
+                use flexdyn_runtime::quadrature::{Factor, ModalEntry};
+            )
         };
 
         // Bodies of the methods (they fill the constant pool as they go).
@@ -982,7 +957,7 @@ impl<'d> Emitter<'d> {
                     pub const TABLE: [ModalEntry<'static>; #ni] = [#(#entries),*];
                 },
                 quote! {
-                    #temps
+                    #(#temps)*
                     let v = flexdyn_runtime::quadrature::modal_table(shapes, &Self::TABLE, &[#(#bounds),*])?;
                     Ok(Self { #(#fields: v[#idx],)* })
                 },
@@ -1050,24 +1025,23 @@ impl<'d> Emitter<'d> {
     /// expression are computed once and mirrored.
     fn matrix_assign(
         &mut self,
-        var: &TokenStream,
+        var: &str,
         entries: &[(usize, usize, ExprId)],
         b: &Body<'_>,
-    ) -> TokenStream {
-        let mut out = TokenStream::new();
+    ) -> Vec<Stmt> {
+        let mut out = Vec::new();
         let mut done: std::collections::BTreeMap<(usize, usize), ExprId> = Default::default();
         for &(i, j, id) in entries {
             if self.is_zero(id) {
                 continue;
             }
-            let li = Literal::usize_unsuffixed(i);
-            let lj = Literal::usize_unsuffixed(j);
+            let place = ast::index2(ast::var(var), i, j);
             if i > j && done.get(&(j, i)) == Some(&id) {
-                out.extend(quote!(#var[(#li, #lj)] = #var[(#lj, #li)];));
+                out.push(ast::assign_stmt(place, ast::index2(ast::var(var), j, i)));
                 continue;
             }
             let (t, _) = self.expr(id, b);
-            out.extend(quote!(#var[(#li, #lj)] = #t;));
+            out.push(ast::assign_stmt(place, t));
             done.insert((i, j), id);
         }
         out
@@ -1091,9 +1065,9 @@ impl<'d> Emitter<'d> {
             mode: Mode::Method,
         };
         let temps = self.temps(&b);
-        let m = quote!(m);
-        let assign = self.matrix_assign(&m, &entries, &b);
-        let body = fill(&temps, quote!(SMatrix::<f64, N, N>), &assign);
+        let assign = self.matrix_assign("m", &entries, &b);
+        let body = fill(temps, "m", quote!(SMatrix::<f64, N, N>), assign);
+        let body = self.body(body);
         quote! {
             /// The mass matrix `M(t, q)`, symmetric.
             #[allow(unused_variables)]
@@ -1134,9 +1108,9 @@ impl<'d> Emitter<'d> {
             mode: Mode::Method,
         };
         let temps = self.temps(&b);
-        let k = quote!(k);
-        let assign = self.matrix_assign(&k, &entries, &b);
-        let body = fill(&temps, quote!(SMatrix::<f64, N, #cols>), &assign);
+        let assign = self.matrix_assign("k", &entries, &b);
+        let body = fill(temps, "k", quote!(SMatrix::<f64, N, #cols>), assign);
+        let body = self.body(body);
         let doc = doc(doc_text);
         quote! {
             #[doc = #doc]
@@ -1160,16 +1134,19 @@ impl<'d> Emitter<'d> {
             mode: Mode::Method,
         };
         let temps = self.temps(&b);
-        let mut assign = TokenStream::new();
+        let mut assign = Vec::new();
         for (i, &id) in roots.iter().enumerate() {
             if self.is_zero(id) {
                 continue;
             }
-            let li = Literal::usize_unsuffixed(i);
             let (t, _) = self.expr(id, &b);
-            assign.extend(quote!(v[#li] = #t;));
+            assign.push(ast::assign_stmt(
+                ast::index(ast::var("v"), ast::usize_lit(i)),
+                t,
+            ));
         }
-        let body = fill(&temps, quote!(SVector::<f64, N>), &assign);
+        let body = fill(temps, "v", quote!(SVector::<f64, N>), assign);
+        let body = self.body(body);
         let doc = doc(doc_text);
         quote! {
             #[doc = #doc]
@@ -1180,14 +1157,9 @@ impl<'d> Emitter<'d> {
         }
     }
 
-    /// Row `i` of `F − K(t) q − N a_p − C` as one sum of (sign, expression) parts, with the
-    /// constant-stiffness part `K0 q` added from the precomputed matrix.
-    fn rhs_parts(
-        &self,
-        e: &Equation,
-        include_state: bool,
-    ) -> Vec<(bool, ExprId, Option<TokenStream>)> {
-        // (negate, expression, multiplier tokens)
+    /// Row `i` of `F − K(t) q − N a_p − C` as one sum of (negate, expression, multiplier)
+    /// parts, with the constant-stiffness part `K0 q` added from the precomputed matrix.
+    fn rhs_parts(&self, e: &Equation, include_state: bool) -> Vec<(bool, ExprId, Option<Expr>)> {
         let mut parts = Vec::new();
         if !self.is_zero(e.forcing) {
             parts.push((false, e.forcing, None));
@@ -1195,15 +1167,15 @@ impl<'d> Emitter<'d> {
         if include_state {
             for (j, &k) in e.kt.iter().enumerate() {
                 if !self.is_zero(k) {
-                    let lj = Literal::usize_unsuffixed(j);
-                    parts.push((true, k, Some(quote!(q[#lj]))));
+                    let m = ast::index(ast::var("q"), ast::usize_lit(j));
+                    parts.push((true, k, Some(m)));
                 }
             }
         }
         for (m, &c) in e.coupling.iter().enumerate() {
             if !self.is_zero(c) {
-                let lm = Literal::usize_unsuffixed(m);
-                parts.push((true, c, Some(quote!(p.accel[#lm]))));
+                let a = ast::index(ast::field(ast::var("p"), "accel"), ast::usize_lit(m));
+                parts.push((true, c, Some(a)));
             }
         }
         if !self.is_zero(e.coriolis) {
@@ -1212,9 +1184,9 @@ impl<'d> Emitter<'d> {
         parts
     }
 
-    fn rhs_body(&mut self, include_state: bool) -> (TokenStream, TokenStream) {
+    fn rhs_body(&mut self, include_state: bool) -> Vec<Stmt> {
         let d = self.d;
-        let rows: Vec<Vec<(bool, ExprId, Option<TokenStream>)>> = d
+        let rows: Vec<Vec<(bool, ExprId, Option<Expr>)>> = d
             .equations
             .iter()
             .map(|e| self.rhs_parts(e, include_state))
@@ -1226,45 +1198,41 @@ impl<'d> Emitter<'d> {
             mode: Mode::Method,
         };
         let temps = self.temps(&b);
-        let mut assign = TokenStream::new();
+        let mut assign = Vec::new();
         let k0 = self.k0_entries();
-        for (i, parts) in rows.iter().enumerate() {
-            let mut row = TokenStream::new();
-            let mut first = true;
+        for (i, parts) in rows.into_iter().enumerate() {
+            let mut row: Option<Expr> = None;
             for (neg, id, mult) in parts {
-                let (inner_neg, t) = self.signed_term(*id, &b);
+                let (inner_neg, t) = self.signed_term(id, &b);
                 let term = match mult {
-                    Some(m) => quote!(#t * #m),
+                    Some(m) => ast::join(t, ast::Op::Mul, m),
                     None => t,
                 };
-                push_signed(&mut row, &mut first, *neg ^ inner_neg, term);
+                push_signed(&mut row, neg ^ inner_neg, term);
             }
             if include_state {
                 for &(r, j, _) in &k0 {
                     if r != i {
                         continue;
                     }
-                    let li = Literal::usize_unsuffixed(i);
-                    let lj = Literal::usize_unsuffixed(j);
-                    push_signed(
-                        &mut row,
-                        &mut first,
-                        true,
-                        quote!(self.stiffness[(#li, #lj)] * q[#lj]),
-                    );
+                    let k = ast::index2(ast::field(ast::var("self"), "stiffness"), i, j);
+                    let q = ast::index(ast::var("q"), ast::usize_lit(j));
+                    push_signed(&mut row, true, ast::join(k, ast::Op::Mul, q));
                 }
             }
-            if !first {
-                let li = Literal::usize_unsuffixed(i);
-                assign.extend(quote!(v[#li] = #row;));
+            if let Some(row) = row {
+                assign.push(ast::assign_stmt(
+                    ast::index(ast::var("v"), ast::usize_lit(i)),
+                    row,
+                ));
             }
         }
-        (temps, assign)
+        fill(temps, "v", quote!(SVector::<f64, N>), assign)
     }
 
     fn rhs_fn(&mut self) -> TokenStream {
-        let (temps, assign) = self.rhs_body(true);
-        let body = fill(&temps, quote!(SVector::<f64, N>), &assign);
+        let body = self.rhs_body(true);
+        let body = self.body(body);
         quote! {
             /// The right-hand side `F − K0 q − K(t) q − N a_p − C`, so that `M q̈` equals it.
             /// Shared subexpressions are computed once; `K0` is the precomputed matrix, with
@@ -1277,8 +1245,8 @@ impl<'d> Emitter<'d> {
     }
 
     fn linear_forcing_fn(&mut self) -> TokenStream {
-        let (temps, assign) = self.rhs_body(false);
-        let body = fill(&temps, quote!(SVector::<f64, N>), &assign);
+        let body = self.rhs_body(false);
+        let body = self.body(body);
         quote! {
             /// The forcing `f(t) = F − N a_p − C` of the form `M q̈ + K0 q + K(t) q = f(t)`
             /// (none of its terms depends on the state for this model).
@@ -1297,16 +1265,22 @@ impl<'d> Emitter<'d> {
             plan: &plan,
             mode: Mode::Method,
         };
-        let temps = self.temps(&b);
+        let mut body = self.temps(&b);
         let (kt, _) = self.expr(d.kinetic, &b);
         let (vt, _) = self.expr(d.potential, &b);
+        let pair = Expr::Tuple(syn::ExprTuple {
+            attrs: Vec::new(),
+            paren_token: Default::default(),
+            elems: [kt, vt].into_iter().collect(),
+        });
+        body.push(Stmt::Expr(pair, None));
+        let body = self.body(body);
         quote! {
             /// The kinetic and potential energy `(T, V)` in joules, the model's own
             /// expressions with the modal integrals substituted.
             #[allow(unused_variables)]
             pub fn energy(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> (f64, f64) {
-                #temps
-                (#kt, #vt)
+                #body
             }
         }
     }
@@ -1339,46 +1313,52 @@ impl<'d> Emitter<'d> {
             plan: &plan,
             mode: Mode::Ctor,
         };
-        let temps = self.temps(&b);
-        let mut cs = Vec::new();
+        let mut body = self.temps(&b);
+        let mut cs = Vec::with_capacity(pool.len());
         for &id in &pool {
             let (t, _) = self.expr(id, &b);
             cs.push(t);
         }
-        let kvar = quote!(stiffness);
-        let kassign = self.matrix_assign(&kvar, &k0, &b);
-        let (mass_init, mass_fields) = if mass_const {
-            let mvar = quote!(mass);
-            let massign = self.matrix_assign(&mvar, &mass, &b);
-            (
-                quote! {
-                    let mut mass = SMatrix::<f64, N, N>::zeros();
-                    #massign
-                    let mass_inverse = mass.cholesky().ok_or(DynamicsError::ConstantMassNotPositiveDefinite)?.inverse();
-                },
-                quote!(mass, mass_inverse,),
-            )
+        if !cs.is_empty() {
+            body.push(ast::let_stmt("c", ast::array(cs)));
+        }
+        let kassign = self.matrix_assign("stiffness", &k0, &b);
+        body.push(if k0.is_empty() {
+            parse_quote!(let stiffness = SMatrix::<f64, N, N>::zeros();)
         } else {
-            (TokenStream::new(), TokenStream::new())
-        };
-        let (c_let, c_use) = if cs.is_empty() {
-            (TokenStream::new(), TokenStream::new())
+            parse_quote!(let mut stiffness = SMatrix::<f64, N, N>::zeros();)
+        });
+        body.extend(kassign);
+        if mass_const {
+            let massign = self.matrix_assign("mass", &mass, &b);
+            body.push(parse_quote!(let mut mass = SMatrix::<f64, N, N>::zeros();));
+            body.extend(massign);
+            body.push(parse_quote!(
+                let mass_inverse = mass.cholesky().ok_or(DynamicsError::ConstantMassNotPositiveDefinite)?.inverse();
+            ));
+        }
+        let c_use = if pool.is_empty() {
+            quote!()
         } else {
-            (quote!(let c = [#(#cs),*];), quote!(c,))
+            quote!(c,)
         };
-        let mut_k = if k0.is_empty() { quote!() } else { quote!(mut) };
+        let mass_fields = if mass_const {
+            quote!(mass, mass_inverse,)
+        } else {
+            quote!()
+        };
+        body.push(Stmt::Expr(
+            parse_quote!(Ok(Self { params, integrals, #c_use stiffness, #mass_fields })),
+            None,
+        ));
+        let body = self.body(body);
         Ok(quote! {
             /// Builds the model for one parameter set and table of modal integrals: computes
             /// every constant subexpression and the constant stiffness once
             /// (and, when the mass is constant, the mass matrix and its inverse, through Cholesky).
             #[allow(non_snake_case, unused_variables)]
             pub fn new(params: Params, integrals: Integrals) -> Result<Self, DynamicsError> {
-                #temps
-                #c_let
-                let #mut_k stiffness = SMatrix::<f64, N, N>::zeros();
-                #kassign
-                #mass_init
-                Ok(Self { params, integrals, #c_use stiffness, #mass_fields })
+                #body
             }
         })
     }
@@ -1389,27 +1369,60 @@ struct ModelAnalysis {
     linear_reason: Option<String>,
 }
 
-fn push_signed(row: &mut TokenStream, first: &mut bool, neg: bool, term: TokenStream) {
-    match (*first, neg) {
-        (true, false) => row.extend(term),
-        (true, true) => row.extend(quote!(-#term)),
-        (false, false) => row.extend(quote!(+ #term)),
-        (false, true) => row.extend(quote!(- #term)),
-    }
-    *first = false;
+/// Appends `± term` to a sum (a leading `-` when it is the first term).
+fn push_signed(row: &mut Option<Expr>, neg: bool, term: Expr) {
+    *row = Some(match (row.take(), neg) {
+        (None, false) => term,
+        (None, true) => ast::neg(term),
+        (Some(r), false) => ast::join(r, ast::Op::Add, term),
+        (Some(r), true) => ast::join(r, ast::Op::Sub, term),
+    });
 }
 
-/// A function body that fills a zeroed matrix or vector named by the assignments
-/// (`m`, `k`, `n` or `v`), or just the zero value when nothing is assigned.
-fn fill(temps: &TokenStream, ty: TokenStream, assign: &TokenStream) -> TokenStream {
-    let Some(var) = assign.clone().into_iter().next() else {
-        return quote!(#ty::zeros());
-    };
-    quote! {
-        #temps
-        let mut #var = #ty::zeros();
-        #assign
-        #var
+/// `0.0`, the placeholder of what could not be emitted (an error is recorded with it).
+fn zero() -> Expr {
+    ast::lit(Literal::f64_unsuffixed(0.0))
+}
+
+/// A function body that fills a zeroed matrix or vector `var` with the assignments, or just
+/// the zero value when nothing is assigned.
+fn fill(temps: Vec<Stmt>, var: &str, ty: TokenStream, assign: Vec<Stmt>) -> Vec<Stmt> {
+    if assign.is_empty() {
+        return vec![Stmt::Expr(parse_quote!(#ty::zeros()), None)];
+    }
+    let v = format_ident!("{}", var);
+    let mut out = temps;
+    out.push(parse_quote!(let mut #v = #ty::zeros();));
+    out.extend(assign);
+    out.push(Stmt::Expr(ast::var(var), None));
+    out
+}
+
+/// Replaces every `__flexdyn_body!(k);` placeholder of a parsed file (the only statement of
+/// a function in an `impl`) by the statements built for body `k`.
+fn splice(file: &mut syn::File, bodies: &mut [Vec<Stmt>]) -> Result<(), String> {
+    let mut left = bodies.len();
+    for item in &mut file.items {
+        let syn::Item::Impl(imp) = item else { continue };
+        for it in &mut imp.items {
+            let syn::ImplItem::Fn(f) = it else { continue };
+            let [Stmt::Macro(m)] = f.block.stmts.as_slice() else {
+                continue;
+            };
+            if !m.mac.path.is_ident("__flexdyn_body") {
+                continue;
+            }
+            let k: syn::LitInt = m.mac.parse_body().map_err(|e| e.to_string())?;
+            let k: usize = k.base10_parse().map_err(|e| e.to_string())?;
+            let stmts = bodies.get_mut(k).ok_or("a body placeholder out of range")?;
+            f.block.stmts = std::mem::take(stmts);
+            left -= 1;
+        }
+    }
+    if left == 0 {
+        Ok(())
+    } else {
+        Err(format!("{left} function bodies have no placeholder"))
     }
 }
 
