@@ -112,6 +112,14 @@ pub enum QuadratureError {
     /// A composite rule with zero panels was requested.
     #[error("a composite rule needs at least one panel")]
     NoPanels,
+    /// A table and its output differ in length.
+    #[error("a table of {entries} modal integrals needs as many outputs (got {out})")]
+    TableLength {
+        /// Entries in the table.
+        entries: usize,
+        /// Length of the output.
+        out: usize,
+    },
     /// A table entry names an interval the table does not have.
     #[error("interval {interval} is out of range: the table has intervals 0..{available}")]
     IntervalOutOfRange {
@@ -360,7 +368,7 @@ fn check_factors<S: ModeShapes + ?Sized>(
     Ok(())
 }
 
-/// A whole table of modal integrals at once: entry `k` of the result is
+/// A whole table of modal integrals at once: `out[k]` becomes
 /// `∫ x^p Π factors dx` of `entries[k]` over `intervals[entries[k].interval]`.
 ///
 /// Per interval, one composite rule serves every entry on it: [`MODAL_ORDER`] points (plus
@@ -369,11 +377,18 @@ fn check_factors<S: ModeShapes + ?Sized>(
 /// evaluated once per node and the products are formed there: O(shapes · nodes) shape
 /// evaluations for the table instead of O(entries · factors · nodes). The results agree with
 /// [`modal_integral`] to rounding (relative to `∫|integrand|`; the unit tests check it).
-pub fn modal_table<S: ModeShapes + ?Sized, const M: usize>(
+pub fn modal_table<S: ModeShapes + ?Sized>(
     shapes: &S,
-    entries: &[ModalEntry<'_>; M],
+    entries: &[ModalEntry<'_>],
     intervals: &[(f64, f64)],
-) -> Result<[f64; M], QuadratureError> {
+    out: &mut [f64],
+) -> Result<(), QuadratureError> {
+    if out.len() != entries.len() {
+        return Err(QuadratureError::TableLength {
+            entries: entries.len(),
+            out: out.len(),
+        });
+    }
     for e in entries {
         if e.interval >= intervals.len() {
             return Err(QuadratureError::IntervalOutOfRange {
@@ -383,14 +398,14 @@ pub fn modal_table<S: ModeShapes + ?Sized, const M: usize>(
         }
         check_factors(shapes, e.factors)?;
     }
-    let mut out = [0.0; M];
+    out.fill(0.0);
     // Scratch, reused across intervals: the distinct shapes of an interval, each entry's
     // factors as indices into them, the shape values at a node, per-panel sums.
     let mut distinct: Vec<Factor> = Vec::new();
     let mut slots: Vec<usize> = Vec::new();
-    let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(M);
+    let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(entries.len());
     let mut values: Vec<f64> = Vec::new();
-    let mut panel_sum = vec![0.0; M];
+    let mut panel_sum = vec![0.0; entries.len()];
     for (iv, &(a, b)) in intervals.iter().enumerate() {
         if !entries.iter().any(|e| e.interval == iv) {
             continue;
@@ -459,7 +474,7 @@ pub fn modal_table<S: ModeShapes + ?Sized, const M: usize>(
             }
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -559,16 +574,9 @@ mod tests {
                     assert!((g - one).abs() <= 1e-13 * abs, "{e:?}: {g} vs {one}");
                 }
             };
-            match r {
-                3 => {
-                    let table: [ModalEntry<'_>; 44] = entries.clone().try_into().unwrap();
-                    check(&modal_table(&b, &table, &intervals).unwrap());
-                }
-                _ => {
-                    let table: [ModalEntry<'_>; 494] = entries.clone().try_into().unwrap();
-                    check(&modal_table(&b, &table, &intervals).unwrap());
-                }
-            }
+            let mut got = vec![0.0; entries.len()];
+            modal_table(&b, &entries, &intervals, &mut got).unwrap();
+            check(&got);
         }
     }
 
@@ -579,8 +587,13 @@ mod tests {
         let b =
             TimoshenkoBasis::new(&link, 2, FrequencyEquation::Full, Normalisation::MaxPhi).unwrap();
         let ok = [Factor::new(0, 1, 0)];
+        let mut one = [0.0];
         assert_eq!(
-            modal_table(&b, &[ModalEntry::new(&ok, 0, 1)], &[(0.0, 1.0)]),
+            modal_table(&b, &[ModalEntry::new(&ok, 0, 0)], &[(0.0, 1.0)], &mut []),
+            Err(QuadratureError::TableLength { entries: 1, out: 0 })
+        );
+        assert_eq!(
+            modal_table(&b, &[ModalEntry::new(&ok, 0, 1)], &[(0.0, 1.0)], &mut one),
             Err(QuadratureError::IntervalOutOfRange {
                 interval: 1,
                 available: 1
@@ -590,7 +603,8 @@ mod tests {
             modal_table(
                 &b,
                 &[ModalEntry::new(&[Factor::new(0, 3, 0)], 0, 0)],
-                &[(0.0, 1.0)]
+                &[(0.0, 1.0)],
+                &mut one
             ),
             Err(QuadratureError::ModeOutOfRange {
                 mode: 3,
@@ -601,7 +615,8 @@ mod tests {
             modal_table(
                 &b,
                 &[ModalEntry::new(&[Factor::new(2, 1, 0)], 0, 0)],
-                &[(0.0, 1.0)]
+                &[(0.0, 1.0)],
+                &mut one
             ),
             Err(QuadratureError::FamilyOutOfRange {
                 family: 2,
@@ -609,7 +624,12 @@ mod tests {
             })
         );
         assert!(matches!(
-            modal_table(&b, &[ModalEntry::new(&ok, 0, 0)], &[(0.0, f64::INFINITY)]),
+            modal_table(
+                &b,
+                &[ModalEntry::new(&ok, 0, 0)],
+                &[(0.0, f64::INFINITY)],
+                &mut one
+            ),
             Err(QuadratureError::NonFiniteBound { .. })
         ));
         // An interval no entry uses is not evaluated (its bounds do not matter).
@@ -617,7 +637,8 @@ mod tests {
             modal_table(
                 &b,
                 &[ModalEntry::new(&ok, 0, 0)],
-                &[(0.0, 1.0), (f64::NAN, 0.0)]
+                &[(0.0, 1.0), (f64::NAN, 0.0)],
+                &mut one
             )
             .is_ok()
         );

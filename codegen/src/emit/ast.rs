@@ -17,9 +17,51 @@ pub fn lit(l: Literal) -> Expr {
     })
 }
 
+/// What a cached literal is: the same bits print differently as an integer, a float or a
+/// suffixed float.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+enum LitKind {
+    Usize,
+    F64,
+    F64Suffixed,
+}
+
+thread_local! {
+    /// Literals already built: `Lit::new` re-parses the literal's text, which cost a tenth
+    /// of the emission; a clone is cheaper. The cache only saves work: a literal's tree is a
+    /// function of its kind and value.
+    static LITS: std::cell::RefCell<std::collections::HashMap<(LitKind, u64), Lit>> =
+        Default::default();
+}
+
+fn cached(kind: LitKind, bits: u64, make: impl FnOnce() -> Literal) -> Expr {
+    let lit = LITS.with(|c| {
+        c.borrow_mut()
+            .entry((kind, bits))
+            .or_insert_with(|| Lit::new(make()))
+            .clone()
+    });
+    Expr::Lit(syn::ExprLit {
+        attrs: Vec::new(),
+        lit,
+    })
+}
+
 /// An unsuffixed integer literal.
 pub fn usize_lit(n: usize) -> Expr {
-    lit(Literal::usize_unsuffixed(n))
+    cached(LitKind::Usize, n as u64, || Literal::usize_unsuffixed(n))
+}
+
+/// An unsuffixed float literal (`Literal::f64_unsuffixed`).
+pub fn f64_lit(v: f64) -> Expr {
+    cached(LitKind::F64, v.to_bits(), || Literal::f64_unsuffixed(v))
+}
+
+/// A float literal with the `f64` suffix.
+pub fn f64_suffixed_lit(v: f64) -> Expr {
+    cached(LitKind::F64Suffixed, v.to_bits(), || {
+        Literal::f64_suffixed(v)
+    })
 }
 
 /// A one-segment path: a local variable such as `q` or `t3`.
@@ -203,4 +245,36 @@ pub fn assign_stmt(place: Expr, value: Expr) -> Stmt {
         }),
         Some(Default::default()),
     )
+}
+
+/// `a::b(args)`.
+pub fn call(path: &[&str], args: Vec<Expr>) -> Expr {
+    let segments = path
+        .iter()
+        .map(|s| syn::PathSegment::from(Ident::new(s, Span::call_site())))
+        .collect();
+    let func = Expr::Path(syn::ExprPath {
+        attrs: Vec::new(),
+        qself: None,
+        path: syn::Path {
+            leading_colon: None,
+            segments,
+        },
+    });
+    Expr::Call(syn::ExprCall {
+        attrs: Vec::new(),
+        func: Box::new(func),
+        paren_token: Default::default(),
+        args: args.into_iter().collect(),
+    })
+}
+
+/// `&e`.
+pub fn reference(e: Expr) -> Expr {
+    Expr::Reference(syn::ExprReference {
+        attrs: Vec::new(),
+        and_token: Default::default(),
+        mutability: None,
+        expr: Box::new(e),
+    })
 }

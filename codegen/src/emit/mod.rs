@@ -55,7 +55,7 @@ pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
         model: d.name.clone(),
         detail: format!("generated tokens do not parse: {err}"),
     })?;
-    splice(&mut file, &mut e.bodies).map_err(|detail| EmitError {
+    splice(&mut file, &mut e.bodies, &mut e.exprs).map_err(|detail| EmitError {
         model: d.name.clone(),
         detail,
     })?;
@@ -96,6 +96,8 @@ struct Emitter<'d> {
     grouped: std::collections::HashMap<ExprId, usize>,
     /// Function bodies built as `syn` statements, spliced into the parsed scaffolding.
     bodies: Vec<Vec<Stmt>>,
+    /// Values of associated constants built as `syn` trees, spliced likewise.
+    exprs: Vec<Expr>,
     err: Option<String>,
 }
 
@@ -114,6 +116,7 @@ impl<'d> Emitter<'d> {
             pool: Pool::default(),
             grouped: Default::default(),
             bodies: Vec::new(),
+            exprs: Vec::new(),
             err: None,
         }
     }
@@ -131,11 +134,12 @@ impl<'d> Emitter<'d> {
     // ----- expressions -------------------------------------------------------------------
 
     fn num_lit(&mut self, r: &num_rational::BigRational) -> Expr {
-        let v = r.abs().to_f64().unwrap_or(f64::NAN);
+        let mut v = r.abs().to_f64().unwrap_or(f64::NAN);
         if !v.is_finite() {
             self.fail(format!("the number {r} does not fit an f64"));
+            v = 0.0; // a literal must be finite; the error is reported instead
         }
-        let lit = ast::lit(Literal::f64_unsuffixed(v));
+        let lit = ast::f64_lit(v);
         if r.is_negative() { ast::neg(lit) } else { lit }
     }
 
@@ -260,8 +264,11 @@ impl<'d> Emitter<'d> {
     /// A method receiver: parenthesised unless atomic; number literals get an `f64` suffix.
     fn postfix_receiver(&mut self, e: Expr, prec: Prec, id: ExprId) -> Expr {
         if let Node::Num(r) = self.ctx.node(id) {
-            let v = r.to_f64().unwrap_or(f64::NAN);
-            return ast::paren(ast::lit(Literal::f64_suffixed(v)));
+            let v = r.to_f64().filter(|v| v.is_finite());
+            if v.is_none() {
+                self.fail(format!("the number {r} does not fit an f64"));
+            }
+            return ast::paren(ast::f64_suffixed_lit(v.unwrap_or(0.0)));
         }
         if prec == Prec::Atom { e } else { ast::paren(e) }
     }
@@ -331,7 +338,7 @@ impl<'d> Emitter<'d> {
                         Some(o) => ast::join(o, ast::Op::Mul, t),
                     });
                 }
-                let mut out = out.unwrap_or_else(|| ast::lit(Literal::f64_unsuffixed(1.0)));
+                let mut out = out.unwrap_or_else(|| ast::f64_lit(1.0));
                 let mut den = den.into_iter();
                 if let Some(first) = den.next() {
                     let rest: Vec<Expr> = den.collect();
@@ -419,6 +426,13 @@ impl<'d> Emitter<'d> {
             out.push(ast::let_stmt(&format!("t{k}"), t));
         }
         out
+    }
+
+    /// Hands a constant's value over to [`splice`], like [`Self::body`].
+    fn expr_slot(&mut self, e: Expr) -> TokenStream {
+        let k = Literal::usize_unsuffixed(self.exprs.len());
+        self.exprs.push(e);
+        quote!(__flexdyn_expr!(#k))
     }
 
     /// Hands a function body over to [`splice`]: the scaffolding parsed from tokens holds
@@ -930,35 +944,45 @@ impl<'d> Emitter<'d> {
             let (hi, _) = self.expr(hi, &body);
             bounds.push(quote!((#lo, #hi)));
         }
-        let mut entries = Vec::new();
+        let mut entries = Vec::with_capacity(d.integrals.len());
         for (m, &iv) in d.integrals.iter().zip(&interval_of) {
-            let mut factors = Vec::new();
+            let mut factors = Vec::with_capacity(m.factors.len());
             for f in &m.factors {
-                let fam = Literal::usize_unsuffixed(f.family as usize);
                 if f.mode < 0 {
                     self.fail(format!("the negative mode number {} in {}", f.mode, m.name));
                 }
-                let mode = Literal::usize_unsuffixed(f.mode.max(0) as usize);
                 let der = Literal::u8_unsuffixed(f.deriv.min(255) as u8);
-                factors.push(quote!(Factor::new(#fam, #mode, #der)));
+                factors.push(ast::call(
+                    &["Factor", "new"],
+                    vec![
+                        ast::usize_lit(f.family as usize),
+                        ast::usize_lit(f.mode.max(0) as usize),
+                        ast::lit(der),
+                    ],
+                ));
             }
-            let xp = Literal::u32_unsuffixed(m.x_power);
-            let iv = Literal::usize_unsuffixed(iv);
-            entries.push(quote!(ModalEntry::new(&[#(#factors),*], #xp, #iv)));
+            let args = vec![
+                ast::reference(ast::array(factors)),
+                ast::lit(Literal::u32_unsuffixed(m.x_power)),
+                ast::usize_lit(iv),
+            ];
+            entries.push(ast::call(&["ModalEntry", "new"], args));
         }
         let (table, compute_body) = if fields.is_empty() {
             (TokenStream::new(), quote!(Ok(Self {})))
         } else {
+            let table_expr = self.expr_slot(ast::array(entries));
             (
                 quote! {
                     /// The table, in the order of `NAMES`: each integral's shape factors
                     /// (family, mode, x-derivative), power of x and interval (the bounds
                     /// `compute` passes).
-                    pub const TABLE: [ModalEntry<'static>; #ni] = [#(#entries),*];
+                    pub const TABLE: [ModalEntry<'static>; #ni] = #table_expr;
                 },
                 quote! {
                     #(#temps)*
-                    let v = flexdyn_runtime::quadrature::modal_table(shapes, &Self::TABLE, &[#(#bounds),*])?;
+                    let mut v = [0.0; #ni];
+                    flexdyn_runtime::quadrature::modal_table(shapes, &Self::TABLE, &[#(#bounds),*], &mut v)?;
                     Ok(Self { #(#fields: v[#idx],)* })
                 },
             )
@@ -1381,7 +1405,7 @@ fn push_signed(row: &mut Option<Expr>, neg: bool, term: Expr) {
 
 /// `0.0`, the placeholder of what could not be emitted (an error is recorded with it).
 fn zero() -> Expr {
-    ast::lit(Literal::f64_unsuffixed(0.0))
+    ast::f64_lit(0.0)
 }
 
 /// A function body that fills a zeroed matrix or vector `var` with the assignments, or just
@@ -1399,30 +1423,54 @@ fn fill(temps: Vec<Stmt>, var: &str, ty: TokenStream, assign: Vec<Stmt>) -> Vec<
 }
 
 /// Replaces every `__flexdyn_body!(k);` placeholder of a parsed file (the only statement of
-/// a function in an `impl`) by the statements built for body `k`.
-fn splice(file: &mut syn::File, bodies: &mut [Vec<Stmt>]) -> Result<(), String> {
-    let mut left = bodies.len();
+/// a function in an `impl`) by the statements built for body `k`, and every
+/// `__flexdyn_expr!(k)` (the value of an associated constant) by expression `k`.
+fn splice(
+    file: &mut syn::File,
+    bodies: &mut [Vec<Stmt>],
+    exprs: &mut [Expr],
+) -> Result<(), String> {
+    fn slot(m: &syn::Macro, name: &str) -> Result<Option<usize>, String> {
+        if !m.path.is_ident(name) {
+            return Ok(None);
+        }
+        let k: syn::LitInt = m.parse_body().map_err(|e| e.to_string())?;
+        k.base10_parse().map(Some).map_err(|e| e.to_string())
+    }
+    let mut left = bodies.len() + exprs.len();
     for item in &mut file.items {
         let syn::Item::Impl(imp) = item else { continue };
         for it in &mut imp.items {
-            let syn::ImplItem::Fn(f) = it else { continue };
-            let [Stmt::Macro(m)] = f.block.stmts.as_slice() else {
-                continue;
-            };
-            if !m.mac.path.is_ident("__flexdyn_body") {
-                continue;
+            match it {
+                syn::ImplItem::Fn(f) => {
+                    let [Stmt::Macro(m)] = f.block.stmts.as_slice() else {
+                        continue;
+                    };
+                    let Some(k) = slot(&m.mac, "__flexdyn_body")? else {
+                        continue;
+                    };
+                    let stmts = bodies.get_mut(k).ok_or("a body placeholder out of range")?;
+                    f.block.stmts = std::mem::take(stmts);
+                }
+                syn::ImplItem::Const(c) => {
+                    let Expr::Macro(m) = &c.expr else { continue };
+                    let Some(k) = slot(&m.mac, "__flexdyn_expr")? else {
+                        continue;
+                    };
+                    let e = exprs
+                        .get_mut(k)
+                        .ok_or("an expression placeholder out of range")?;
+                    c.expr = std::mem::replace(e, Expr::Verbatim(TokenStream::new()));
+                }
+                _ => continue,
             }
-            let k: syn::LitInt = m.mac.parse_body().map_err(|e| e.to_string())?;
-            let k: usize = k.base10_parse().map_err(|e| e.to_string())?;
-            let stmts = bodies.get_mut(k).ok_or("a body placeholder out of range")?;
-            f.block.stmts = std::mem::take(stmts);
             left -= 1;
         }
     }
     if left == 0 {
         Ok(())
     } else {
-        Err(format!("{left} function bodies have no placeholder"))
+        Err(format!("{left} generated bodies have no placeholder"))
     }
 }
 
