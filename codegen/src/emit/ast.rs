@@ -278,3 +278,100 @@ pub fn reference(e: Expr) -> Expr {
         expr: Box::new(e),
     })
 }
+
+/// A string literal.
+pub fn str_lit(s: &str) -> Expr {
+    Expr::Lit(syn::ExprLit {
+        attrs: Vec::new(),
+        lit: Lit::Str(syn::LitStr::new(s, Span::call_site())),
+    })
+}
+
+/// `Self { a: values[0], … }` from `(field, value)` pairs.
+pub fn self_struct(fields: impl IntoIterator<Item = (Ident, Expr)>) -> Expr {
+    Expr::Struct(syn::ExprStruct {
+        attrs: Vec::new(),
+        qself: None,
+        path: syn::Path::from(Ident::new("Self", Span::call_site())),
+        brace_token: Default::default(),
+        fields: fields
+            .into_iter()
+            .map(|(name, expr)| syn::FieldValue {
+                attrs: Vec::new(),
+                member: Member::Named(name),
+                colon_token: Some(Default::default()),
+                expr,
+            })
+            .collect(),
+        dot2_token: None,
+        rest: None,
+    })
+}
+
+/// `match name { "a" => Some(self.a), …, _ => None, }` over field names.
+pub fn get_by_name(names: &[&str]) -> Expr {
+    let arm = |pat: syn::Pat, body: Expr| syn::Arm {
+        attrs: Vec::new(),
+        pat,
+        fat_arrow_token: Default::default(),
+        body: Box::new(body),
+        comma: Some(Default::default()),
+    };
+    let mut arms: Vec<syn::Arm> = names
+        .iter()
+        .map(|n| {
+            let pat = syn::Pat::Lit(syn::ExprLit {
+                attrs: Vec::new(),
+                lit: Lit::Str(syn::LitStr::new(n, Span::call_site())),
+            });
+            let value = field(var("self"), n);
+            arm(pat, call(&["Some"], vec![value]))
+        })
+        .collect();
+    let wild = syn::Pat::Wild(syn::PatWild {
+        attrs: Vec::new(),
+        underscore_token: Default::default(),
+    });
+    arms.push(arm(wild, var("None")));
+    Expr::Match(syn::ExprMatch {
+        attrs: Vec::new(),
+        match_token: Default::default(),
+        expr: Box::new(var("name")),
+        brace_token: Default::default(),
+        arms,
+    })
+}
+
+/// `#[doc = "…"] pub name: f64` fields.
+pub fn f64_fields(fields: impl IntoIterator<Item = (String, String)>) -> syn::Fields {
+    let f64_ty = syn::Type::Path(syn::TypePath {
+        attrs: Vec::new(),
+        qself: None,
+        path: syn::Path::from(Ident::new("f64", Span::call_site())),
+    });
+    let named = fields
+        .into_iter()
+        .map(|(name, doc)| syn::Field {
+            attrs: vec![syn::Attribute {
+                pound_token: Default::default(),
+                style: syn::AttrStyle::Outer,
+                bracket_token: Default::default(),
+                meta: syn::Meta::NameValue(syn::MetaNameValue {
+                    path: syn::Path::from(Ident::new("doc", Span::call_site())),
+                    eq_token: Default::default(),
+                    value: str_lit(&doc),
+                }),
+            }],
+            vis: syn::Visibility::Public(Default::default()),
+            modifiers: Default::default(),
+            ident: Some(Ident::new(&name, Span::call_site())),
+            colon_token: Some(Default::default()),
+            ty: f64_ty.clone(),
+            default: None,
+        })
+        .collect();
+    syn::Fields::Named(syn::FieldsNamed {
+        brace_token: Default::default(),
+        named,
+    })
+}

@@ -55,9 +55,11 @@ pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
         model: d.name.clone(),
         detail: format!("generated tokens do not parse: {err}"),
     })?;
-    splice(&mut file, &mut e.bodies, &mut e.exprs).map_err(|detail| EmitError {
-        model: d.name.clone(),
-        detail,
+    splice(&mut file, &mut e.bodies, &mut e.exprs, &mut e.struct_fields).map_err(|detail| {
+        EmitError {
+            model: d.name.clone(),
+            detail,
+        }
     })?;
     let mut out = String::new();
     let _ = writeln!(
@@ -98,6 +100,8 @@ struct Emitter<'d> {
     bodies: Vec<Vec<Stmt>>,
     /// Values of associated constants built as `syn` trees, spliced likewise.
     exprs: Vec<Expr>,
+    /// Fields of structs, by the struct's name, spliced likewise.
+    struct_fields: Vec<(String, syn::Fields)>,
     err: Option<String>,
 }
 
@@ -117,6 +121,7 @@ impl<'d> Emitter<'d> {
             grouped: Default::default(),
             bodies: Vec::new(),
             exprs: Vec::new(),
+            struct_fields: Vec::new(),
             err: None,
         }
     }
@@ -917,7 +922,6 @@ impl<'d> Emitter<'d> {
         let names: Vec<&str> = d.integrals.iter().map(|m| m.name.as_str()).collect();
         let docs: Vec<String> = d.integrals.iter().map(|m| doc(&m.text)).collect();
         let ni = Literal::usize_unsuffixed(fields.len());
-        let idx: Vec<Literal> = (0..fields.len()).map(Literal::usize_unsuffixed).collect();
         // The distinct integration intervals, in first-use order.
         let mut intervals: Vec<(ExprId, ExprId)> = Vec::new();
         let mut interval_of = Vec::with_capacity(d.integrals.len());
@@ -968,56 +972,85 @@ impl<'d> Emitter<'d> {
             ];
             entries.push(ast::call(&["ModalEntry", "new"], args));
         }
-        let (table, compute_body) = if fields.is_empty() {
-            (TokenStream::new(), quote!(Ok(Self {})))
-        } else {
-            let table_expr = self.expr_slot(ast::array(entries));
-            (
-                quote! {
-                    /// The table, in the order of `NAMES`: each integral's shape factors
-                    /// (family, mode, x-derivative), power of x and interval (the bounds
-                    /// `compute` passes).
-                    pub const TABLE: [ModalEntry<'static>; #ni] = #table_expr;
-                },
-                quote! {
-                    #(#temps)*
-                    let mut v = [0.0; #ni];
-                    flexdyn_runtime::quadrature::modal_table(shapes, &Self::TABLE, &[#(#bounds),*], &mut v)?;
-                    Ok(Self { #(#fields: v[#idx],)* })
-                },
-            )
-        };
-        let get_body = if fields.is_empty() {
-            quote! {
-                let _ = name;
-                None
-            }
-        } else {
-            quote! {
-                match name {
-                    #(#names => Some(self.#fields),)*
-                    _ => None,
-                }
-            }
-        };
         let uses_params = !plan_roots.is_empty();
         let params_arg = if uses_params {
             quote!(params)
         } else {
             quote!(_params)
         };
+        let (fields_tokens, names_expr, table, compute_body, lookup_body, get_body) = if fields
+            .is_empty()
+        {
+            (
+                quote!({}),
+                quote!([]),
+                TokenStream::new(),
+                quote!(Ok(Self {})),
+                quote! {
+                    let values = flexdyn_runtime::dynamics::lookup_all(&Self::NAMES, lookup)?;
+                    Ok(Self {})
+                },
+                quote! {
+                    let _ = name;
+                    None
+                },
+            )
+        } else {
+            // Everything of one line per integral is built as `syn` trees (at r = 32
+            // there are 3 200 integrals); the rest is parsed.
+            let struct_fields = ast::f64_fields(
+                d.integrals
+                    .iter()
+                    .zip(&docs)
+                    .map(|(m, doc)| (m.name.clone(), doc.clone())),
+            );
+            self.struct_fields.push(("Integrals".into(), struct_fields));
+            let names_expr =
+                self.expr_slot(ast::array(names.iter().map(|n| ast::str_lit(n)).collect()));
+            let table_expr = self.expr_slot(ast::array(entries));
+            let from = |var: &str| {
+                let values: Vec<(proc_macro2::Ident, Expr)> = fields
+                    .iter()
+                    .enumerate()
+                    .map(|(k, f)| (f.clone(), ast::index(ast::var(var), ast::usize_lit(k))))
+                    .collect();
+                Stmt::Expr(ast::call(&["Ok"], vec![ast::self_struct(values)]), None)
+            };
+            let mut compute = temps;
+            compute.push(parse_quote!(let mut v = [0.0; #ni];));
+            compute.push(parse_quote!(
+                    flexdyn_runtime::quadrature::modal_table(shapes, &Self::TABLE, &[#(#bounds),*], &mut v)?;
+                ));
+            compute.push(from("v"));
+            let lookup = vec![
+                parse_quote!(let values = flexdyn_runtime::dynamics::lookup_all(&Self::NAMES, lookup)?;),
+                from("values"),
+            ];
+            let get = vec![Stmt::Expr(ast::get_by_name(&names), None)];
+            (
+                quote!({}),
+                names_expr,
+                quote! {
+                    /// The table, in the order of `NAMES`: each integral's shape factors
+                    /// (family, mode, x-derivative), power of x and interval (the bounds
+                    /// `compute` passes).
+                    pub const TABLE: [ModalEntry<'static>; #ni] = #table_expr;
+                },
+                self.body(compute),
+                self.body(lookup),
+                self.body(get),
+            )
+        };
         quote! {
             /// The modal integrals of the model: one number per distinct product of basis
             /// functions (with derivative orders) and a power of the variable, evaluated by
             /// quadrature once per parameter set.
             #[derive(Clone, Copy, Debug, PartialEq)]
-            pub struct Integrals {
-                #(#[doc = #docs] pub #fields: f64,)*
-            }
+            pub struct Integrals #fields_tokens
 
             impl Integrals {
                 /// Integral names, in table order.
-                pub const NAMES: [&'static str; #ni] = [#(#names),*];
+                pub const NAMES: [&'static str; #ni] = #names_expr;
 
                 #table
 
@@ -1031,8 +1064,7 @@ impl<'d> Emitter<'d> {
                 /// Builds the table from a lookup by name (for values computed elsewhere).
                 #[allow(unused_variables)]
                 pub fn from_lookup(lookup: impl FnMut(&str) -> Option<f64>) -> Result<Self, ParamError> {
-                    let values = flexdyn_runtime::dynamics::lookup_all(&Self::NAMES, lookup)?;
-                    Ok(Self { #(#fields: values[#idx],)* })
+                    #lookup_body
                 }
 
                 /// The value of an integral by name.
@@ -1424,11 +1456,13 @@ fn fill(temps: Vec<Stmt>, var: &str, ty: TokenStream, assign: Vec<Stmt>) -> Vec<
 
 /// Replaces every `__flexdyn_body!(k);` placeholder of a parsed file (the only statement of
 /// a function in an `impl`) by the statements built for body `k`, and every
-/// `__flexdyn_expr!(k)` (the value of an associated constant) by expression `k`.
+/// `__flexdyn_expr!(k)` (the value of an associated constant) by expression `k`, and gives
+/// the structs named in `fields` their fields.
 fn splice(
     file: &mut syn::File,
     bodies: &mut [Vec<Stmt>],
     exprs: &mut [Expr],
+    fields: &mut [(String, syn::Fields)],
 ) -> Result<(), String> {
     fn slot(m: &syn::Macro, name: &str) -> Result<Option<usize>, String> {
         if !m.path.is_ident(name) {
@@ -1437,8 +1471,15 @@ fn splice(
         let k: syn::LitInt = m.parse_body().map_err(|e| e.to_string())?;
         k.base10_parse().map(Some).map_err(|e| e.to_string())
     }
-    let mut left = bodies.len() + exprs.len();
+    let mut left = bodies.len() + exprs.len() + fields.len();
     for item in &mut file.items {
+        if let syn::Item::Struct(st) = item {
+            if let Some((_, f)) = fields.iter_mut().find(|(name, _)| st.ident == name) {
+                st.fields = std::mem::replace(f, syn::Fields::Unit);
+                left -= 1;
+            }
+            continue;
+        }
         let syn::Item::Impl(imp) = item else { continue };
         for it in &mut imp.items {
             match it {
