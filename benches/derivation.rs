@@ -1,6 +1,8 @@
 //! Derivation cost: `flexdyn_codegen::generate` (parse → check → derive → emit → formatted
 //! source) of the compliant 3-RPR model at r = 1 … 32 modes per link, its phases, and the
-//! modal-integral table a derivation at r modes produces, evaluated by quadrature.
+//! modal-integral table a derivation at r modes produces, evaluated by quadrature: one
+//! `modal_integral` per entry (`table/r`) and the whole table in one `modal_table` pass
+//! (`modal_table/r`, what the generated `Integrals::compute` calls).
 //!
 //! `FLEXDYN_OPS_ONLY=1 cargo bench --bench derivation` prints the size table (lines and
 //! operation counts per generated function, per model and per r) and exits without timing;
@@ -11,9 +13,15 @@ mod common;
 use std::hint::black_box;
 use std::time::Duration;
 
+use std::collections::BTreeMap;
+
 use criterion::{BenchmarkId, Criterion, criterion_group};
 use flexdyn::models::compliant_3rpr;
 use flexdyn_codegen::Options;
+use flexdyn_runtime::ModeShapes;
+use flexdyn_runtime::quadrature::{
+    Factor, MODAL_ORDER, ModalEntry, composite, modal_panels, modal_table,
+};
 
 const RS: [usize; 6] = [1, 2, 4, 8, 16, 32];
 
@@ -82,28 +90,59 @@ fn integrals(c: &mut Criterion) {
     let d3 = common::derive(3);
     let table3 = common::integral_table(&d3, &params, &shapes3);
     let names = compliant_3rpr::Integrals::NAMES;
+    let scale3 = abs_scales(&d3, &params, &shapes3);
     let mut worst = 0.0_f64;
-    for (m, v) in d3.integrals.iter().zip(&table3) {
+    for ((m, v), s) in d3.integrals.iter().zip(&table3).zip(&scale3) {
         assert!(names.contains(&m.name.as_str()), "{} not generated", m.name);
         let g = generated.get(&m.name).expect("generated integral");
-        worst = worst.max((g - v).abs() / v.abs().max(1e-300));
+        worst = worst.max((g - v).abs() / s);
     }
     println!(
-        "modal integrals at r = 3: {} in the table; generated Integrals::compute vs the derivation's table: max rel. diff {worst:.1e}",
+        "modal integrals at r = 3: {} in the table; generated Integrals::compute (one modal_table pass) vs one modal_integral each: max |diff| / ∫|integrand| = {worst:.1e}",
         table3.len()
     );
+    assert!(worst < 1e-12, "generated table disagrees: {worst:e}");
     g.bench_function("generated_compute/3", |b| {
         b.iter(|| compliant_3rpr::Integrals::compute(black_box(&p3), &shapes3).is_ok())
     });
-    for r in RS {
+    for r in [1, 2, 3, 4, 8, 16, 32] {
         let d = common::derive(r);
         let shapes = common::basis(&cfg, r);
+        let (factors, each) = table_of(&d, &params);
+        // Entries on the same interval share it, as in generated code.
+        let mut bounds: Vec<(f64, f64)> = Vec::new();
+        let mut entries: Vec<ModalEntry<'_>> = Vec::with_capacity(factors.len());
+        for ((m, f), &iv) in d.integrals.iter().zip(&factors).zip(&each) {
+            let k = match bounds.iter().position(|&b| b == iv) {
+                Some(k) => k,
+                None => {
+                    bounds.push(iv);
+                    bounds.len() - 1
+                }
+            };
+            entries.push(ModalEntry::new(f, m.x_power, k));
+        }
+        let mut out = vec![0.0; entries.len()];
+        modal_table(&shapes, &entries, &bounds, &mut out).expect("modal table");
+        let one_each = common::integral_table(&d, &params, &shapes);
+        let scale = abs_scales(&d, &params, &shapes);
+        let worst = out
+            .iter()
+            .zip(&one_each)
+            .zip(&scale)
+            .map(|((a, b), s)| (a - b).abs() / s)
+            .fold(0.0, f64::max);
         println!(
-            "modal integrals at r = {r}: {} distinct integrals in the table",
-            d.integrals.len()
+            "modal integrals at r = {r}: {} distinct integrals on {} interval(s); modal_table vs one modal_integral each: max |diff| / ∫|integrand| = {worst:.1e}",
+            d.integrals.len(),
+            bounds.len()
         );
+        assert!(worst < 1e-12, "modal_table disagrees at r = {r}: {worst:e}");
         g.bench_with_input(BenchmarkId::new("table", r), &d, |b, d| {
             b.iter(|| common::integral_table(black_box(d), &params, &shapes).len())
+        });
+        g.bench_with_input(BenchmarkId::new("modal_table", r), &entries, |b, e| {
+            b.iter(|| modal_table(&shapes, black_box(e), &bounds, &mut out).is_ok())
         });
     }
     // Building the basis itself (frequency-equation roots), for comparison.
@@ -113,6 +152,54 @@ fn integrals(c: &mut Criterion) {
         });
     }
     g.finish();
+}
+
+/// Each integral's factors and bounds (evaluated from the derivation's bound expressions).
+fn table_of(
+    d: &flexdyn_codegen::Derived,
+    params: &BTreeMap<&'static str, f64>,
+) -> (Vec<Vec<Factor>>, Vec<(f64, f64)>) {
+    let lookup = |a: flexdyn_codegen::sym::Atom| {
+        params
+            .get(flexdyn_codegen::interp::value_name(d, a).as_str())
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
+    d.integrals
+        .iter()
+        .map(|m| {
+            let f = m
+                .factors
+                .iter()
+                .map(|f| Factor::new(f.family as usize, f.mode as usize, f.deriv as u8))
+                .collect();
+            (f, (d.ctx.eval(m.lo, &lookup), d.ctx.eval(m.hi, &lookup)))
+        })
+        .unzip()
+}
+
+/// `∫|x^p Π factors|` of every integral (a finer rule), the scale of its rounding error: an
+/// integral that vanishes by symmetry has no relative accuracy to speak of.
+fn abs_scales(
+    d: &flexdyn_codegen::Derived,
+    params: &BTreeMap<&'static str, f64>,
+    shapes: &flexdyn_runtime::basis::Basis,
+) -> Vec<f64> {
+    let (factors, bounds) = table_of(d, params);
+    d.integrals
+        .iter()
+        .zip(factors.iter().zip(&bounds))
+        .map(|(m, (fs, &(lo, hi)))| {
+            let f = |x: f64| {
+                let v: f64 = fs
+                    .iter()
+                    .map(|f| shapes.shape(f.family, f.mode, f.deriv, x))
+                    .product();
+                (v * x.powi(m.x_power as i32)).abs()
+            };
+            composite(f, lo, hi, MODAL_ORDER, 2 * modal_panels(fs)).expect("scale")
+        })
+        .collect()
 }
 
 /// Lines and operation counts per generated function, per model and per r.

@@ -399,47 +399,49 @@ pub fn modal_table<S: ModeShapes + ?Sized>(
         check_factors(shapes, e.factors)?;
     }
     out.fill(0.0);
-    // Scratch, reused across intervals: the distinct shapes of an interval, each entry's
+    // The entries of each interval, so that every interval costs only its own entries.
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); intervals.len()];
+    for (k, e) in entries.iter().enumerate() {
+        members[e.interval].push(k);
+    }
+    // Scratch, reused across intervals: the distinct shapes of an interval, each member's
     // factors as indices into them, the shape values at a node, per-panel sums.
     let mut distinct: Vec<Factor> = Vec::new();
     let mut slots: Vec<usize> = Vec::new();
-    let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(entries.len());
+    let mut ranges: Vec<(usize, usize)> = Vec::new();
+    let mut powers: Vec<i32> = Vec::new();
     let mut values: Vec<f64> = Vec::new();
-    let mut panel_sum = vec![0.0; entries.len()];
-    for (iv, &(a, b)) in intervals.iter().enumerate() {
-        if !entries.iter().any(|e| e.interval == iv) {
+    let mut panel_sum: Vec<f64> = Vec::new();
+    for (&(a, b), on) in intervals.iter().zip(&members) {
+        if on.is_empty() {
             continue;
         }
         if !(a.is_finite() && b.is_finite()) {
             return Err(QuadratureError::NonFiniteBound { a, b });
         }
-        let on = |e: &&ModalEntry<'_>| e.interval == iv;
-        let panels = entries
-            .iter()
-            .filter(on)
-            .map(|e| modal_panels(e.factors))
-            .max()
-            .unwrap_or(1);
-        let max_power = entries.iter().filter(on).map(|e| e.x_power).max();
-        let max_power = max_power.unwrap_or(0);
+        let panels = on.iter().map(|&k| modal_panels(entries[k].factors)).max();
+        let panels = panels.unwrap_or(1);
+        let max_power = on.iter().map(|&k| entries[k].x_power).max().unwrap_or(0);
         let rule = GaussLegendre::cached(MODAL_ORDER + (max_power as usize).div_ceil(2));
         distinct.clear();
-        distinct.extend(entries.iter().filter(on).flat_map(|e| e.factors.iter()));
+        distinct.extend(on.iter().flat_map(|&k| entries[k].factors.iter()));
         distinct.sort_unstable();
         distinct.dedup();
-        // `slots[ranges[k].0..ranges[k].1]` are entry k's factors (empty off this interval).
+        // `slots[ranges[m].0..ranges[m].1]` are member m's factors.
         slots.clear();
         ranges.clear();
-        for e in entries {
+        powers.clear();
+        for &k in on {
             let from = slots.len();
-            if e.interval == iv {
-                let index = |f: &Factor| distinct.binary_search(f).unwrap_or(0);
-                slots.extend(e.factors.iter().map(index));
-            }
+            let index = |f: &Factor| distinct.binary_search(f).unwrap_or(0);
+            slots.extend(entries[k].factors.iter().map(index));
             ranges.push((from, slots.len()));
+            powers.push(i32::try_from(entries[k].x_power).unwrap_or(i32::MAX));
         }
         values.clear();
         values.resize(distinct.len(), 0.0);
+        panel_sum.clear();
+        panel_sum.resize(on.len(), 0.0);
         let h = (b - a) / panels as f64;
         for p in 0..panels {
             let lo = a + p as f64 * h;
@@ -451,27 +453,20 @@ pub fn modal_table<S: ModeShapes + ?Sized>(
                 for (v, f) in values.iter_mut().zip(&distinct) {
                     *v = shapes.shape(f.family, f.mode, f.deriv, x);
                 }
-                for (k, e) in entries.iter().enumerate() {
-                    if e.interval != iv {
-                        continue;
-                    }
-                    let mut v = x.powi(i32::try_from(e.x_power).unwrap_or(i32::MAX));
-                    for &s in &slots[ranges[k].0..ranges[k].1] {
+                for ((sum, &(from, to)), &power) in panel_sum.iter_mut().zip(&ranges).zip(&powers) {
+                    let mut v = x.powi(power);
+                    for &s in &slots[from..to] {
                         v *= values[s];
                     }
-                    panel_sum[k] += w * v;
+                    *sum += w * v;
                 }
             }
-            for (k, e) in entries.iter().enumerate() {
-                if e.interval == iv {
-                    out[k] += panel_sum[k] * half;
-                }
+            for (&k, sum) in on.iter().zip(&panel_sum) {
+                out[k] += sum * half;
             }
         }
-        for (k, e) in entries.iter().enumerate() {
-            if e.interval == iv {
-                out[k] = finite(out[k], a, b)?;
-            }
+        for &k in on {
+            out[k] = finite(out[k], a, b)?;
         }
     }
     Ok(())
