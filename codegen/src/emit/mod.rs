@@ -806,8 +806,13 @@ impl<'d> Emitter<'d> {
         }
         // The equations themselves, so the generated code says where every term came from
         // (`flexdyn derive` prints them with their classified pieces).
+        // Printing stops at the first equation past the limit: the list is not shown then,
+        // and the rest would be printed only to be dropped.
         let mut eqs = String::new();
         for e in &d.equations {
+            if eqs.len() > EQUATIONS_DOC_LIMIT {
+                break;
+            }
             let _ = writeln!(
                 eqs,
                 "- `{}`: `0 = {}`",
@@ -820,8 +825,7 @@ impl<'d> Emitter<'d> {
         } else {
             let _ = writeln!(
                 s,
-                "\nThe equations are too long to list here ({} characters); `flexdyn derive` prints them.",
-                eqs.len()
+                "\nThe equations are too long to list here; `flexdyn derive` prints them."
             );
         }
         s
