@@ -1,8 +1,10 @@
 //! Emission: a classified model → one Rust module, as text.
 //!
-//! The module is built as `quote` tokens, parsed into a `syn::File` and printed with
-//! `prettyplease`, so the output is formatted without shelling out and is byte-identical from
-//! run to run (every iteration here is over vectors in model order, never over a hash map).
+//! The fixed scaffolding is written as `quote` tokens and parsed into a `syn::File`; the large
+//! parts (function bodies, the integral table, one line per integral) are built directly as
+//! `syn` trees ([`ast`]) and spliced into it, then the file is printed with `prettyplease`, so
+//! the output is formatted without shelling out and is byte-identical from run to run (every
+//! iteration here is over vectors in model order, never over a hash map).
 //!
 //! What the generated module holds (the contract in DESIGN.md):
 //! `Params`, `Integrals` (the modal-integral table with `Integrals::compute` from a
