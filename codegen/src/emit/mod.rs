@@ -2,7 +2,7 @@
 //!
 //! The fixed scaffolding is written as `quote` tokens and parsed into a `syn::File`; the large
 //! parts (function bodies, the integral table, one line per integral) are built directly as
-//! `syn` trees ([`ast`]) and spliced into it, then the file is printed with `prettyplease`, so
+//! `syn` trees (module `ast`) and spliced into it, then the file is printed with `prettyplease`, so
 //! the output is formatted without shelling out and is byte-identical from run to run (every
 //! iteration here is over vectors in model order, never over a hash map).
 //!
