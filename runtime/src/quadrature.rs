@@ -28,6 +28,41 @@ pub struct Factor {
     pub deriv: u8,
 }
 
+impl Factor {
+    /// The `deriv`-th derivative of shape `mode` of `family` (a `const fn`, so generated
+    /// tables are constants).
+    pub const fn new(family: usize, mode: usize, deriv: u8) -> Self {
+        Self {
+            family,
+            mode,
+            deriv,
+        }
+    }
+}
+
+/// One entry of a modal-integral table: `∫ x^x_power Π factors dx` over the bounds
+/// `intervals[interval]` given to [`modal_table`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ModalEntry<'a> {
+    /// The shape factors of the integrand.
+    pub factors: &'a [Factor],
+    /// The power of x.
+    pub x_power: u32,
+    /// Which of the table's intervals the integral is over.
+    pub interval: usize,
+}
+
+impl<'a> ModalEntry<'a> {
+    /// An entry (a `const fn`, so generated tables are constants).
+    pub const fn new(factors: &'a [Factor], x_power: u32, interval: usize) -> Self {
+        Self {
+            factors,
+            x_power,
+            interval,
+        }
+    }
+}
+
 /// Why a quadrature could not be carried out.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum QuadratureError {
@@ -77,6 +112,22 @@ pub enum QuadratureError {
     /// A composite rule with zero panels was requested.
     #[error("a composite rule needs at least one panel")]
     NoPanels,
+    /// A table and its output differ in length.
+    #[error("a table of {entries} modal integrals needs as many outputs (got {out})")]
+    TableLength {
+        /// Entries in the table.
+        entries: usize,
+        /// Length of the output.
+        out: usize,
+    },
+    /// A table entry names an interval the table does not have.
+    #[error("interval {interval} is out of range: the table has intervals 0..{available}")]
+    IntervalOutOfRange {
+        /// The interval asked for.
+        interval: usize,
+        /// How many intervals the table has.
+        available: usize,
+    },
 }
 
 /// Largest order [`GaussLegendre::new`] accepts: Newton on the Legendre recurrence is accurate
@@ -275,21 +326,7 @@ pub fn modal_integral<S: ModeShapes + ?Sized>(
     if !(a.is_finite() && b.is_finite()) {
         return Err(QuadratureError::NonFiniteBound { a, b });
     }
-    let (modes, families) = (shapes.modes(), shapes.families());
-    for f in factors {
-        if f.family >= families {
-            return Err(QuadratureError::FamilyOutOfRange {
-                family: f.family,
-                available: families,
-            });
-        }
-        if f.mode == 0 || f.mode > modes {
-            return Err(QuadratureError::ModeOutOfRange {
-                mode: f.mode,
-                available: modes,
-            });
-        }
-    }
+    check_factors(shapes, factors)?;
     let order = MODAL_ORDER + (x_power as usize).div_ceil(2);
     let rule = GaussLegendre::cached(order);
     let power = i32::try_from(x_power).unwrap_or(i32::MAX);
@@ -306,6 +343,133 @@ pub fn modal_integral<S: ModeShapes + ?Sized>(
         modal_panels(factors),
     );
     finite(value, a, b)
+}
+
+/// Checks that every factor names a family and a mode that `shapes` has.
+fn check_factors<S: ModeShapes + ?Sized>(
+    shapes: &S,
+    factors: &[Factor],
+) -> Result<(), QuadratureError> {
+    let (modes, families) = (shapes.modes(), shapes.families());
+    for f in factors {
+        if f.family >= families {
+            return Err(QuadratureError::FamilyOutOfRange {
+                family: f.family,
+                available: families,
+            });
+        }
+        if f.mode == 0 || f.mode > modes {
+            return Err(QuadratureError::ModeOutOfRange {
+                mode: f.mode,
+                available: modes,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A whole table of modal integrals at once: `out[k]` becomes
+/// `∫ x^p Π factors dx` of `entries[k]` over `intervals[entries[k].interval]`.
+///
+/// Per interval, one composite rule serves every entry on it: [`MODAL_ORDER`] points (plus
+/// half the largest power of x) on the largest [`modal_panels`] count among them, so each
+/// entry gets at least the rule [`modal_integral`] would give it. Each distinct shape is
+/// evaluated once per node and the products are formed there: O(shapes · nodes) shape
+/// evaluations for the table instead of O(entries · factors · nodes). The results agree with
+/// [`modal_integral`] to rounding (relative to `∫|integrand|`; the unit tests check it).
+pub fn modal_table<S: ModeShapes + ?Sized>(
+    shapes: &S,
+    entries: &[ModalEntry<'_>],
+    intervals: &[(f64, f64)],
+    out: &mut [f64],
+) -> Result<(), QuadratureError> {
+    if out.len() != entries.len() {
+        return Err(QuadratureError::TableLength {
+            entries: entries.len(),
+            out: out.len(),
+        });
+    }
+    for e in entries {
+        if e.interval >= intervals.len() {
+            return Err(QuadratureError::IntervalOutOfRange {
+                interval: e.interval,
+                available: intervals.len(),
+            });
+        }
+        check_factors(shapes, e.factors)?;
+    }
+    out.fill(0.0);
+    // The entries of each interval, so that every interval costs only its own entries.
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); intervals.len()];
+    for (k, e) in entries.iter().enumerate() {
+        members[e.interval].push(k);
+    }
+    // Scratch, reused across intervals: the distinct shapes of an interval, each member's
+    // factors as indices into them, the shape values at a node, per-panel sums.
+    let mut distinct: Vec<Factor> = Vec::new();
+    let mut slots: Vec<usize> = Vec::new();
+    let mut ranges: Vec<(usize, usize)> = Vec::new();
+    let mut powers: Vec<i32> = Vec::new();
+    let mut values: Vec<f64> = Vec::new();
+    let mut panel_sum: Vec<f64> = Vec::new();
+    for (&(a, b), on) in intervals.iter().zip(&members) {
+        if on.is_empty() {
+            continue;
+        }
+        if !(a.is_finite() && b.is_finite()) {
+            return Err(QuadratureError::NonFiniteBound { a, b });
+        }
+        let panels = on.iter().map(|&k| modal_panels(entries[k].factors)).max();
+        let panels = panels.unwrap_or(1);
+        let max_power = on.iter().map(|&k| entries[k].x_power).max().unwrap_or(0);
+        let rule = GaussLegendre::cached(MODAL_ORDER + (max_power as usize).div_ceil(2));
+        distinct.clear();
+        distinct.extend(on.iter().flat_map(|&k| entries[k].factors.iter()));
+        distinct.sort_unstable();
+        distinct.dedup();
+        // `slots[ranges[m].0..ranges[m].1]` are member m's factors.
+        slots.clear();
+        ranges.clear();
+        powers.clear();
+        for &k in on {
+            let from = slots.len();
+            let index = |f: &Factor| distinct.binary_search(f).unwrap_or(0);
+            slots.extend(entries[k].factors.iter().map(index));
+            ranges.push((from, slots.len()));
+            powers.push(i32::try_from(entries[k].x_power).unwrap_or(i32::MAX));
+        }
+        values.clear();
+        values.resize(distinct.len(), 0.0);
+        panel_sum.clear();
+        panel_sum.resize(on.len(), 0.0);
+        let h = (b - a) / panels as f64;
+        for p in 0..panels {
+            let lo = a + p as f64 * h;
+            let hi = if p + 1 == panels { b } else { lo + h };
+            let (half, mid) = (0.5 * (hi - lo), 0.5 * (lo + hi));
+            panel_sum.fill(0.0);
+            for (t, w) in rule.nodes().iter().zip(rule.weights()) {
+                let x = mid + half * t;
+                for (v, f) in values.iter_mut().zip(&distinct) {
+                    *v = shapes.shape(f.family, f.mode, f.deriv, x);
+                }
+                for ((sum, &(from, to)), &power) in panel_sum.iter_mut().zip(&ranges).zip(&powers) {
+                    let mut v = x.powi(power);
+                    for &s in &slots[from..to] {
+                        v *= values[s];
+                    }
+                    *sum += w * v;
+                }
+            }
+            for (&k, sum) in on.iter().zip(&panel_sum) {
+                out[k] += sum * half;
+            }
+        }
+        for &k in on {
+            out[k] = finite(out[k], a, b)?;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -351,5 +515,127 @@ mod tests {
             composite(|x| x, 0.0, f64::NAN, 3, 1),
             Err(QuadratureError::NonFiniteBound { .. })
         ));
+    }
+
+    /// Every integral of a 3-RPR-like table at r modes, on a real Timoshenko basis, by
+    /// [`modal_table`] against one [`modal_integral`] each, relative to `∫|integrand|`.
+    #[test]
+    fn table_agrees_with_one_integral_at_a_time() {
+        use crate::basis::{FrequencyEquation, LinkProperties, Normalisation, TimoshenkoBasis};
+        let link = LinkProperties::table1();
+        let len = link.length;
+        for r in [3usize, 12] {
+            let b = TimoshenkoBasis::new(&link, r, FrequencyEquation::Full, Normalisation::MaxPhi)
+                .unwrap();
+            let mut factors: Vec<Vec<Factor>> = Vec::new();
+            let mut powers = Vec::new();
+            for j in 1..=r {
+                factors.push(vec![Factor::new(0, j, 0)]);
+                powers.push(1);
+                for k in j..=r {
+                    for (fj, fk) in [((0, 0), (0, 0)), ((0, 1), (1, 0)), ((1, 1), (1, 1))] {
+                        factors.push(vec![Factor::new(fj.0, j, fj.1), Factor::new(fk.0, k, fk.1)]);
+                        powers.push(0);
+                    }
+                }
+            }
+            factors.push(vec![]);
+            powers.push(2);
+            // The same table twice, the second copy over a shorter interval.
+            let n = factors.len();
+            let entries: Vec<ModalEntry<'_>> = (0..2 * n)
+                .map(|k| ModalEntry::new(&factors[k % n], powers[k % n], k / n))
+                .collect();
+            let intervals = [(0.0, len), (0.1 * len, 0.7 * len)];
+            let check = |got: &[f64]| {
+                for (e, &g) in entries.iter().zip(got) {
+                    let (a, b_) = intervals[e.interval];
+                    let one = modal_integral(&b, e.factors, e.x_power, a, b_).unwrap();
+                    let abs = composite(
+                        |x| {
+                            let v: f64 = e
+                                .factors
+                                .iter()
+                                .map(|f| b.shape(f.family, f.mode, f.deriv, x))
+                                .product();
+                            (v * x.powi(e.x_power as i32)).abs()
+                        },
+                        a,
+                        b_,
+                        MODAL_ORDER,
+                        4 * modal_panels(e.factors),
+                    )
+                    .unwrap();
+                    assert!((g - one).abs() <= 1e-13 * abs, "{e:?}: {g} vs {one}");
+                }
+            };
+            let mut got = vec![0.0; entries.len()];
+            modal_table(&b, &entries, &intervals, &mut got).unwrap();
+            check(&got);
+        }
+    }
+
+    #[test]
+    fn bad_tables_are_typed_errors() {
+        use crate::basis::{FrequencyEquation, LinkProperties, Normalisation, TimoshenkoBasis};
+        let link = LinkProperties::table1();
+        let b =
+            TimoshenkoBasis::new(&link, 2, FrequencyEquation::Full, Normalisation::MaxPhi).unwrap();
+        let ok = [Factor::new(0, 1, 0)];
+        let mut one = [0.0];
+        assert_eq!(
+            modal_table(&b, &[ModalEntry::new(&ok, 0, 0)], &[(0.0, 1.0)], &mut []),
+            Err(QuadratureError::TableLength { entries: 1, out: 0 })
+        );
+        assert_eq!(
+            modal_table(&b, &[ModalEntry::new(&ok, 0, 1)], &[(0.0, 1.0)], &mut one),
+            Err(QuadratureError::IntervalOutOfRange {
+                interval: 1,
+                available: 1
+            })
+        );
+        assert_eq!(
+            modal_table(
+                &b,
+                &[ModalEntry::new(&[Factor::new(0, 3, 0)], 0, 0)],
+                &[(0.0, 1.0)],
+                &mut one
+            ),
+            Err(QuadratureError::ModeOutOfRange {
+                mode: 3,
+                available: 2
+            })
+        );
+        assert_eq!(
+            modal_table(
+                &b,
+                &[ModalEntry::new(&[Factor::new(2, 1, 0)], 0, 0)],
+                &[(0.0, 1.0)],
+                &mut one
+            ),
+            Err(QuadratureError::FamilyOutOfRange {
+                family: 2,
+                available: 2
+            })
+        );
+        assert!(matches!(
+            modal_table(
+                &b,
+                &[ModalEntry::new(&ok, 0, 0)],
+                &[(0.0, f64::INFINITY)],
+                &mut one
+            ),
+            Err(QuadratureError::NonFiniteBound { .. })
+        ));
+        // An interval no entry uses is not evaluated (its bounds do not matter).
+        assert!(
+            modal_table(
+                &b,
+                &[ModalEntry::new(&ok, 0, 0)],
+                &[(0.0, 1.0), (f64::NAN, 0.0)],
+                &mut one
+            )
+            .is_ok()
+        );
     }
 }
