@@ -4,6 +4,12 @@
 //! Files are written only when their bytes change (so an untouched model does not trigger
 //! recompilation), and each is written whole, through a temporary name and a rename. A model
 //! with errors fails the build with the rendered diagnostics.
+//!
+//! `FLEXDYN_BENCH_MODES=1,2,4,8` also generates `compliant_3rpr_r{r}` for every listed r from
+//! the shipped `models/compliant_3rpr.lag` with `const modes = 3` replaced, so that benches can
+//! time the compiled right-hand side at any r without model files of their own;
+//! `flexdyn::for_each_bench_model!(m)` calls `m!(name, r)` for each. Unset, nothing extra is
+//! compiled.
 
 use std::env;
 use std::fs;
@@ -13,6 +19,7 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=models");
+    println!("cargo:rerun-if-env-changed={BENCH_MODES}");
     let root =
         PathBuf::from(env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR")).join("models");
@@ -62,6 +69,42 @@ fn main() -> ExitCode {
             }
         }
     }
+    let bench = match bench_variants(&root) {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("error: {BENCH_MODES}: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let mut bench_names: Vec<(String, usize)> = Vec::new();
+    for (r, shown, source) in &bench {
+        match flexdyn_codegen::generate(shown, source, &flexdyn_codegen::Options::default()) {
+            Ok(generated) => {
+                let file = out.join(format!("{}.rs", generated.module));
+                if let Err(e) = write_if_changed(&file, generated.code.as_bytes()) {
+                    eprintln!("error: cannot write {}: {e}", file.display());
+                    failed = true;
+                    continue;
+                }
+                bench_names.push((generated.module.clone(), *r));
+                index.push_str(&format!(
+                    "#[doc = {:?}]\n#[doc(hidden)]\npub mod {} {{\n    include!(concat!(env!(\"OUT_DIR\"), \"/models/{}.rs\"));\n}}\n",
+                    format!("{} ({r} modes per link, from {BENCH_MODES})", generated.doc),
+                    generated.module,
+                    generated.module
+                ));
+            }
+            Err(failure) => {
+                eprintln!("{}", failure.rendered);
+                failed = true;
+            }
+        }
+    }
+    index.push_str("/// Calls `$m!(name, r)` once for every `compliant_3rpr_r{r}` generated from `FLEXDYN_BENCH_MODES` (none when it is unset).\n#[macro_export]\nmacro_rules! for_each_bench_model {\n    ($m:ident) => {\n");
+    for (name, r) in &bench_names {
+        index.push_str(&format!("        $m!({name}, {r});\n"));
+    }
+    index.push_str("    };\n}\n");
     // `flexdyn::for_each_model!(m)` calls `m!(name)` for every generated model, so tests and
     // tools can cover every model without listing them.
     index.push_str("/// Calls `$m!(name)` once for every generated model, in file order.\n#[macro_export]\nmacro_rules! for_each_model {\n    ($m:ident) => {\n");
@@ -80,6 +123,53 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     }
     ExitCode::SUCCESS
+}
+
+/// The environment variable that lists the extra r of `compliant_3rpr_r{r}`.
+const BENCH_MODES: &str = "FLEXDYN_BENCH_MODES";
+
+/// `(r, shown path, source)` of every variant `FLEXDYN_BENCH_MODES` asks for, in the order
+/// given without repeats: the shipped 3-RPR text with its name and `const modes` replaced.
+fn bench_variants(root: &Path) -> Result<Vec<(usize, String, String)>, String> {
+    let Some(list) = env::var_os(BENCH_MODES) else {
+        return Ok(Vec::new());
+    };
+    let list = list
+        .into_string()
+        .map_err(|_| "not valid UTF-8".to_string())?;
+    let mut modes: Vec<usize> = Vec::new();
+    for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let r: usize = item
+            .parse()
+            .ok()
+            .filter(|r| (1..=64).contains(r))
+            .ok_or_else(|| format!("`{item}` is not a number of modes in 1..=64 (e.g. 1,2,4,8)"))?;
+        if !modes.contains(&r) {
+            modes.push(r);
+        }
+    }
+    let path = root.join("models/compliant_3rpr.lag");
+    let text =
+        fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let (name, consts) = ("model compliant_3rpr ", "const modes = 3");
+    if text.matches(name).count() != 1 || text.matches(consts).count() != 1 {
+        return Err(format!(
+            "models/compliant_3rpr.lag no longer has exactly one `{name}` and one `{consts}` to replace"
+        ));
+    }
+    Ok(modes
+        .into_iter()
+        .map(|r| {
+            let source = text
+                .replacen(name, &format!("model compliant_3rpr_r{r} "), 1)
+                .replacen(consts, &format!("const modes = {r}"), 1);
+            (
+                r,
+                format!("models/compliant_3rpr.lag ({BENCH_MODES}: r = {r})"),
+                source,
+            )
+        })
+        .collect())
 }
 
 /// Writes `bytes` to `path` unless it already holds exactly them; never leaves a partial file.
