@@ -1,5 +1,8 @@
 //! Runs `flexdyn-codegen` over every `models/*.lag` and writes one Rust module per model into
-//! `OUT_DIR/models/`, plus `index.rs`, which `src/lib.rs` includes as `flexdyn::models`.
+//! `OUT_DIR/models/`, plus `index.rs`, which `models/src/lib.rs` includes: the crate
+//! `flexdyn-models`, re-exported as `flexdyn::models`. The generated code is a crate of its own
+//! so that a model edit recompiles only it (non-incremental, fully optimised) and, incrementally,
+//! what depends on it.
 //!
 //! Files are written only when their bytes change (so an untouched model does not trigger
 //! recompilation), and each is written whole, through a temporary name and a rename. A model
@@ -18,10 +21,12 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     println!("cargo:rerun-if-changed=build.rs");
-    println!("cargo:rerun-if-changed=models");
+    println!("cargo:rerun-if-changed=.");
     println!("cargo:rerun-if-env-changed={BENCH_MODES}");
+    // This crate lives in `models/`, beside the model files; paths are shown from the workspace.
     let root =
-        PathBuf::from(env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+        PathBuf::from(env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"))
+            .join("..");
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR")).join("models");
     if let Err(e) = fs::create_dir_all(&out) {
         eprintln!("error: cannot create {}: {e}", out.display());

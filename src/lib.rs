@@ -8,7 +8,6 @@ pub use flexdyn_runtime as runtime;
 pub mod app;
 pub mod output;
 
-/// The generated models, one module per `models/*.lag` file.
-pub mod models {
-    include!(concat!(env!("OUT_DIR"), "/models/index.rs"));
-}
+/// The generated models, one module per `models/*.lag` file (the crate `flexdyn-models`).
+pub use flexdyn_models as models;
+pub use flexdyn_models::{for_each_bench_model, for_each_model};
