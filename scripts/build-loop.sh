@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # The build loop: seconds of `cargo build --release` after touching one model file, and the
 # lines and operation counts of the generated code per function, per model and per r.
+# A model edit rebuilds `flexdyn-models` (models/: build.rs + the generated code) and then,
+# incrementally, the root package `flexdyn` (app, CLI); `--timings` per unit is printed for
+# the first touch (from cargo's report in target/cargo-timings/).
 #
 # Usage: scripts/build-loop.sh [model file] (default models/compliant_3rpr.lag)
 #   RUNS=n   timed rebuilds of each kind (default 3)
@@ -22,6 +25,20 @@ timed() { # label, then the command
   printf '| %s | %.2f |\n' "$label" "$(echo "$e - $s" | bc -l)"
 }
 
+# Seconds per rebuilt unit (and rustc's frontend/codegen split) from cargo's last timing report.
+units_of_last_timings() {
+  python3 - <<'PY' || echo "(no timing report)"
+import json
+s = open("target/cargo-timings/cargo-timing.html").read()
+i = s.find("const UNIT_DATA = ")
+j = s.find("];", i)
+for u in json.loads(s[i + len("const UNIT_DATA = "):j + 1]):
+    if u["duration"] > 0.05:
+        parts = ", ".join(f"{n} {d['end'] - d['start']:.2f}" for n, d in (u.get("sections") or []))
+        print(f"|   unit {u['name']} {u['target'].strip() or 'lib'} | {u['duration']:.2f} {('(' + parts + ')') if parts else ''} |")
+PY
+}
+
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(rustc --version)"
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo
@@ -33,7 +50,12 @@ echo "| --- | --: |"
 timed "nothing changed (no-op)" cargo build --release
 for k in $(seq "$runs"); do
   touch "$model"
-  timed "touch (same bytes), run $k" cargo build --release
+  if [ "$k" = 1 ]; then
+    timed "touch (same bytes), run $k" cargo build --release --timings
+    units_of_last_timings
+  else
+    timed "touch (same bytes), run $k" cargo build --release
+  fi
 done
 # A change of the text that changes no equation: a trailing comment. Restored on exit.
 backup="$(mktemp)"

@@ -42,9 +42,7 @@ fn generation_is_deterministic_and_matches_the_build_script() {
                 "{name}: generation differs between runs"
             );
         }
-        let built = Path::new(env!("OUT_DIR"))
-            .join("models")
-            .join(format!("{name}.rs"));
+        let built = Path::new(flexdyn::models::GENERATED_DIR).join(format!("{name}.rs"));
         let built = std::fs::read_to_string(&built).expect("build.rs output");
         assert_eq!(first, built, "{name}: `flexdyn emit` and build.rs disagree");
     }

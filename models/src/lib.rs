@@ -7,3 +7,7 @@
 #![warn(missing_docs)]
 
 include!(concat!(env!("OUT_DIR"), "/models/index.rs"));
+
+/// The folder `build.rs` writes the generated sources into (`OUT_DIR/models`), so that tests
+/// can compare them with the generator's output.
+pub const GENERATED_DIR: &str = concat!(env!("OUT_DIR"), "/models");
