@@ -80,20 +80,23 @@ fn close(x: f64, y: f64, tol: f64) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(200), ..ProptestConfig::default() })]
 
     #[test]
     fn derivative_matches_finite_difference(e in arb(), p in prop::array::uniform3(-1.0f64..1.0)) {
         let mut c = Ctx::new();
         let x = build(&mut c, &e);
         let d = c.diff(x, Atom::Param(0));
-        let h = 1e-5;
         let f = |v: f64| c.eval(x, &at([v, p[1], p[2]]));
-        let fd = (f(p[0] + h) - f(p[0] - h)) / (2.0 * h);
+        let fd = |h: f64| (f(p[0] + h) - f(p[0] - h)) / (2.0 * h);
+        let (coarse, fine) = (fd(2e-5), fd(1e-5));
         let exact = c.eval(d, &at(p));
-        prop_assume!(fd.is_finite() && exact.is_finite() && fd.abs() < 1e6);
-        // central difference error ~ h² f''' : loose relative tolerance
-        prop_assert!(close(exact, fd, 1e-4), "d/da {} = {} ({exact}) vs fd {fd}", c.text(x), c.text(d));
+        // The finite difference is a truth only where it is trustworthy: a moderate value (no
+        // cancellation in f(a + h) - f(a - h)) and two step sizes that agree (a small h^2
+        // error term; `sin(u^9)` or `x + exp(64)` fail one of the two and are skipped).
+        prop_assume!(fine.is_finite() && exact.is_finite() && f(p[0]).abs() < 1e6);
+        prop_assume!(close(coarse, fine, 1e-6));
+        prop_assert!(close(exact, fine, 1e-4), "d/da {} = {} ({exact}) vs fd {fine}", c.text(x), c.text(d));
     }
 
     #[test]
@@ -154,7 +157,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(200), ..ProptestConfig::default() })]
 
     /// The merge-based product of two terms is the canonical product.
     #[test]
