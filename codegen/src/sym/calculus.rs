@@ -2,7 +2,7 @@
 //! dependency queries and coefficient extraction.
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
-use std::rc::Rc;
+use std::sync::Arc;
 
 use super::{Atom, Coef, Ctx, ExprId, Func, FxMap, Node, SymError, TermMap, rat_to_f64};
 
@@ -19,13 +19,13 @@ impl Ctx {
     // ----- dependency -----------------------------------------------------------------------
 
     /// The atoms occurring in `e` (integration variables bound inside it included), sorted.
-    pub fn atoms(&mut self, e: ExprId) -> Rc<[Atom]> {
+    pub fn atoms(&mut self, e: ExprId) -> Arc<[Atom]> {
         if let Some(Some(a)) = self.atoms.get(e.index()) {
             return a.clone();
         }
-        let out: Rc<[Atom]> = match self.node(e) {
+        let out: Arc<[Atom]> = match self.node(e) {
             Node::Num(_) => self.no_atoms.clone(),
-            Node::Atom(a) => Rc::from([*a]),
+            Node::Atom(a) => Arc::from([*a]),
             // one child: share its set
             Node::Pow(b, _) | Node::Func(_, b) | Node::Basis { arg: b, .. } => {
                 let b = *b;
@@ -35,7 +35,7 @@ impl Ctx {
                 let mut kids = self.take_ids();
                 self.children_into(e, &mut kids);
                 let mut all: Vec<Atom> = Vec::new();
-                let mut widest: Option<Rc<[Atom]>> = None;
+                let mut widest: Option<Arc<[Atom]>> = None;
                 for &c in &kids {
                     let a = self.atoms(c);
                     all.extend(a.iter().copied());
@@ -49,7 +49,7 @@ impl Ctx {
                 // the union is a superset of every child's set: equal length means equal
                 match widest {
                     Some(w) if w.len() == all.len() => w,
-                    _ => Rc::from(all),
+                    _ => Arc::from(all),
                 }
             }
         };

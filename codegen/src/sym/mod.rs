@@ -19,7 +19,7 @@
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
-use std::rc::Rc;
+use std::sync::Arc;
 
 use num_bigint::BigInt;
 use num_rational::BigRational;
@@ -361,11 +361,11 @@ pub struct Ctx {
     /// Node → its expansion.
     expanded: IdMap,
     /// The atoms of each node, by id, filled on demand.
-    atoms: Vec<Option<Rc<[Atom]>>>,
+    atoms: Vec<Option<Arc<[Atom]>>>,
     /// Per node: 0 not yet known, 1 holds no integral, 2 holds one.
     has_integral: Vec<u8>,
     /// The atoms of a number: none.
-    no_atoms: Rc<[Atom]>,
+    no_atoms: Arc<[Atom]>,
     scratch: Scratch,
     zero: ExprId,
     one: ExprId,
@@ -468,7 +468,7 @@ impl Ctx {
             expanded: IdMap::default(),
             atoms: Vec::new(),
             has_integral: Vec::new(),
-            no_atoms: Rc::from(Vec::new()),
+            no_atoms: Arc::from(Vec::new()),
             scratch: Scratch::default(),
             zero: ExprId(0),
             one: ExprId(0),
