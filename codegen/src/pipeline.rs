@@ -49,19 +49,31 @@ pub fn parse(path: &str, source: &str) -> Result<ast::Model, Failure> {
 }
 
 /// Parses and checks a model.
+///
+/// Both phases run on one thread with a large stack (see `syntax::parse`).
 pub fn check(path: &str, source: &str) -> Result<Checked, Failure> {
-    let model = parse(path, source)?;
-    check::check(&model).map_err(|d| fail(d, path, source))
+    syntax::on_big_stack(|| {
+        let model = parse(path, source)?;
+        check::check(&model).map_err(|d| fail(d, path, source))
+    })
 }
 
 /// Parses, checks and derives a model: the classified Lagrange equations.
 pub fn derive(path: &str, source: &str, opts: &Options) -> Result<Derived, Failure> {
-    let checked = check(path, source)?;
-    classify::derive(&checked, opts).map_err(|d| fail(d, path, source))
+    syntax::on_big_stack(|| {
+        let checked = check(path, source)?;
+        classify::derive(&checked, opts).map_err(|d| fail(d, path, source))
+    })
 }
 
 /// The whole pipeline: source text to the generated Rust module.
+///
+/// Every phase runs on the one large-stack thread that parsing needs anyway.
 pub fn generate(path: &str, source: &str, opts: &Options) -> Result<Generated, Failure> {
+    syntax::on_big_stack(|| generate_here(path, source, opts))
+}
+
+fn generate_here(path: &str, source: &str, opts: &Options) -> Result<Generated, Failure> {
     let derived = derive(path, source, opts)?;
     let code = emit::emit(&derived, path).map_err(|e| Failure {
         diagnostics: Vec::new(),

@@ -36,9 +36,19 @@ pub fn parse(source: &str) -> Result<ast::Model, Vec<Diagnostic>> {
     on_big_stack(|| parse_here(source))
 }
 
+thread_local! {
+    /// Whether this thread is a worker of [`on_big_stack`]: nested calls run in place, so a
+    /// whole pipeline pays for one thread, not one per phase.
+    static ON_BIG_STACK: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Runs `f` on a scoped thread with a large stack (on the caller's if no thread can be
-/// had), for the recursive passes over trees up to the nesting limit.
+/// had, in place if the caller already is such a thread), for the recursive passes over
+/// trees up to the nesting limit.
 pub(crate) fn on_big_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    if ON_BIG_STACK.with(std::cell::Cell::get) {
+        return f();
+    }
     // The closure is parked in a cell so that, if no thread can be spawned, it still runs.
     let cell = std::sync::Mutex::new(Some(f));
     let take = || cell.lock().ok().and_then(|mut g| g.take());
@@ -46,7 +56,10 @@ pub(crate) fn on_big_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
         let worker = std::thread::Builder::new()
             .name("flexdyn-front".into())
             .stack_size(PARSER_STACK)
-            .spawn_scoped(scope, || take().map(|f| f()));
+            .spawn_scoped(scope, || {
+                ON_BIG_STACK.with(|on| on.set(true));
+                take().map(|f| f())
+            });
         match worker {
             Ok(handle) => match handle.join() {
                 Ok(result) => result,
