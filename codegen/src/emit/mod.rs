@@ -54,19 +54,26 @@ pub const GENERATOR: &str = concat!("flexdyn-codegen ", env!("CARGO_PKG_VERSION"
 /// The module is built and printed in two parts on two threads, each with an emitter of its
 /// own (`syn` trees cannot cross threads): the frame (the items before and after `Model`,
 /// which need no constant pool) on a worker, `Model` and its methods here. `prettyplease`
-/// prints a file item by item, so the parts joined are the whole file's text (tested).
+/// prints a file item by item, so the parts joined are the whole file's text (tested). The
+/// worker also writes `Model`'s doc text (the equations) and sends it over.
 pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
     let (frame, model) = std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::channel();
         let worker = std::thread::Builder::new()
             .name("flexdyn-emit".into())
-            .spawn_scoped(scope, || emit_part(d, Part::Frame));
-        let model = emit_part(d, Part::Model);
+            .spawn_scoped(scope, move || {
+                let e = Emitter::new(d);
+                // Dropped unsent only if the worker panics; then `Model` writes it itself.
+                let _ = tx.send(e.summary_doc());
+                e.print(Part::Frame, None)
+            });
+        let model = Emitter::new(d).print(Part::Model, Some(rx));
         let frame = match worker {
             Ok(handle) => handle
                 .join()
                 .unwrap_or_else(|payload| std::panic::resume_unwind(payload)),
             // No thread to be had: print the frame here.
-            Err(_) => emit_part(d, Part::Frame),
+            Err(_) => Emitter::new(d).print(Part::Frame, None),
         };
         (frame, model)
     });
@@ -90,31 +97,6 @@ enum Part {
     Frame,
     /// `Model` and its inherent methods (text 0).
     Model,
-}
-
-/// Builds, parses, splices and prints one part: its texts in output order.
-fn emit_part(d: &Derived, part: Part) -> Result<Vec<String>, EmitError> {
-    let mut e = Emitter::new(d);
-    let streams = e.module(part)?;
-    let mut files = Vec::with_capacity(streams.len());
-    for tokens in streams {
-        let file: syn::File = syn::parse2(tokens).map_err(|err| EmitError {
-            model: d.name.clone(),
-            detail: format!("generated tokens do not parse: {err}"),
-        })?;
-        files.push(file);
-    }
-    splice(
-        &mut files,
-        &mut e.bodies,
-        &mut e.exprs,
-        &mut e.struct_fields,
-    )
-    .map_err(|detail| EmitError {
-        model: d.name.clone(),
-        detail,
-    })?;
-    Ok(files.iter().map(prettyplease::unparse).collect())
 }
 
 /// Where a function body finds parameters and integrals.
@@ -159,6 +141,35 @@ struct Body<'p> {
 }
 
 impl<'d> Emitter<'d> {
+    /// Builds, parses, splices and prints one part: its texts in output order. `summary`
+    /// brings `Model`'s doc text from another thread (written here if it brings none).
+    fn print(
+        mut self,
+        part: Part,
+        summary: Option<std::sync::mpsc::Receiver<String>>,
+    ) -> Result<Vec<String>, EmitError> {
+        let streams = self.module(part, summary)?;
+        let mut files = Vec::with_capacity(streams.len());
+        for tokens in streams {
+            let file: syn::File = syn::parse2(tokens).map_err(|err| EmitError {
+                model: self.d.name.clone(),
+                detail: format!("generated tokens do not parse: {err}"),
+            })?;
+            files.push(file);
+        }
+        splice(
+            &mut files,
+            &mut self.bodies,
+            &mut self.exprs,
+            &mut self.struct_fields,
+        )
+        .map_err(|detail| EmitError {
+            model: self.d.name.clone(),
+            detail,
+        })?;
+        Ok(files.iter().map(prettyplease::unparse).collect())
+    }
+
     fn new(d: &'d Derived) -> Self {
         Self {
             d,
@@ -513,7 +524,11 @@ impl<'d> Emitter<'d> {
     // ----- the module --------------------------------------------------------------------
 
     /// The token streams of one part (see [`Part`]), each parsed as a file of its own.
-    fn module(&mut self, part: Part) -> Result<Vec<TokenStream>, EmitError> {
+    fn module(
+        &mut self,
+        part: Part,
+        summary: Option<std::sync::mpsc::Receiver<String>>,
+    ) -> Result<Vec<TokenStream>, EmitError> {
         let d = self.d;
         let analysis = self.analyse();
         let mass_const = analysis.mass_constant;
@@ -597,7 +612,8 @@ impl<'d> Emitter<'d> {
             TokenStream::new()
         };
 
-        let summary = doc(&self.summary_doc());
+        let summary = summary.and_then(|rx| rx.recv().ok());
+        let summary = doc(&summary.unwrap_or_else(|| self.summary_doc()));
 
         if let Some(detail) = self.err.take() {
             return Err(EmitError {
@@ -1643,7 +1659,7 @@ mod tests {
             for part in [Part::Frame, Part::Model] {
                 let mut e = Emitter::new(&d);
                 let mut files: Vec<syn::File> = e
-                    .module(part)
+                    .module(part, None)
                     .expect("the model emits")
                     .into_iter()
                     .map(|t| syn::parse2(t).expect("the tokens parse"))
