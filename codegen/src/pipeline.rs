@@ -60,20 +60,12 @@ pub fn check(path: &str, source: &str) -> Result<Checked, Failure> {
 
 /// Parses, checks and derives a model: the classified Lagrange equations.
 pub fn derive(path: &str, source: &str, opts: &Options) -> Result<Derived, Failure> {
-    syntax::on_big_stack(|| {
-        let checked = check(path, source)?;
-        classify::derive(&checked, opts).map_err(|d| fail(d, path, source))
-    })
+    let checked = check(path, source)?;
+    classify::derive(&checked, opts).map_err(|d| fail(d, path, source))
 }
 
 /// The whole pipeline: source text to the generated Rust module.
-///
-/// Every phase runs on the one large-stack thread that parsing needs anyway.
 pub fn generate(path: &str, source: &str, opts: &Options) -> Result<Generated, Failure> {
-    syntax::on_big_stack(|| generate_here(path, source, opts))
-}
-
-fn generate_here(path: &str, source: &str, opts: &Options) -> Result<Generated, Failure> {
     let derived = derive(path, source, opts)?;
     let code = emit::emit(&derived, path).map_err(|e| Failure {
         diagnostics: Vec::new(),
