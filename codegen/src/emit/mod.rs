@@ -1,10 +1,11 @@
 //! Emission: a classified model → one Rust module, as text.
 //!
-//! The fixed scaffolding is written as `quote` tokens and parsed into a `syn::File`; the large
+//! The fixed scaffolding is written as `quote` tokens and parsed into `syn::File`s; the large
 //! parts (function bodies, the integral table, one line per integral) are built directly as
-//! `syn` trees (module `ast`) and spliced into it, then the file is printed with `prettyplease`, so
-//! the output is formatted without shelling out and is byte-identical from run to run (every
-//! iteration here is over vectors in model order, never over a hash map).
+//! `syn` trees (module `ast`) and spliced into them, then the files are printed with
+//! `prettyplease` and joined, so the output is formatted without shelling out and is
+//! byte-identical from run to run (every iteration here is over vectors in model order, never
+//! over a hash map). Two parts are built on two threads (see [`emit`]).
 //!
 //! What the generated module holds (the contract in DESIGN.md):
 //! `Params`, `Integrals` (the modal-integral table with `Integrals::compute` from a
