@@ -49,9 +49,13 @@ pub fn parse(path: &str, source: &str) -> Result<ast::Model, Failure> {
 }
 
 /// Parses and checks a model.
+///
+/// Both phases run on one thread with a large stack (see `syntax::parse`).
 pub fn check(path: &str, source: &str) -> Result<Checked, Failure> {
-    let model = parse(path, source)?;
-    check::check(&model).map_err(|d| fail(d, path, source))
+    syntax::on_big_stack(|| {
+        let model = parse(path, source)?;
+        check::check(&model).map_err(|d| fail(d, path, source))
+    })
 }
 
 /// Parses, checks and derives a model: the classified Lagrange equations.
