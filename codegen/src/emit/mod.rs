@@ -43,6 +43,9 @@ pub struct EmitError {
     pub detail: String,
 }
 
+/// Most terms summed in one emitted statement; longer sums become `let` partial sums.
+const TERMS_PER_STATEMENT: usize = 64;
+
 /// Longest list of equations written into the `Model` doc comment, in characters.
 const EQUATIONS_DOC_LIMIT: usize = 20_000;
 
@@ -263,6 +266,31 @@ impl<'d> Emitter<'d> {
             return (ast::index(c, ast::usize_lit(k)), Prec::Atom);
         }
         self.node(id, b)
+    }
+
+    /// Renders `id` as one expression, or — when it is a sum of more than
+    /// [`TERMS_PER_STATEMENT`] terms — as `let name_k = …;` partial sums pushed onto `body`,
+    /// returning their sum. The energy of the 3-RPR model has ~3 r² terms; as one left-nested
+    /// expression it is ~40 000 operators deep at r = 32, past what rustc's stack compiles.
+    fn sum_in_parts(&mut self, id: ExprId, b: &Body<'_>, name: &str, body: &mut Vec<Stmt>) -> Expr {
+        let planned = b.plan.temp_of.contains_key(&id) || b.plan.hoisted.contains_key(&id);
+        let terms = match self.ctx.node(id) {
+            Node::Add(terms) if !planned && terms.len() > TERMS_PER_STATEMENT => terms.clone(),
+            _ => return self.expr(id, b).0,
+        };
+        let terms = self.group_constant_terms(&terms, b);
+        let mut total: Option<Expr> = None;
+        for (k, chunk) in terms.chunks(TERMS_PER_STATEMENT).enumerate() {
+            let mut part: Option<Expr> = None;
+            for &term in chunk {
+                let (neg, e) = self.signed_term(term, b);
+                push_signed(&mut part, neg, e);
+            }
+            let part_name = format!("{name}_{k}");
+            body.push(ast::let_stmt(&part_name, part.unwrap_or_else(zero)));
+            push_signed(&mut total, false, ast::var(&part_name));
+        }
+        total.unwrap_or_else(zero)
     }
 
     /// Renders the node itself (ignoring whether it is a temporary).
@@ -1412,8 +1440,8 @@ impl<'d> Emitter<'d> {
             mode: Mode::Method,
         };
         let mut body = self.temps(&b);
-        let (kt, _) = self.expr(d.kinetic, &b);
-        let (vt, _) = self.expr(d.potential, &b);
+        let kt = self.sum_in_parts(d.kinetic, &b, "kinetic", &mut body);
+        let vt = self.sum_in_parts(d.potential, &b, "potential", &mut body);
         let pair = Expr::Tuple(syn::ExprTuple {
             attrs: Vec::new(),
             paren_token: Default::default(),
