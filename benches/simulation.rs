@@ -13,7 +13,7 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Tolerances, simulate};
 use flexdyn_runtime::perturbation::{PerturbationOptions, solve_dynamics};
-use flexdyn_runtime::{Dynamics, Prescribed};
+use flexdyn_runtime::{Dynamics, Prescription};
 
 const RTOLS: [f64; 3] = [1e-6, 1e-8, 1e-10];
 
@@ -24,7 +24,7 @@ fn tolerances(rtol: f64) -> Tolerances {
 
 fn run_ode<S: Dynamics<N, 9>, const N: usize>(
     model: &S,
-    pr: &impl Fn(f64) -> Prescribed<9>,
+    pr: &impl Prescription<9>,
     times: &[f64],
     method: Method,
     rtol: f64,
@@ -37,7 +37,7 @@ fn run_ode<S: Dynamics<N, 9>, const N: usize>(
 
 fn run_pert<S: Dynamics<N, 9>, const N: usize>(
     model: &S,
-    pr: &impl Fn(f64) -> Prescribed<9>,
+    pr: &impl Prescription<9>,
     times: &[f64],
     rtol: f64,
 ) -> (Vec<SVector<f64, N>>, usize, usize) {
@@ -62,7 +62,10 @@ fn default_simulation(c: &mut Criterion) {
     let cfg = common::config();
     let model = common::generated(&cfg);
     let drive = common::drive(&cfg);
-    let pr = |t: f64| common::prescribed(&drive, t);
+    let pr = common::prescription(&drive);
+    // Every slot at every evaluation (the closure has no `at_used`): what the solve cost
+    // before the drive learnt to skip what the model does not read.
+    let pr_all = |t: f64| common::prescribed(&drive, t);
     let n = cfg.samples();
     let t_end = cfg.t_end();
     let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
@@ -121,6 +124,9 @@ fn default_simulation(c: &mut Criterion) {
             |b, &rtol| b.iter(|| run_pert(&model, &pr, &times, rtol).1),
         );
     }
+    g.bench_function("RKF45_all_prescribed/1e-8", |b| {
+        b.iter(|| run_ode(&model, &pr_all, &times, Method::Rkf45, 1e-8).1)
+    });
     // The hand-written (3.17) under RKF45 at the default tolerance, for the solver overhead.
     let params = cfg.model_params();
     let hand = common::Hand::<3, 9>::new(&params, &common::basis(&cfg, 3));

@@ -85,6 +85,13 @@ pub fn prescribed(drive: &Drive<Paper54>, t: f64) -> Prescribed<9> {
     p
 }
 
+/// The user path's prescription (`flexdyn::app::sim::DrivePrescription`) in the 3-RPR
+/// models' order: during a solve it computes only what the model reads.
+pub fn prescription(drive: &Drive<Paper54>) -> sim::DrivePrescription<'_, 9> {
+    sim::DrivePrescription::new::<9, compliant_3rpr::Model>(drive, ModelKind::Timoshenko)
+        .expect("prescription")
+}
+
 /// The names of the prescribed slots [`prescribed`] fills.
 pub const PRESCRIBED: [&str; 9] = [
     "u_1", "u_2", "u_3", "beta_1", "beta_2", "beta_3", "xp", "yp", "thp",

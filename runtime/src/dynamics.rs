@@ -43,6 +43,33 @@ impl<const P: usize> Default for Prescribed<P> {
     }
 }
 
+/// Which prescribed values, rates and accelerations a model reads, slot by slot, in the
+/// model's declaration order. A solver passes it to [`Prescription::at_used`] so a drive may
+/// skip what the equations never read (for the 3-RPR stage, the `atan` of every β_i).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PrescribedUse<const P: usize> {
+    /// Which values `p.value[k]` are read.
+    pub value: [bool; P],
+    /// Which rates `p.rate[k]` are read.
+    pub rate: [bool; P],
+    /// Which accelerations `p.accel[k]` are read.
+    pub accel: [bool; P],
+}
+
+impl<const P: usize> PrescribedUse<P> {
+    /// Every slot read: what a model that states nothing is assumed to need.
+    pub const ALL: Self = Self {
+        value: [true; P],
+        rate: [true; P],
+        accel: [true; P],
+    };
+
+    /// Whether any of value, rate or acceleration of slot `k` is read.
+    pub fn any(&self, k: usize) -> bool {
+        self.value[k] || self.rate[k] || self.accel[k]
+    }
+}
+
 /// A known motion of the prescribed coordinates.
 ///
 /// For the 3-RPR stage this is the inverse kinematics of the platform trajectory; any closure
@@ -50,6 +77,14 @@ impl<const P: usize> Default for Prescribed<P> {
 pub trait Prescription<const P: usize> {
     /// The prescribed values and derivatives at time `t` (seconds).
     fn at(&self, t: f64) -> Prescribed<P>;
+
+    /// The prescribed motion at `t` where only the parts `used` marks must be correct; the
+    /// others may be anything (a drive fills them with NaN). The solvers call this during a
+    /// solve with the model's [`Dynamics::PRESCRIBED_USE`]; the default computes everything.
+    fn at_used(&self, t: f64, used: &PrescribedUse<P>) -> Prescribed<P> {
+        let _ = used;
+        self.at(t)
+    }
 }
 
 impl<const P: usize, F: Fn(f64) -> Prescribed<P>> Prescription<P> for F {
@@ -108,6 +143,10 @@ pub trait Dynamics<const N: usize, const P: usize> {
     const COORDINATES: [&'static str; N];
     /// Names of the prescribed coordinates, in the order of [`Prescribed`].
     const PRESCRIBED: [&'static str; P];
+    /// Which prescribed values, rates and accelerations [`mass`](Dynamics::mass),
+    /// [`rhs`](Dynamics::rhs) and [`accelerations`](Dynamics::accelerations) read (generated
+    /// models state it from the expressions they print); by default all of them.
+    const PRESCRIBED_USE: PrescribedUse<P> = PrescribedUse::ALL;
 
     /// The mass matrix `M(t, q)`, symmetric.
     fn mass(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>) -> SMatrix<f64, N, N>;

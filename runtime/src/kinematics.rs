@@ -358,6 +358,19 @@ impl InverseKinematics {
     /// Every chain's state for a platform motion, analytically (see the module docs).
     #[inline]
     pub fn solve(&self, motion: &PlatformMotion) -> Result<[ChainState; 3], KinematicsError> {
+        self.solve_used(motion, true)
+    }
+
+    /// [`solve`](Self::solve), with the angle β_i itself (one `atan` per chain) computed only
+    /// when `beta` is true; otherwise every `beta` is NaN. Its rates, `u` and the directions
+    /// are always computed: a model that reads only β̇, β̈ (as the 3-RPR stage's equations do)
+    /// saves the `atan`s.
+    #[inline]
+    pub fn solve_used(
+        &self,
+        motion: &PlatformMotion,
+        beta: bool,
+    ) -> Result<[ChainState; 3], KinematicsError> {
         motion.check()?;
         let rest = self.geometry.rest_length();
         let (pose, rate, accel) = (motion.pose, motion.rate, motion.accel);
@@ -404,7 +417,9 @@ impl InverseKinematics {
             // angle at half the cost of `atan2`.
             let ea = self.start_direction[i];
             let (cross, dot) = (ea.x * e.y - ea.y * e.x, ea.dot(&e));
-            let beta = if dot > 0.0 {
+            let beta = if !beta {
+                f64::NAN
+            } else if dot > 0.0 {
                 (cross / dot).atan()
             } else {
                 cross.atan2(dot)

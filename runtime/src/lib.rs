@@ -27,7 +27,7 @@ pub mod trajectory;
 
 pub use dynamics::{
     Dynamics, DynamicsError, LinearParametric, ModeShapes, NotLinearParametric, ParamError,
-    Prescribed, Prescription,
+    Prescribed, PrescribedUse, Prescription,
 };
 
 /// Re-exported so generated code and users name the same nalgebra as the runtime.

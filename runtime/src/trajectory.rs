@@ -289,13 +289,20 @@ impl<T: Trajectory> Drive<T> {
     /// The platform motion and every chain's prescribed motion at time `t` (seconds).
     #[inline]
     pub fn at(&self, t: f64) -> Result<DriveState, DriveError> {
+        self.at_used(t, true)
+    }
+
+    /// [`at`](Self::at), with the angles β_i computed only when `beta` is true (NaN
+    /// otherwise; see [`InverseKinematics::solve_used`]).
+    #[inline]
+    pub fn at_used(&self, t: f64, beta: bool) -> Result<DriveState, DriveError> {
         if !t.is_finite() {
             return Err(DriveError::NonFiniteTime { t });
         }
         let platform = self.trajectory.motion(t);
         let chains = self
             .kinematics
-            .solve(&platform)
+            .solve_used(&platform, beta)
             .map_err(|source| DriveError::Kinematics { t, source })?;
         Ok(DriveState {
             t,

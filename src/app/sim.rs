@@ -14,7 +14,7 @@ use flexdyn_runtime::kinematics::StageGeometry;
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Stats, Tolerances};
 use flexdyn_runtime::trajectory::{Drive, DriveState, Paper54};
-use flexdyn_runtime::{Dynamics, ModeShapes, Prescribed};
+use flexdyn_runtime::{Dynamics, ModeShapes, Prescribed, PrescribedUse, Prescription};
 
 use super::AppError;
 use super::config::{Config, ModelKind, SolverKind};
@@ -215,6 +215,59 @@ pub fn prescribed_at<const N: usize, const P: usize, M: Dynamics<N, P>>(
     Ok(fill(&s, &src))
 }
 
+/// A drive seen through a model's prescribed names: the [`Prescription`] the solvers read.
+///
+/// [`Prescription::at`] gives every slot; [`Prescription::at_used`] (what the solvers call
+/// during a solve) skips the β_i angles (one `atan` each) when no slot the model reads needs
+/// them. A time where the drive fails gives NaN in every slot, which the solvers report as a
+/// typed error at that time.
+#[derive(Clone, Copy, Debug)]
+pub struct DrivePrescription<'a, const P: usize> {
+    drive: &'a Drive<Paper54>,
+    src: [Source; P],
+}
+
+impl<'a, const P: usize> DrivePrescription<'a, P> {
+    /// Maps the model `M`'s prescribed names onto `drive`.
+    ///
+    /// # Errors
+    /// A prescribed name with no source in the drive.
+    pub fn new<const N: usize, M: Dynamics<N, P>>(
+        drive: &'a Drive<Paper54>,
+        model: ModelKind,
+    ) -> Result<Self, AppError> {
+        Ok(Self {
+            drive,
+            src: sources(&M::PRESCRIBED, model)?,
+        })
+    }
+
+    fn eval(&self, t: f64, beta: bool) -> Prescribed<P> {
+        match self.drive.at_used(t, beta) {
+            Ok(s) => fill(&s, &self.src),
+            Err(_) => {
+                let nan = SVector::<f64, P>::from_element(f64::NAN);
+                Prescribed {
+                    value: nan,
+                    rate: nan,
+                    accel: nan,
+                }
+            }
+        }
+    }
+}
+
+impl<const P: usize> Prescription<P> for DrivePrescription<'_, P> {
+    fn at(&self, t: f64) -> Prescribed<P> {
+        self.eval(t, true)
+    }
+
+    fn at_used(&self, t: f64, used: &PrescribedUse<P>) -> Prescribed<P> {
+        let beta = (0..P).any(|k| matches!(self.src[k], Source::Beta(_)) && used.value[k]);
+        self.eval(t, beta)
+    }
+}
+
 /// `(chain, mode)` of a coordinate name `delta_i_j`, both from 1.
 pub fn chain_mode(name: &str) -> Option<(usize, usize)> {
     let rest = name.strip_prefix("delta_")?;
@@ -410,7 +463,7 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
     };
     let (model, shapes) = build_model::<N, P, M>(cfg, overrides)?;
     let drive = drive(cfg)?;
-    let src = sources(&M::PRESCRIBED, kind)?;
+    let prescription = DrivePrescription::new::<N, M>(&drive, kind)?;
     let times = settings.times();
     // Check the drive over the whole interval before solving, so that a kinematic failure is
     // reported with its time rather than as a non-finite value inside the solver.
@@ -419,17 +472,6 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
             .at(t)
             .map_err(|e| merr(format!("prescribed motion: {e}")))?;
     }
-    let prescription = |t: f64| match drive.at(t) {
-        Ok(s) => fill(&s, &src),
-        Err(_) => {
-            let nan = SVector::<f64, P>::from_element(f64::NAN);
-            Prescribed {
-                value: nan,
-                rate: nan,
-                accel: nan,
-            }
-        }
-    };
     let q0 = SVector::<f64, N>::zeros();
     let started = Instant::now();
     let (qs, stats, series) = match settings.solver {
@@ -453,7 +495,7 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
         }
         SolverKind::Perturbation => {
             let (qs, info) =
-                super::series::solve::<N, P, M>(&model, &prescription, &times, settings)
+                super::series::solve::<N, P, M>(&model, &|t| prescription.at(t), &times, settings)
                     .map_err(merr)?;
             (qs, None, Some(info))
         }

@@ -538,7 +538,31 @@ impl<'d> Emitter<'d> {
             }
         };
 
-        let accel_body = if mass_const {
+        let blocks = if mass_const {
+            self.mass_blocks()
+        } else {
+            Vec::new()
+        };
+        let accel_doc = doc(&accel_doc(&blocks));
+        let accel_body = if blocks.len() > 1 {
+            let rows = blocks.iter().flat_map(|block| {
+                block.iter().map(move |&i| {
+                    let terms = block.iter().map(move |&j| {
+                        let (il, jl) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
+                        quote!(self.mass_inverse[(#il, #jl)] * f[#jl])
+                    });
+                    let il = Literal::usize_unsuffixed(i);
+                    quote!(a[#il] = #(#terms)+*;)
+                })
+            });
+            quote! {
+                let f = self.rhs(t, q, qd, p);
+                let mut a = SVector::<f64, N>::zeros();
+                #(#rows)*
+                check_finite(t, &a)?;
+                Ok(a)
+            }
+        } else if mass_const {
             quote! {
                 let f = self.rhs(t, q, qd, p);
                 let a = self.mass_inverse * f;
@@ -607,6 +631,8 @@ impl<'d> Emitter<'d> {
             }
             Some(r) => format!("Not of the form `M q̈ + K0 q + K(t) q = f(t)`: {r}."),
         };
+        let [use_value, use_rate, use_accel] = self.prescribed_use(mass_const);
+        let use_doc = doc(&use_doc(&presc_names, [&use_value, &use_rate, &use_accel]));
         let description = d.description.clone().unwrap_or_default();
         let name_doc = doc(&format!(
             "The model's name, `{name}`{}.",
@@ -678,7 +704,7 @@ impl<'d> Emitter<'d> {
                 #f_fn
                 #rhs_fn
                 #lin_forcing_fn
-                /// The accelerations `q̈ = M⁻¹ (F − K0 q − K(t) q − N a_p − C)`.
+                #[doc = #accel_doc]
                 pub fn accelerations(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> Result<SVector<f64, N>, DynamicsError> {
                     #accel_body
                 }
@@ -695,6 +721,12 @@ impl<'d> Emitter<'d> {
             impl Dynamics<N, P> for Model {
                 const COORDINATES: [&'static str; N] = COORDINATES;
                 const PRESCRIBED: [&'static str; P] = PRESCRIBED;
+                #[doc = #use_doc]
+                const PRESCRIBED_USE: flexdyn_runtime::PrescribedUse<P> = flexdyn_runtime::PrescribedUse {
+                    value: [#(#use_value),*],
+                    rate: [#(#use_rate),*],
+                    accel: [#(#use_accel),*],
+                };
                 fn mass(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>) -> SMatrix<f64, N, N> {
                     self.mass_matrix(t, q, p)
                 }
@@ -1139,6 +1171,75 @@ impl<'d> Emitter<'d> {
         }
     }
 
+    /// The connected components of the structural non-zero pattern of `M`, each sorted, in
+    /// order of their first coordinate: `M` (and so `M⁻¹`) is block-diagonal on them.
+    fn mass_blocks(&self) -> Vec<Vec<usize>> {
+        let n = self.d.equations.len();
+        let mut root: Vec<usize> = (0..n).collect();
+        fn find(root: &mut [usize], mut i: usize) -> usize {
+            while root[i] != i {
+                root[i] = root[root[i]];
+                i = root[i];
+            }
+            i
+        }
+        for (i, e) in self.d.equations.iter().enumerate() {
+            for (j, &m) in e.mass.iter().enumerate() {
+                if !self.is_zero(m) {
+                    let (a, b) = (find(&mut root, i), find(&mut root, j));
+                    root[a.max(b)] = a.min(b);
+                }
+            }
+        }
+        let mut blocks: Vec<Vec<usize>> = Vec::new();
+        let mut block_of = vec![usize::MAX; n];
+        for i in 0..n {
+            let r = find(&mut root, i);
+            if block_of[r] == usize::MAX {
+                block_of[r] = blocks.len();
+                blocks.push(Vec::new());
+            }
+            blocks[block_of[r]].push(i);
+        }
+        blocks
+    }
+
+    /// Which prescribed values, rates and accelerations `rhs`, `accelerations` and `mass`
+    /// read: the atoms of every expression they print, plus the accelerations the coupling
+    /// multiplies.
+    fn prescribed_use(&self, mass_const: bool) -> [Vec<bool>; 3] {
+        let np = self.d.prescribed.len();
+        let mut used = [vec![false; np], vec![false; np], vec![false; np]];
+        let mut stack = Vec::new();
+        for e in &self.d.equations {
+            stack.push(e.forcing);
+            stack.push(e.coriolis);
+            stack.extend(e.kt.iter().copied());
+            for (m, &c) in e.coupling.iter().enumerate() {
+                if !self.is_zero(c) {
+                    used[2][m] = true;
+                    stack.push(c);
+                }
+            }
+            if !mass_const {
+                stack.extend(e.mass.iter().copied());
+            }
+        }
+        let mut seen = vec![false; self.ctx.len()];
+        while let Some(id) = stack.pop() {
+            if std::mem::replace(&mut seen[id.index()], true) {
+                continue;
+            }
+            if let Some(Atom::Prescribed { index, order }) = self.ctx.as_atom(id)
+                && let Some(slot) = used.get_mut(order as usize)
+            {
+                slot[index as usize] = true;
+            }
+            self.ctx.children_into(id, &mut stack);
+        }
+        used
+    }
+
     fn mass_entries(&self) -> Vec<(usize, usize, ExprId)> {
         let mut v = Vec::new();
         for (i, e) in self.d.equations.iter().enumerate() {
@@ -1429,6 +1530,70 @@ impl<'d> Emitter<'d> {
 struct ModelAnalysis {
     mass_constant: bool,
     linear_reason: Option<String>,
+}
+
+/// The doc comment of `accelerations`: how `M⁻¹` is applied.
+fn accel_doc(blocks: &[Vec<usize>]) -> String {
+    let head = "The accelerations `q̈ = M⁻¹ (F − K0 q − K(t) q − N a_p − C)`.";
+    if blocks.len() <= 1 {
+        return head.to_string();
+    }
+    let list: Vec<String> = blocks
+        .iter()
+        .map(|b| {
+            let idx: Vec<String> = b.iter().map(|i| i.to_string()).collect();
+            format!("{{{}}}", idx.join(", "))
+        })
+        .collect();
+    wrap(&format!(
+        "{head} `M` is block-diagonal on the coordinates {} (its structural zeros, known at \
+         generation), and so is `M⁻¹`: only the entries inside the blocks are multiplied.",
+        list.join(", ")
+    ))
+}
+
+/// The doc comment of `PRESCRIBED_USE`: what a drive may skip during a solve.
+fn use_doc(names: &[&str], used: [&[bool]; 3]) -> String {
+    let mut unread = Vec::new();
+    for (u, what) in used.iter().zip(["values", "rates", "accelerations"]) {
+        let list: Vec<String> = names
+            .iter()
+            .zip(u.iter())
+            .filter(|(_, read)| !**read)
+            .map(|(n, _)| format!("`{n}`"))
+            .collect();
+        if !list.is_empty() {
+            unread.push(format!("the {what} of {}", list.join(", ")));
+        }
+    }
+    let tail = if unread.is_empty() {
+        "every one".to_string()
+    } else {
+        format!("all but {}", unread.join("; "))
+    };
+    wrap(&format!(
+        "The prescribed values, rates and accelerations that `mass`, `rhs` and \
+         `accelerations` read (found in the expressions they print): {tail}."
+    ))
+}
+
+/// Breaks a paragraph into lines of at most 90 characters, at spaces.
+fn wrap(text: &str) -> String {
+    let mut out = String::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > 90 {
+            out.push_str(&line);
+            out.push('\n');
+            line.clear();
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    out.push_str(&line);
+    out
 }
 
 /// Appends `± term` to a sum (a leading `-` when it is the first term).

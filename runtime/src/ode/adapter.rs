@@ -76,11 +76,12 @@ where
     }
 
     /// The prescribed motion at `t`, from the one-entry cache when `t` was the latest time.
+    /// Only what the model reads ([`Dynamics::PRESCRIBED_USE`]) is asked for.
     fn prescribed(&self, t: f64) -> Prescribed<P> {
         if self.last_t.get() == t {
             return self.last.get();
         }
-        let p = self.prescription.at(t);
+        let p = self.prescription.at_used(t, &S::PRESCRIBED_USE);
         self.last_t.set(t);
         self.last.set(p);
         p
@@ -158,16 +159,13 @@ where
         }
         let (q, qd) = split_slice::<N>(y);
         let p = self.prescribed(t);
-        let finite_p = all_finite(p.value.as_slice())
-            && all_finite(p.rate.as_slice())
-            && all_finite(p.accel.as_slice());
-        let bad_p = (!finite_p)
-            .then(|| {
-                (0..P).find(|&i| {
-                    !(p.value[i].is_finite() && p.rate[i].is_finite() && p.accel[i].is_finite())
-                })
-            })
-            .flatten();
+        // Only the parts the model reads are checked: the others may be left unset (NaN).
+        let used = &S::PRESCRIBED_USE;
+        let bad_p = (0..P).find(|&i| {
+            (used.value[i] && !p.value[i].is_finite())
+                || (used.rate[i] && !p.rate[i].is_finite())
+                || (used.accel[i] && !p.accel[i].is_finite())
+        });
         if let Some(i) = bad_p {
             self.record(OdeError::Dynamics {
                 t,
