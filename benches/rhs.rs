@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use flexdyn_runtime::Dynamics;
+use flexdyn_runtime::{Dynamics, Prescription};
 
 fn rhs(c: &mut Criterion) {
     let cfg = common::config();
@@ -89,6 +89,22 @@ fn rhs(c: &mut Criterion) {
     // inside a simulation.
     g.bench_function("prescribed_motion", |b| {
         b.iter(|| common::prescribed(&drive, black_box(t)))
+    });
+    // What a solve asks for: the user path's prescription, only the parts the model reads
+    // (no β angles).
+    let pr = common::prescription(&drive);
+    let used = <flexdyn::models::compliant_3rpr::Model as Dynamics<9, 9>>::PRESCRIBED_USE;
+    g.bench_function("prescribed_motion_used", |b| {
+        b.iter(|| pr.at_used(black_box(t), &used))
+    });
+    // `accelerations` with the dense 9×9 `M⁻¹` product it used before the per-block one, for
+    // the side-by-side.
+    let m_inv = model
+        .mass_matrix(0.0, &q, &p)
+        .try_inverse()
+        .expect("invertible mass");
+    g.bench_function("generated_accelerations_dense_inverse", |b| {
+        b.iter(|| m_inv * model.rhs(black_box(t), black_box(&q), black_box(&qd), black_box(&p)))
     });
     g.finish();
 }

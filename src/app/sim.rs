@@ -10,10 +10,10 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use flexdyn_runtime::basis::{Basis, LinkProperties, Normalisation, Theory};
-use flexdyn_runtime::kinematics::StageGeometry;
+use flexdyn_runtime::kinematics::{ChainState, PlatformMotion, StageGeometry};
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Stats, Tolerances};
-use flexdyn_runtime::trajectory::{Drive, DriveState, Paper54};
+use flexdyn_runtime::trajectory::{Drive, DriveState, Paper54, Trajectory};
 use flexdyn_runtime::{Dynamics, ModeShapes, Prescribed, PrescribedUse, Prescription};
 
 use super::AppError;
@@ -175,24 +175,28 @@ fn sources<const P: usize>(names: &[&str; P], model: ModelKind) -> Result<[Sourc
 }
 
 fn fill<const P: usize>(s: &DriveState, src: &[Source; P]) -> Prescribed<P> {
+    fill_from(&s.platform, &s.chains, src)
+}
+
+fn fill_from<const P: usize>(
+    m: &PlatformMotion,
+    chains: &[ChainState; 3],
+    src: &[Source; P],
+) -> Prescribed<P> {
     let mut p = Prescribed::<P>::zero();
     for (k, source) in src.iter().enumerate() {
         let (v, r, a) = match *source {
             Source::U(i) => {
-                let c = &s.chains[i - 1];
+                let c = &chains[i - 1];
                 (c.u, c.u_dot, c.u_ddot)
             }
             Source::Beta(i) => {
-                let c = &s.chains[i - 1];
+                let c = &chains[i - 1];
                 (c.beta, c.beta_dot, c.beta_ddot)
             }
-            Source::X => (s.platform.pose.x, s.platform.rate.x, s.platform.accel.x),
-            Source::Y => (s.platform.pose.y, s.platform.rate.y, s.platform.accel.y),
-            Source::Theta => (
-                s.platform.pose.theta,
-                s.platform.rate.theta,
-                s.platform.accel.theta,
-            ),
+            Source::X => (m.pose.x, m.rate.x, m.accel.x),
+            Source::Y => (m.pose.y, m.rate.y, m.accel.y),
+            Source::Theta => (m.pose.theta, m.rate.theta, m.accel.theta),
         };
         p.value[k] = v;
         p.rate[k] = r;
@@ -242,10 +246,17 @@ impl<'a, const P: usize> DrivePrescription<'a, P> {
         })
     }
 
+    /// [`Drive::at_used`] without building the `DriveState` (what the solve reads is copied
+    /// straight from the chains).
     fn eval(&self, t: f64, beta: bool) -> Prescribed<P> {
-        match self.drive.at_used(t, beta) {
-            Ok(s) => fill(&s, &self.src),
-            Err(_) => {
+        let platform = self.drive.trajectory().motion(t);
+        let chains = t
+            .is_finite()
+            .then(|| self.drive.kinematics().solve_used(&platform, beta).ok())
+            .flatten();
+        match chains {
+            Some(chains) => fill_from(&platform, &chains, &self.src),
+            None => {
                 let nan = SVector::<f64, P>::from_element(f64::NAN);
                 Prescribed {
                     value: nan,

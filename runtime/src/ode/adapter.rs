@@ -1,6 +1,6 @@
 //! First-order views of generated models, and [`simulate`].
 
-use std::cell::{Cell, RefCell};
+use std::cell::RefCell;
 use std::fmt;
 
 use nalgebra::allocator::Allocator;
@@ -54,9 +54,9 @@ pub struct FirstOrder<'a, S, Pr, const N: usize, const P: usize> {
     sys: &'a S,
     prescription: &'a Pr,
     error: RefCell<Option<OdeError>>,
-    /// The time of the latest prescribed motion (NaN before the first), and the motion.
-    last_t: Cell<f64>,
-    last: Cell<Prescribed<P>>,
+    /// The time of the latest prescribed motion (NaN before the first), and the motion,
+    /// borrowed in place by the evaluation (no copy of the struct on a hit).
+    last: RefCell<(f64, Prescribed<P>)>,
 }
 
 impl<'a, S, Pr, const N: usize, const P: usize> FirstOrder<'a, S, Pr, N, P>
@@ -70,21 +70,8 @@ where
             sys,
             prescription,
             error: RefCell::new(None),
-            last_t: Cell::new(f64::NAN),
-            last: Cell::new(Prescribed::zero()),
+            last: RefCell::new((f64::NAN, Prescribed::zero())),
         }
-    }
-
-    /// The prescribed motion at `t`, from the one-entry cache when `t` was the latest time.
-    /// Only what the model reads ([`Dynamics::PRESCRIBED_USE`]) is asked for.
-    fn prescribed(&self, t: f64) -> Prescribed<P> {
-        if self.last_t.get() == t {
-            return self.last.get();
-        }
-        let p = self.prescription.at_used(t, &S::PRESCRIBED_USE);
-        self.last_t.set(t);
-        self.last.set(p);
-        p
     }
 
     /// The state `[q; q̇]` as a `DVector` of length `2 N`.
@@ -158,26 +145,33 @@ where
             return;
         }
         let (q, qd) = split_slice::<N>(y);
-        let p = self.prescribed(t);
-        // Only the parts the model reads are checked: the others may be left unset (NaN).
-        let used = &S::PRESCRIBED_USE;
-        let bad_p = (0..P).find(|&i| {
-            (used.value[i] && !p.value[i].is_finite())
-                || (used.rate[i] && !p.rate[i].is_finite())
-                || (used.accel[i] && !p.accel[i].is_finite())
-        });
-        if let Some(i) = bad_p {
-            self.record(OdeError::Dynamics {
-                t,
-                source: DynamicsError::NonFinite {
-                    t,
-                    what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
-                },
+        // The prescribed motion at `t`, from the one-entry cache when `t` was the latest time
+        // (checked once, when computed). Only what the model reads
+        // ([`Dynamics::PRESCRIBED_USE`]) is asked for, and checked: the rest may be NaN.
+        let mut cache = self.last.borrow_mut();
+        if cache.0 != t {
+            cache.1 = self.prescription.at_used(t, &S::PRESCRIBED_USE);
+            cache.0 = t;
+            let (used, p) = (&S::PRESCRIBED_USE, &cache.1);
+            let bad_p = (0..P).find(|&i| {
+                (used.value[i] && !p.value[i].is_finite())
+                    || (used.rate[i] && !p.rate[i].is_finite())
+                    || (used.accel[i] && !p.accel[i].is_finite())
             });
-            dy.fill(0.0);
-            return;
+            if let Some(i) = bad_p {
+                cache.0 = f64::NAN;
+                self.record(OdeError::Dynamics {
+                    t,
+                    source: DynamicsError::NonFinite {
+                        t,
+                        what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
+                    },
+                });
+                dy.fill(0.0);
+                return;
+            }
         }
-        match self.sys.accelerations(t, &q, &qd, &p) {
+        match self.sys.accelerations(t, &q, &qd, &cache.1) {
             Ok(a) => {
                 if let Some(i) = (!all_finite(a.as_slice()))
                     .then(|| a.iter().position(|v| !v.is_finite()))
