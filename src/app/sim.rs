@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use flexdyn_runtime::basis::{Basis, LinkProperties, Normalisation, Theory};
-use flexdyn_runtime::kinematics::{ChainState, PlatformMotion, StageGeometry};
+use flexdyn_runtime::kinematics::StageGeometry;
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Stats, Tolerances};
 use flexdyn_runtime::trajectory::{Drive, DriveState, Paper54, Trajectory};
@@ -175,14 +175,7 @@ fn sources<const P: usize>(names: &[&str; P], model: ModelKind) -> Result<[Sourc
 }
 
 fn fill<const P: usize>(s: &DriveState, src: &[Source; P]) -> Prescribed<P> {
-    fill_from(&s.platform, &s.chains, src)
-}
-
-fn fill_from<const P: usize>(
-    m: &PlatformMotion,
-    chains: &[ChainState; 3],
-    src: &[Source; P],
-) -> Prescribed<P> {
+    let (m, chains) = (&s.platform, &s.chains);
     let mut p = Prescribed::<P>::zero();
     for (k, source) in src.iter().enumerate() {
         let (v, r, a) = match *source {
@@ -229,6 +222,8 @@ pub fn prescribed_at<const N: usize, const P: usize, M: Dynamics<N, P>>(
 pub struct DrivePrescription<'a, const P: usize> {
     drive: &'a Drive<Paper54>,
     src: [Source; P],
+    /// Where each slot reads in the drive's channels `u_1..u_3, β_1..β_3, x, y, θ`.
+    flat: [usize; P],
 }
 
 impl<'a, const P: usize> DrivePrescription<'a, P> {
@@ -240,10 +235,15 @@ impl<'a, const P: usize> DrivePrescription<'a, P> {
         drive: &'a Drive<Paper54>,
         model: ModelKind,
     ) -> Result<Self, AppError> {
-        Ok(Self {
-            drive,
-            src: sources(&M::PRESCRIBED, model)?,
-        })
+        let src = sources(&M::PRESCRIBED, model)?;
+        let flat = src.map(|s| match s {
+            Source::U(i) => i - 1,
+            Source::Beta(i) => 2 + i,
+            Source::X => 6,
+            Source::Y => 7,
+            Source::Theta => 8,
+        });
+        Ok(Self { drive, src, flat })
     }
 
     /// [`Drive::at_used`] without building the `DriveState` (what the solve reads is copied
@@ -255,7 +255,47 @@ impl<'a, const P: usize> DrivePrescription<'a, P> {
             .then(|| self.drive.kinematics().solve_used(&platform, beta).ok())
             .flatten();
         match chains {
-            Some(chains) => fill_from(&platform, &chains, &self.src),
+            Some([c1, c2, c3]) => {
+                let (m, flat) = (&platform, &self.flat);
+                let value = [
+                    c1.u,
+                    c2.u,
+                    c3.u,
+                    c1.beta,
+                    c2.beta,
+                    c3.beta,
+                    m.pose.x,
+                    m.pose.y,
+                    m.pose.theta,
+                ];
+                let rate = [
+                    c1.u_dot,
+                    c2.u_dot,
+                    c3.u_dot,
+                    c1.beta_dot,
+                    c2.beta_dot,
+                    c3.beta_dot,
+                    m.rate.x,
+                    m.rate.y,
+                    m.rate.theta,
+                ];
+                let accel = [
+                    c1.u_ddot,
+                    c2.u_ddot,
+                    c3.u_ddot,
+                    c1.beta_ddot,
+                    c2.beta_ddot,
+                    c3.beta_ddot,
+                    m.accel.x,
+                    m.accel.y,
+                    m.accel.theta,
+                ];
+                Prescribed {
+                    value: SVector::from_fn(|k, _| value[flat[k]]),
+                    rate: SVector::from_fn(|k, _| rate[flat[k]]),
+                    accel: SVector::from_fn(|k, _| accel[flat[k]]),
+                }
+            }
             None => {
                 let nan = SVector::<f64, P>::from_element(f64::NAN);
                 Prescribed {

@@ -42,8 +42,9 @@ impl fmt::Display for Method {
 /// into fixed-size vectors and allocates nothing.
 ///
 /// The prescription is a function of time only, and a step evaluates it twice at the time it
-/// lands on (its last stage and the derivative at the new point), so the latest value is kept
-/// and reused when the same time comes again.
+/// lands on (its `c = 1` stage and the derivative at the new point; for RKF45 the `c = 1/2`
+/// stage comes between them), so the two latest values are kept and reused when the same
+/// time comes again.
 ///
 /// `System::system` cannot fail, so the first model error (singular mass, non-finite
 /// acceleration or prescribed value, wrong state length) is recorded with its time, the
@@ -54,9 +55,15 @@ pub struct FirstOrder<'a, S, Pr, const N: usize, const P: usize> {
     sys: &'a S,
     prescription: &'a Pr,
     error: RefCell<Option<OdeError>>,
-    /// The time of the latest prescribed motion (NaN before the first), and the motion,
-    /// borrowed in place by the evaluation (no copy of the struct on a hit).
-    last: RefCell<(f64, Prescribed<P>)>,
+    /// The two latest prescribed motions with their times (NaN before the first), borrowed
+    /// in place by the evaluation (no copy of the struct on a hit).
+    last: RefCell<PrescribedCache<P>>,
+}
+
+/// Two entries; a miss overwrites the older one.
+struct PrescribedCache<const P: usize> {
+    entries: [(f64, Prescribed<P>); 2],
+    newest: usize,
 }
 
 impl<'a, S, Pr, const N: usize, const P: usize> FirstOrder<'a, S, Pr, N, P>
@@ -70,7 +77,10 @@ where
             sys,
             prescription,
             error: RefCell::new(None),
-            last: RefCell::new((f64::NAN, Prescribed::zero())),
+            last: RefCell::new(PrescribedCache {
+                entries: [(f64::NAN, Prescribed::zero()); 2],
+                newest: 0,
+            }),
         }
     }
 
@@ -145,33 +155,38 @@ where
             return;
         }
         let (q, qd) = split_slice::<N>(y);
-        // The prescribed motion at `t`, from the one-entry cache when `t` was the latest time
-        // (checked once, when computed). Only what the model reads
+        // The prescribed motion at `t`, from the two-entry cache when `t` was one of the latest
+        // times (checked once, when computed). Only what the model reads
         // ([`Dynamics::PRESCRIBED_USE`]) is asked for, and checked: the rest may be NaN.
         let mut cache = self.last.borrow_mut();
-        if cache.0 != t {
-            cache.1 = self.prescription.at_used(t, &S::PRESCRIBED_USE);
-            cache.0 = t;
-            let (used, p) = (&S::PRESCRIBED_USE, &cache.1);
-            let bad_p = (0..P).find(|&i| {
-                (used.value[i] && !p.value[i].is_finite())
-                    || (used.rate[i] && !p.rate[i].is_finite())
-                    || (used.accel[i] && !p.accel[i].is_finite())
-            });
-            if let Some(i) = bad_p {
-                cache.0 = f64::NAN;
-                self.record(OdeError::Dynamics {
-                    t,
-                    source: DynamicsError::NonFinite {
-                        t,
-                        what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
-                    },
+        let slot = match cache.entries.iter().position(|e| e.0 == t) {
+            Some(k) => k,
+            None => {
+                let k = 1 - cache.newest;
+                cache.newest = k;
+                cache.entries[k] = (t, self.prescription.at_used(t, &S::PRESCRIBED_USE));
+                let (used, p) = (&S::PRESCRIBED_USE, &cache.entries[k].1);
+                let bad_p = (0..P).find(|&i| {
+                    (used.value[i] && !p.value[i].is_finite())
+                        || (used.rate[i] && !p.rate[i].is_finite())
+                        || (used.accel[i] && !p.accel[i].is_finite())
                 });
-                dy.fill(0.0);
-                return;
+                if let Some(i) = bad_p {
+                    cache.entries[k].0 = f64::NAN;
+                    self.record(OdeError::Dynamics {
+                        t,
+                        source: DynamicsError::NonFinite {
+                            t,
+                            what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
+                        },
+                    });
+                    dy.fill(0.0);
+                    return;
+                }
+                k
             }
-        }
-        match self.sys.accelerations(t, &q, &qd, &cache.1) {
+        };
+        match self.sys.accelerations(t, &q, &qd, &cache.entries[slot].1) {
             Ok(a) => {
                 if let Some(i) = (!all_finite(a.as_slice()))
                     .then(|| a.iter().position(|v| !v.is_finite()))
