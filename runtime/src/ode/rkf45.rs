@@ -210,14 +210,23 @@ where
     v.iter().position(|x| !x.is_finite())
 }
 
-/// `y += a x` over every component (nalgebra's `axpy` is for vectors only).
+/// `out = y + Σ_{j < S} w_j k_j` over every component, in one pass.
 #[inline(always)]
-fn axpy<R: Dim, C: Dim>(y: &mut OMatrix<f64, R, C>, a: f64, x: &OMatrix<f64, R, C>)
-where
+fn combine<const S: usize, R: Dim, C: Dim>(
+    out: &mut OMatrix<f64, R, C>,
+    y: &OMatrix<f64, R, C>,
+    k: &[OMatrix<f64, R, C>; 6],
+    w: &[f64; 5],
+) where
     DefaultAllocator: Allocator<R, C>,
 {
-    for (yi, xi) in y.iter_mut().zip(x.iter()) {
-        *yi += a * xi;
+    let ks: [&[f64]; S] = std::array::from_fn(|j| k[j].as_slice());
+    for (i, (o, yi)) in out.as_mut_slice().iter_mut().zip(y.as_slice()).enumerate() {
+        let mut d = 0.0;
+        for j in 0..S {
+            d += w[j] * ks[j][i];
+        }
+        *o = yi + d;
     }
 }
 
@@ -302,8 +311,6 @@ where
     let mut f_cur = y0.clone();
     let mut y_new = y0.clone();
     let mut y_stage = y0.clone();
-    let mut err_v = y0.clone();
-    let mut scale = y0.clone();
 
     system.system(t, &y, &mut f_cur);
     stats.evaluations += 1;
@@ -411,15 +418,19 @@ where
             });
         }
 
-        // The five new stages (the first is f_cur). Whole-state operations, which nalgebra
-        // unrolls and vectorises for fixed-size states. The last node is c = 1: it is
-        // evaluated at t_new itself, the time the step ends on.
+        // The five new stages (the first is f_cur), each combined in one pass over the
+        // components (`y + Σ_j (h a_sj) k_j`, the sum formed first). The last node is c = 1:
+        // it is evaluated at t_new itself, the time the step ends on.
         let t_new = if lands { target } else { t + h_try };
         k[0].copy_from(&f_cur);
         for s in 1..6 {
-            y_stage.copy_from(&y);
-            for (a, kj) in tab.a[s].iter().zip(&k).take(s) {
-                axpy(&mut y_stage, h_try * a, kj);
+            let w: [f64; 5] = std::array::from_fn(|j| h_try * tab.a[s][j]);
+            match s {
+                1 => combine::<1, _, _>(&mut y_stage, &y, &k, &w),
+                2 => combine::<2, _, _>(&mut y_stage, &y, &k, &w),
+                3 => combine::<3, _, _>(&mut y_stage, &y, &k, &w),
+                4 => combine::<4, _, _>(&mut y_stage, &y, &k, &w),
+                _ => combine::<5, _, _>(&mut y_stage, &y, &k, &w),
             }
             let ts = if tab.c[s] == 1.0 {
                 t_new
@@ -430,26 +441,26 @@ where
         }
         stats.evaluations += 5;
 
-        // New state, and the error estimate scaled by atol + rtol · max(|y|, |y_new|).
-        y_new.copy_from(&y);
-        err_v.fill(0.0);
-        for j in 0..6 {
-            if b[j] != 0.0 {
-                axpy(&mut y_new, h_try * b[j], &k[j]);
-            }
-            if e[j] != 0.0 {
-                axpy(&mut err_v, h_try * e[j], &k[j]);
-            }
-        }
-        scale.zip_zip_apply(&y, &y_new, |sc, yi, yn| *sc = yi.abs().max(yn.abs()));
-        scale.component_mul_assign(&rtol);
-        scale += &atol;
-        err_v.component_div_assign(&scale);
-        // Four partial sums in a fixed order: shorter dependency chain, and the same bits for
-        // every storage of the state.
+        // New state and the error estimate scaled by atol + rtol · max(|y|, |y_new|), in one
+        // pass; squares summed in four partial sums in a fixed order (shorter dependency
+        // chain, and the same bits for every storage of the state).
+        let wb: [f64; 6] = std::array::from_fn(|j| h_try * b[j]);
+        let we: [f64; 6] = std::array::from_fn(|j| h_try * e[j]);
         let mut part = [0.0; 4];
-        for (i, r) in err_v.iter().enumerate() {
-            part[i % 4] += r * r;
+        {
+            let ks: [&[f64]; 6] = std::array::from_fn(|j| k[j].as_slice());
+            let (ys, rt, at) = (y.as_slice(), rtol.as_slice(), atol.as_slice());
+            for (i, yn) in y_new.as_mut_slice().iter_mut().enumerate() {
+                let (mut db, mut de) = (0.0, 0.0);
+                for j in 0..6 {
+                    db += wb[j] * ks[j][i];
+                    de += we[j] * ks[j][i];
+                }
+                *yn = ys[i] + db;
+                let sc = ys[i].abs().max(yn.abs()) * rt[i] + at[i];
+                let r = de / sc;
+                part[i % 4] += r * r;
+            }
         }
         let acc = (part[0] + part[1]) + (part[2] + part[3]);
         let err = if n == 0 { 0.0 } else { (acc / n as f64).sqrt() };
