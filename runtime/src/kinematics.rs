@@ -121,6 +121,12 @@ impl PlatformMotion {
     }
 
     fn check(&self) -> Result<(), KinematicsError> {
+        let (p, r, a) = (&self.pose, &self.rate, &self.accel);
+        let all = [p.x, p.y, p.theta, r.x, r.y, r.theta, a.x, a.y, a.theta];
+        if all.iter().all(|v| v.is_finite()) {
+            // The common case, without walking the names.
+            return Ok(());
+        }
         self.pose
             .check(["platform x_p", "platform y_p", "platform θ_p"])?;
         self.rate.check([
@@ -365,7 +371,7 @@ impl InverseKinematics {
     /// when `beta` is true; otherwise every `beta` is NaN. Its rates, `u` and the directions
     /// are always computed: a model that reads only β̇, β̈ (as the 3-RPR stage's equations do)
     /// saves the `atan`s.
-    #[inline]
+    #[inline(always)]
     pub fn solve_used(
         &self,
         motion: &PlatformMotion,

@@ -221,10 +221,12 @@ pub fn prescribed_at<const N: usize, const P: usize, M: Dynamics<N, P>>(
 #[derive(Clone, Copy, Debug)]
 pub struct DrivePrescription<'a, const P: usize> {
     drive: &'a Drive<Paper54>,
-    src: [Source; P],
     /// Where each slot reads in the drive's channels `u_1..u_3, β_1..β_3, x, y, θ`.
     flat: [usize; P],
 }
+
+/// The β_i channels among [`DrivePrescription`]'s.
+const BETA_CHANNELS: std::ops::Range<usize> = 3..6;
 
 impl<'a, const P: usize> DrivePrescription<'a, P> {
     /// Maps the model `M`'s prescribed names onto `drive`.
@@ -243,7 +245,7 @@ impl<'a, const P: usize> DrivePrescription<'a, P> {
             Source::Y => 7,
             Source::Theta => 8,
         });
-        Ok(Self { drive, src, flat })
+        Ok(Self { drive, flat })
     }
 
     /// [`Drive::at_used`] without building the `DriveState` (what the solve reads is copied
@@ -314,7 +316,7 @@ impl<const P: usize> Prescription<P> for DrivePrescription<'_, P> {
     }
 
     fn at_used(&self, t: f64, used: &PrescribedUse<P>) -> Prescribed<P> {
-        let beta = (0..P).any(|k| matches!(self.src[k], Source::Beta(_)) && used.value[k]);
+        let beta = (0..P).any(|k| used.value[k] && BETA_CHANNELS.contains(&self.flat[k]));
         self.eval(t, beta)
     }
 }
