@@ -121,10 +121,12 @@ impl PlatformMotion {
     }
 
     fn check(&self) -> Result<(), KinematicsError> {
+        // The common case, without walking the names: a sum times zero is zero exactly when
+        // every term is finite (an overflowing sum of finite terms takes the slow path, which
+        // then finds nothing).
         let (p, r, a) = (&self.pose, &self.rate, &self.accel);
-        let all = [p.x, p.y, p.theta, r.x, r.y, r.theta, a.x, a.y, a.theta];
-        if all.iter().all(|v| v.is_finite()) {
-            // The common case, without walking the names.
+        let sum = ((p.x + p.y) + (p.theta + r.x)) + ((r.y + r.theta) + (a.x + a.y)) + a.theta;
+        if sum * 0.0 == 0.0 {
             return Ok(());
         }
         self.pose

@@ -223,10 +223,9 @@ pub struct DrivePrescription<'a, const P: usize> {
     drive: &'a Drive<Paper54>,
     /// Where each slot reads in the drive's channels `u_1..u_3, β_1..β_3, x, y, θ`.
     flat: [usize; P],
+    /// Which slots are a β_i.
+    beta: [bool; P],
 }
-
-/// The β_i channels among [`DrivePrescription`]'s.
-const BETA_CHANNELS: std::ops::Range<usize> = 3..6;
 
 impl<'a, const P: usize> DrivePrescription<'a, P> {
     /// Maps the model `M`'s prescribed names onto `drive`.
@@ -245,11 +244,13 @@ impl<'a, const P: usize> DrivePrescription<'a, P> {
             Source::Y => 7,
             Source::Theta => 8,
         });
-        Ok(Self { drive, flat })
+        let beta = src.map(|s| matches!(s, Source::Beta(_)));
+        Ok(Self { drive, flat, beta })
     }
 
     /// [`Drive::at_used`] without building the `DriveState` (what the solve reads is copied
     /// straight from the chains).
+    #[inline(always)]
     fn eval(&self, t: f64, beta: bool) -> Prescribed<P> {
         let platform = self.drive.trajectory().motion(t);
         let chains = t
@@ -315,8 +316,9 @@ impl<const P: usize> Prescription<P> for DrivePrescription<'_, P> {
         self.eval(t, true)
     }
 
+    #[inline]
     fn at_used(&self, t: f64, used: &PrescribedUse<P>) -> Prescribed<P> {
-        let beta = (0..P).any(|k| used.value[k] && BETA_CHANNELS.contains(&self.flat[k]));
+        let beta = used.value.iter().zip(&self.beta).any(|(&u, &b)| u & b);
         self.eval(t, beta)
     }
 }

@@ -164,7 +164,8 @@ where
             None => {
                 let k = 1 - cache.newest;
                 cache.newest = k;
-                cache.entries[k] = (t, self.prescription.at_used(t, &S::PRESCRIBED_USE));
+                cache.entries[k].0 = t;
+                cache.entries[k].1 = self.prescription.at_used(t, &S::PRESCRIBED_USE);
                 let (used, p) = (&S::PRESCRIBED_USE, &cache.entries[k].1);
                 let bad_p = (0..P).find(|&i| {
                     (used.value[i] && !p.value[i].is_finite())
