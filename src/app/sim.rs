@@ -13,8 +13,8 @@ use flexdyn_runtime::basis::{Basis, LinkProperties, Normalisation, Theory};
 use flexdyn_runtime::kinematics::StageGeometry;
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Stats, Tolerances};
-use flexdyn_runtime::trajectory::{Drive, DriveState, Paper54};
-use flexdyn_runtime::{Dynamics, ModeShapes, Prescribed};
+use flexdyn_runtime::trajectory::{Drive, DriveState, Paper54, Trajectory};
+use flexdyn_runtime::{Dynamics, ModeShapes, Prescribed, PrescribedUse, Prescription};
 
 use super::AppError;
 use super::config::{Config, ModelKind, SolverKind};
@@ -175,24 +175,21 @@ fn sources<const P: usize>(names: &[&str; P], model: ModelKind) -> Result<[Sourc
 }
 
 fn fill<const P: usize>(s: &DriveState, src: &[Source; P]) -> Prescribed<P> {
+    let (m, chains) = (&s.platform, &s.chains);
     let mut p = Prescribed::<P>::zero();
     for (k, source) in src.iter().enumerate() {
         let (v, r, a) = match *source {
             Source::U(i) => {
-                let c = &s.chains[i - 1];
+                let c = &chains[i - 1];
                 (c.u, c.u_dot, c.u_ddot)
             }
             Source::Beta(i) => {
-                let c = &s.chains[i - 1];
+                let c = &chains[i - 1];
                 (c.beta, c.beta_dot, c.beta_ddot)
             }
-            Source::X => (s.platform.pose.x, s.platform.rate.x, s.platform.accel.x),
-            Source::Y => (s.platform.pose.y, s.platform.rate.y, s.platform.accel.y),
-            Source::Theta => (
-                s.platform.pose.theta,
-                s.platform.rate.theta,
-                s.platform.accel.theta,
-            ),
+            Source::X => (m.pose.x, m.rate.x, m.accel.x),
+            Source::Y => (m.pose.y, m.rate.y, m.accel.y),
+            Source::Theta => (m.pose.theta, m.rate.theta, m.accel.theta),
         };
         p.value[k] = v;
         p.rate[k] = r;
@@ -213,6 +210,117 @@ pub fn prescribed_at<const N: usize, const P: usize, M: Dynamics<N, P>>(
         message: format!("prescribed motion: {e}"),
     })?;
     Ok(fill(&s, &src))
+}
+
+/// A drive seen through a model's prescribed names: the [`Prescription`] the solvers read.
+///
+/// [`Prescription::at`] gives every slot; [`Prescription::at_used`] (what the solvers call
+/// during a solve) skips the β_i angles (one `atan` each) when no slot the model reads needs
+/// them. A time where the drive fails gives NaN in every slot, which the solvers report as a
+/// typed error at that time.
+#[derive(Clone, Copy, Debug)]
+pub struct DrivePrescription<'a, const P: usize> {
+    drive: &'a Drive<Paper54>,
+    /// Where each slot reads in the drive's channels `u_1..u_3, β_1..β_3, x, y, θ`.
+    flat: [usize; P],
+    /// Which slots are a β_i.
+    beta: [bool; P],
+}
+
+impl<'a, const P: usize> DrivePrescription<'a, P> {
+    /// Maps the model `M`'s prescribed names onto `drive`.
+    ///
+    /// # Errors
+    /// A prescribed name with no source in the drive.
+    pub fn new<const N: usize, M: Dynamics<N, P>>(
+        drive: &'a Drive<Paper54>,
+        model: ModelKind,
+    ) -> Result<Self, AppError> {
+        let src = sources(&M::PRESCRIBED, model)?;
+        let flat = src.map(|s| match s {
+            Source::U(i) => i - 1,
+            Source::Beta(i) => 2 + i,
+            Source::X => 6,
+            Source::Y => 7,
+            Source::Theta => 8,
+        });
+        let beta = src.map(|s| matches!(s, Source::Beta(_)));
+        Ok(Self { drive, flat, beta })
+    }
+
+    /// [`Drive::at_used`] without building the `DriveState` (what the solve reads is copied
+    /// straight from the chains).
+    #[inline(always)]
+    fn eval(&self, t: f64, beta: bool) -> Prescribed<P> {
+        let platform = self.drive.trajectory().motion(t);
+        let chains = t
+            .is_finite()
+            .then(|| self.drive.kinematics().solve_used(&platform, beta).ok())
+            .flatten();
+        match chains {
+            Some([c1, c2, c3]) => {
+                let (m, flat) = (&platform, &self.flat);
+                let value = [
+                    c1.u,
+                    c2.u,
+                    c3.u,
+                    c1.beta,
+                    c2.beta,
+                    c3.beta,
+                    m.pose.x,
+                    m.pose.y,
+                    m.pose.theta,
+                ];
+                let rate = [
+                    c1.u_dot,
+                    c2.u_dot,
+                    c3.u_dot,
+                    c1.beta_dot,
+                    c2.beta_dot,
+                    c3.beta_dot,
+                    m.rate.x,
+                    m.rate.y,
+                    m.rate.theta,
+                ];
+                let accel = [
+                    c1.u_ddot,
+                    c2.u_ddot,
+                    c3.u_ddot,
+                    c1.beta_ddot,
+                    c2.beta_ddot,
+                    c3.beta_ddot,
+                    m.accel.x,
+                    m.accel.y,
+                    m.accel.theta,
+                ];
+                Prescribed {
+                    value: SVector::from_fn(|k, _| value[flat[k]]),
+                    rate: SVector::from_fn(|k, _| rate[flat[k]]),
+                    accel: SVector::from_fn(|k, _| accel[flat[k]]),
+                }
+            }
+            None => {
+                let nan = SVector::<f64, P>::from_element(f64::NAN);
+                Prescribed {
+                    value: nan,
+                    rate: nan,
+                    accel: nan,
+                }
+            }
+        }
+    }
+}
+
+impl<const P: usize> Prescription<P> for DrivePrescription<'_, P> {
+    fn at(&self, t: f64) -> Prescribed<P> {
+        self.eval(t, true)
+    }
+
+    #[inline]
+    fn at_used(&self, t: f64, used: &PrescribedUse<P>) -> Prescribed<P> {
+        let beta = used.value.iter().zip(&self.beta).any(|(&u, &b)| u & b);
+        self.eval(t, beta)
+    }
 }
 
 /// `(chain, mode)` of a coordinate name `delta_i_j`, both from 1.
@@ -410,7 +518,7 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
     };
     let (model, shapes) = build_model::<N, P, M>(cfg, overrides)?;
     let drive = drive(cfg)?;
-    let src = sources(&M::PRESCRIBED, kind)?;
+    let prescription = DrivePrescription::new::<N, M>(&drive, kind)?;
     let times = settings.times();
     // Check the drive over the whole interval before solving, so that a kinematic failure is
     // reported with its time rather than as a non-finite value inside the solver.
@@ -419,17 +527,6 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
             .at(t)
             .map_err(|e| merr(format!("prescribed motion: {e}")))?;
     }
-    let prescription = |t: f64| match drive.at(t) {
-        Ok(s) => fill(&s, &src),
-        Err(_) => {
-            let nan = SVector::<f64, P>::from_element(f64::NAN);
-            Prescribed {
-                value: nan,
-                rate: nan,
-                accel: nan,
-            }
-        }
-    };
     let q0 = SVector::<f64, N>::zeros();
     let started = Instant::now();
     let (qs, stats, series) = match settings.solver {
@@ -453,7 +550,7 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
         }
         SolverKind::Perturbation => {
             let (qs, info) =
-                super::series::solve::<N, P, M>(&model, &prescription, &times, settings)
+                super::series::solve::<N, P, M>(&model, &|t| prescription.at(t), &times, settings)
                     .map_err(merr)?;
             (qs, None, Some(info))
         }

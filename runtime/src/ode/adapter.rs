@@ -1,6 +1,6 @@
 //! First-order views of generated models, and [`simulate`].
 
-use std::cell::{Cell, RefCell};
+use std::cell::RefCell;
 use std::fmt;
 
 use nalgebra::allocator::Allocator;
@@ -42,8 +42,9 @@ impl fmt::Display for Method {
 /// into fixed-size vectors and allocates nothing.
 ///
 /// The prescription is a function of time only, and a step evaluates it twice at the time it
-/// lands on (its last stage and the derivative at the new point), so the latest value is kept
-/// and reused when the same time comes again.
+/// lands on (its `c = 1` stage and the derivative at the new point; for RKF45 the `c = 1/2`
+/// stage comes between them), so the two latest values are kept and reused when the same
+/// time comes again.
 ///
 /// `System::system` cannot fail, so the first model error (singular mass, non-finite
 /// acceleration or prescribed value, wrong state length) is recorded with its time, the
@@ -54,9 +55,15 @@ pub struct FirstOrder<'a, S, Pr, const N: usize, const P: usize> {
     sys: &'a S,
     prescription: &'a Pr,
     error: RefCell<Option<OdeError>>,
-    /// The time of the latest prescribed motion (NaN before the first), and the motion.
-    last_t: Cell<f64>,
-    last: Cell<Prescribed<P>>,
+    /// The two latest prescribed motions with their times (NaN before the first), borrowed
+    /// in place by the evaluation (no copy of the struct on a hit).
+    last: RefCell<PrescribedCache<P>>,
+}
+
+/// Two entries; a miss overwrites the older one.
+struct PrescribedCache<const P: usize> {
+    entries: [(f64, Prescribed<P>); 2],
+    newest: usize,
 }
 
 impl<'a, S, Pr, const N: usize, const P: usize> FirstOrder<'a, S, Pr, N, P>
@@ -70,20 +77,11 @@ where
             sys,
             prescription,
             error: RefCell::new(None),
-            last_t: Cell::new(f64::NAN),
-            last: Cell::new(Prescribed::zero()),
+            last: RefCell::new(PrescribedCache {
+                entries: [(f64::NAN, Prescribed::zero()); 2],
+                newest: 0,
+            }),
         }
-    }
-
-    /// The prescribed motion at `t`, from the one-entry cache when `t` was the latest time.
-    fn prescribed(&self, t: f64) -> Prescribed<P> {
-        if self.last_t.get() == t {
-            return self.last.get();
-        }
-        let p = self.prescription.at(t);
-        self.last_t.set(t);
-        self.last.set(p);
-        p
     }
 
     /// The state `[q; q̇]` as a `DVector` of length `2 N`.
@@ -157,29 +155,39 @@ where
             return;
         }
         let (q, qd) = split_slice::<N>(y);
-        let p = self.prescribed(t);
-        let finite_p = all_finite(p.value.as_slice())
-            && all_finite(p.rate.as_slice())
-            && all_finite(p.accel.as_slice());
-        let bad_p = (!finite_p)
-            .then(|| {
-                (0..P).find(|&i| {
-                    !(p.value[i].is_finite() && p.rate[i].is_finite() && p.accel[i].is_finite())
-                })
-            })
-            .flatten();
-        if let Some(i) = bad_p {
-            self.record(OdeError::Dynamics {
-                t,
-                source: DynamicsError::NonFinite {
-                    t,
-                    what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
-                },
-            });
-            dy.fill(0.0);
-            return;
-        }
-        match self.sys.accelerations(t, &q, &qd, &p) {
+        // The prescribed motion at `t`, from the two-entry cache when `t` was one of the latest
+        // times (checked once, when computed). Only what the model reads
+        // ([`Dynamics::PRESCRIBED_USE`]) is asked for, and checked: the rest may be NaN.
+        let mut cache = self.last.borrow_mut();
+        let slot = match cache.entries.iter().position(|e| e.0 == t) {
+            Some(k) => k,
+            None => {
+                let k = 1 - cache.newest;
+                cache.newest = k;
+                cache.entries[k].0 = t;
+                cache.entries[k].1 = self.prescription.at_used(t, &S::PRESCRIBED_USE);
+                let (used, p) = (&S::PRESCRIBED_USE, &cache.entries[k].1);
+                let bad_p = (0..P).find(|&i| {
+                    (used.value[i] && !p.value[i].is_finite())
+                        || (used.rate[i] && !p.rate[i].is_finite())
+                        || (used.accel[i] && !p.accel[i].is_finite())
+                });
+                if let Some(i) = bad_p {
+                    cache.entries[k].0 = f64::NAN;
+                    self.record(OdeError::Dynamics {
+                        t,
+                        source: DynamicsError::NonFinite {
+                            t,
+                            what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
+                        },
+                    });
+                    dy.fill(0.0);
+                    return;
+                }
+                k
+            }
+        };
+        match self.sys.accelerations(t, &q, &qd, &cache.entries[slot].1) {
             Ok(a) => {
                 if let Some(i) = (!all_finite(a.as_slice()))
                     .then(|| a.iter().position(|v| !v.is_finite()))
