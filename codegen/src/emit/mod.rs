@@ -25,7 +25,7 @@ use quote::{format_ident, quote};
 use syn::{Expr, Stmt, parse_quote};
 
 use crate::classify::{Derived, Equation};
-use crate::sym::{Atom, Ctx, ExprId, Func, Node};
+use crate::sym::{Atom, Ctx, ExprId, Node};
 
 pub use cse::Deps;
 use cse::{Analysis, Plan, Pool};
@@ -333,18 +333,8 @@ impl<'d> Emitter<'d> {
             Node::Func(f, arg) => {
                 let (at, ap) = self.expr(*arg, b);
                 let at = self.postfix_receiver(at, ap, *arg);
-                let m = match f {
-                    Func::Sin => "sin",
-                    Func::Cos => "cos",
-                    Func::Tan => "tan",
-                    Func::Sinh => "sinh",
-                    Func::Cosh => "cosh",
-                    Func::Tanh => "tanh",
-                    Func::Exp => "exp",
-                    Func::Ln => "ln",
-                    Func::Sqrt => "sqrt",
-                };
-                (ast::method(at, m, Vec::new()), Prec::Atom)
+                // The DSL's function names are the `f64` methods'.
+                (ast::method(at, f.name(), Vec::new()), Prec::Atom)
             }
             Node::Basis { .. } | Node::Integral { .. } => {
                 self.fail("a basis function or integral left after linearisation");
