@@ -23,27 +23,11 @@ fn ctx() -> Ctx {
     c
 }
 
-fn atom(c: &Ctx, name: &str) -> Atom {
-    let n = &c.names;
-    if let Some(i) = n.params.iter().position(|x| x.flat == name) {
-        return Atom::Param(i as u32);
-    }
-    if let Some(i) = n.coords.iter().position(|x| x.flat == name) {
-        return Atom::Coord {
-            index: i as u32,
-            order: 0,
-        };
-    }
-    if let Some(i) = n.prescribed.iter().position(|x| x.flat == name) {
-        return Atom::Prescribed {
-            index: i as u32,
-            order: 0,
-        };
-    }
-    if name == "x" {
-        return Atom::Var(0);
-    }
-    panic!("{name}")
+/// The atom named `name` (read through the text form: `a`, `q`, `der(q)`, `x`).
+fn atom(c: &mut Ctx, name: &str) -> Atom {
+    let e = expr(c, name);
+    c.as_atom(e)
+        .unwrap_or_else(|| panic!("{name} is not an atom"))
 }
 
 /// Building `input` gives the canonical text `expected`.
@@ -105,13 +89,18 @@ fn expansion() {
     check_expand("sin(a*(b + c))", "sin(a*b + a*c)");
     check_expand("(a + 1)^2/b", "a^2/b + 2*a/b + 1/b");
     check_expand("(1/a + b)^2", "1/a^2 + 2*b/a + b^2");
+    check_expand("phi_1(a*(x + 1))", "phi_1(a*x + a)");
+    check_expand(
+        "integral(x, 0, a, (x + 1)^2)",
+        "integral(x, 0, a, x^2 + 2*x + 1)",
+    );
 }
 
 /// `∂input/∂wrt` equals `expected`.
 fn check_diff(input: &str, wrt: &str, expected: &str) {
     let mut c = ctx();
     let e = expr(&mut c, input);
-    let a = atom(&c, wrt);
+    let a = atom(&mut c, wrt);
     let d = c.diff(e, a);
     let d = c.expand(d).expect("expand");
     let want = expr(&mut c, expected);
@@ -141,6 +130,16 @@ fn derivatives() {
     check_diff("1/a", "a", "-1/a^2");
     check_diff("q*der(q)", "q", "der(q)");
     check_diff("(a + b)^2", "a", "2*a + 2*b");
+    check_diff("phi_1(x)^2", "x", "2*phi_1(x)*phi_1'(x)");
+    check_diff("phi_1(2*x)", "x", "2*phi_1'(2*x)");
+    check_diff("psi_2'''(a*x)", "x", "a*psi_2^(4)(a*x)");
+    check_diff("integral(x, 0, a, x^2)", "x", "0");
+    // Leibniz: d/da ∫_0^a a x φ(x) dx = ∫_0^a x φ(x) dx + a·a φ(a)
+    check_diff(
+        "integral(x, 0, a, a*x*phi_1(x))",
+        "a",
+        "integral(x, 0, a, x*phi_1(x)) + a^2*phi_1(a)",
+    );
 }
 
 /// `d/dt input` equals `expected`.
@@ -169,6 +168,11 @@ fn time_derivatives() {
     check_dt("t^2*a", "2*a*t");
     check_dt("a*b", "0");
     check_dt("u*q", "der(u)*q + u*der(q)");
+    check_dt("der(u, 2)", "der(u, 3)");
+    check_dt("phi_1(q)", "phi_1'(q)*der(q)");
+    // a moving bound differentiates by Leibniz: d/dt ∫_0^q x^2 dx = q^2 q̇
+    check_dt("integral(x, 0, q, x^2)", "q^2*der(q)");
+    check_dt("integral(x, 0, a, q*x)", "integral(x, 0, a, x*der(q))");
 }
 
 #[test]
@@ -218,43 +222,61 @@ fn input_order_does_not_matter() {
     assert_eq!(c1.text(pf), c2.text(p2));
 }
 
+/// Linearising `input` gives the canonical `expected` (read after linearisation, so it may
+/// name the modal integrals the linearisation created).
+fn check_linear(input: &str, expected: &str) {
+    let mut c = ctx();
+    let e = expr(&mut c, input);
+    let v = Linearizer::default()
+        .linearize(&mut c, e)
+        .unwrap_or_else(|err| panic!("linearise {input}: {err}"));
+    let want = expr(&mut c, expected);
+    assert_eq!(
+        v,
+        want,
+        "linearise({input}) = {}, expected {expected}",
+        c.text(v)
+    );
+}
+
 #[test]
 fn integrals_linearise() {
-    let mut c = ctx();
-    let x = c.atom(Atom::Var(0));
-    let l = expr(&mut c, "a");
-    let zero = c.zero();
-    let p1 = c.basis(0, 1, 0, x);
-    let p2 = c.basis(0, 2, 0, x);
-    let dp2 = c.basis(0, 2, 1, x);
-    let mut lin = Linearizer::default();
-    // ∫ x^2 dx over 0..a = a^3/3, exactly
-    let x2 = c.pow(x, 2);
-    let i = c.integral(0, zero, l, x2);
-    let v = lin.linearize(&mut c, i).expect("linearise");
-    assert_eq!(c.text(v), "1/3*a^3");
-    // ∫ (b φ1 φ2 + φ2 φ1 x) = b I12 + I12x; ∫ φ2 φ1 is the same integral as ∫ φ1 φ2
-    let b = expr(&mut c, "b");
-    let t1 = c.mul(vec![b, p1, p2]);
-    let t2 = c.mul(vec![p2, p1, x]);
-    let t3 = c.mul(vec![dp2, p1]);
-    let body = c.add(vec![t1, t2, t3]);
-    let i = c.integral(0, zero, l, body);
-    let v = lin.linearize(&mut c, i).expect("linearise");
-    assert_eq!(
-        c.text(v),
-        "b*i_phi_1_phi_2 + i_phi_1_phi_2_x1 + i_phi_1_dphi_2"
+    check_linear("integral(x, 0, a, x^2)", "1/3*a^3");
+    check_linear("integral(x, b, a, 3*x^2)", "a^3 - b^3");
+    check_linear("integral(x, 0, a, phi_1(x)*phi_2(x))", "i_phi_1_phi_2");
+    check_linear("integral(x, 0, a, phi_2(x)*phi_1(x))", "i_phi_1_phi_2");
+    check_linear(
+        "integral(x, 0, a, b*phi_1(x)*phi_2(x) + x*phi_2(x)*phi_1(x) + phi_2'(x)*phi_1(x))",
+        "b*i_phi_1_phi_2 + i_phi_1_phi_2_x1 + i_phi_1_dphi_2",
     );
-    let m21 = c.mul(vec![p2, p1]);
-    let i2 = c.integral(0, zero, l, m21);
-    let v2 = lin.linearize(&mut c, i2).expect("linearise");
-    assert_eq!(c.text(v2), "i_phi_1_phi_2");
-    assert_eq!(lin.integrals.len(), 3);
+    check_linear("q*integral(x, 0, a, b*phi_1(x))", "b*q*i_phi_1");
+    check_linear("integral(x, 0, a, 0*phi_1(x))", "0");
+}
+
+#[test]
+fn modal_integrals_are_shared_and_named() {
+    let mut c = ctx();
+    let mut lin = Linearizer::default();
+    // ∫ φ2 φ1 is the same integral as ∫ φ1 φ2: one table entry
+    for text in [
+        "integral(x, 0, a, phi_1(x)*phi_2(x))",
+        "integral(x, 0, a, phi_2(x)*phi_1(x))",
+        "integral(x, 0, a, x*phi_2(x)*phi_1(x))",
+    ] {
+        let e = expr(&mut c, text);
+        lin.linearize(&mut c, e).expect("linearise");
+    }
+    assert_eq!(lin.integrals.len(), 2);
     assert_eq!(lin.integrals[0].text, "∫_0^a phi_1 phi_2 dx");
+    assert_eq!(lin.integrals[1].text, "∫_0^a phi_1 phi_2 x dx");
+}
+
+#[test]
+fn integrals_that_cannot_be_linearised() {
+    let mut c = ctx();
+    let mut lin = Linearizer::default();
     // sin(x) cannot be integrated
-    let s = c.func(flexdyn_codegen::sym::Func::Sin, x);
-    let sp = c.mul(vec![s, p1]);
-    let bad = c.integral(0, zero, l, sp);
+    let bad = expr(&mut c, "integral(x, 0, a, sin(x)*phi_1(x))");
     match lin.linearize(&mut c, bad) {
         Err(SymError::NotIntegrable { var, factor }) => {
             assert_eq!((var.as_str(), factor.as_str()), ("x", "sin(x)"));
@@ -262,25 +284,13 @@ fn integrals_linearise() {
         other => panic!("{other:?}"),
     }
     // bounds must be constant
-    let q = expr(&mut c, "q");
-    let moving = c.integral(0, zero, q, p1);
-    assert!(matches!(
-        lin.linearize(&mut c, moving),
-        Err(SymError::BoundNotConstant { .. })
-    ));
-}
-
-#[test]
-fn moving_bound_differentiates_by_leibniz() {
-    let mut c = ctx();
-    let x = c.atom(Atom::Var(0));
-    let zero = c.zero();
-    let q = expr(&mut c, "q");
-    let x2 = c.pow(x, 2);
-    let i = c.integral(0, zero, q, x2);
-    let d = c.dt(i);
-    let want = expr(&mut c, "q^2*der(q)");
-    assert_eq!(d, want, "{}", c.text(d));
+    let moving = expr(&mut c, "integral(x, 0, q, phi_1(x))");
+    match lin.linearize(&mut c, moving) {
+        Err(SymError::BoundNotConstant { var, bound }) => {
+            assert_eq!((var.as_str(), bound.as_str()), ("x", "q"));
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 #[test]
@@ -353,8 +363,8 @@ fn coefficients_overflowing_i64_stay_exact() {
     use num_rational::BigRational;
     let big = |n: i128, d: i128| BigRational::new(BigInt::from(n), BigInt::from(d));
     let mut c = ctx();
-    let a = c.atom(atom(&c, "a"));
-    let b = c.atom(atom(&c, "b"));
+    let a = expr(&mut c, "a");
+    let b = expr(&mut c, "b");
     let p62 = 1i128 << 62;
     // products: (2^62 a) (3 · 2^62 b) = 3 · 2^124 a b
     let x = c.int(p62 as i64);

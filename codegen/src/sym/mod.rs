@@ -15,7 +15,8 @@
 //!
 //! On top of that: partial derivatives ([`Ctx::diff`]), the total time derivative
 //! ([`Ctx::dt`]), expansion ([`Ctx::expand`]), substitution, numeric evaluation, coefficient
-//! extraction, integral linearisation ([`integral`]) and text/LaTeX printing ([`print`]).
+//! extraction, integral linearisation ([`integral`]), text/LaTeX printing ([`print`]) and
+//! reading the text form back ([`text`]: `ctx.parse(&ctx.text(e)) == Ok(e)`).
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
@@ -29,8 +30,10 @@ mod calculus;
 pub mod integral;
 mod order;
 pub mod print;
+pub mod text;
 
 pub use integral::{Factor, Linearizer, ModalIntegral};
+pub use text::{Expr, ParseError, ParseErrorKind, Shown};
 
 /// The handle of an interned expression; equal ids mean equal (canonical) expressions.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]

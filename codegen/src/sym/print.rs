@@ -2,8 +2,9 @@
 //!
 //! The text form is the DSL's expression syntax where it has one (`1/2*rho1*der(delta_1_1)^2`,
 //! `der(u_1, 2)`, `sin(beta_1)`), with basis functions as `phi_1'(x)` and modal integrals by
-//! their table name. The LaTeX form writes time derivatives as dots
-//! (`\dot{\delta}_{1,1}`), Greek names as letters and modal integrals as `\mathcal{I}_{k}`.
+//! their table name; [`Ctx::parse`] reads it back (module [`text`](super::text)). The LaTeX
+//! form writes time derivatives as dots (`\dot{\delta}_{1,1}`), Greek names as letters and
+//! modal integrals as `\mathcal{I}_{k}`.
 
 use num_rational::BigRational;
 use num_traits::{One, Signed};
@@ -171,7 +172,10 @@ impl Ctx {
                 }
             }
             Node::Pow(b, n) => {
-                if *n < 0 {
+                if *n < 0 && self.as_num(*b).is_some() {
+                    // the unevaluated 1/0: `0^-2` reads back as itself, `1/0^2` would not
+                    out.push_str(&self.pow_text(*b, *n));
+                } else if *n < 0 {
                     if ctx_prec >= P_MUL {
                         out.push('(');
                     }
@@ -197,7 +201,10 @@ impl Ctx {
                 deriv,
                 arg,
             } => {
-                out.push_str(&format!("{}_{}", self.basis_name(*family), mode));
+                // a negative mode as in flat names (`phi_m1`), so the text reads back
+                let sign = if *mode < 0 { "m" } else { "" };
+                let m = mode.unsigned_abs();
+                out.push_str(&format!("{}_{sign}{m}", self.basis_name(*family)));
                 if *deriv <= 3 {
                     out.push_str(&"'".repeat(*deriv as usize));
                 } else {
@@ -249,7 +256,9 @@ impl Ctx {
         }
         for &f in rest {
             match self.node(f) {
-                Node::Pow(b, n) if *n < 0 => den.push(self.pow_text(*b, -*n)),
+                Node::Pow(b, n) if *n < 0 && self.as_num(*b).is_none() => {
+                    den.push(self.pow_text(*b, -*n));
+                }
                 _ => {
                     let mut s = String::new();
                     self.text_rec(f, P_MUL, &mut s);

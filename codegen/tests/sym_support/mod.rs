@@ -188,116 +188,12 @@ pub fn derive_err(src: &str, opts: &Options) -> Vec<flexdyn_codegen::diagnostics
     }
 }
 
-use flexdyn_codegen::sym::{Atom, Ctx, ExprId, Func};
+use flexdyn_codegen::sym::{Ctx, ExprId};
 
-/// Builds an expression in `ctx` from DSL text over the flat names of `ctx.names`:
-/// parameters, coordinates and prescribed coordinates by flat name (`delta_1_2`), `der(q)`,
-/// `der(q, 2)`, `t`, modal integrals by table name, functions, numbers and operators.
+/// Reads `text` in the engine's text form (over the flat names of `ctx.names`: `delta_1_2`,
+/// `der(q, 2)`, `t`, modal integrals by table name, functions, numbers, operators) with the
+/// library's reader, [`Ctx::parse`].
 pub fn expr(ctx: &mut Ctx, text: &str) -> ExprId {
-    let src = format!("model m\nkinetic = {text}\n");
-    let ast = match flexdyn_codegen::syntax::parse(&src) {
-        Ok(m) => m,
-        Err(d) => panic!("parse errors in {text:?}: {d:?}"),
-    };
-    let e = ast
-        .items
-        .iter()
-        .find_map(|i| match i {
-            Item::Kinetic { value, .. } => Some(value.clone()),
-            _ => None,
-        })
-        .expect("kinetic");
-    build(ctx, &e)
-}
-
-fn find_atom(ctx: &Ctx, name: &str) -> Atom {
-    let n = &ctx.names;
-    if let Some(i) = n.params.iter().position(|x| x.flat == name) {
-        return Atom::Param(i as u32);
-    }
-    if let Some(i) = n.coords.iter().position(|x| x.flat == name) {
-        return Atom::Coord {
-            index: i as u32,
-            order: 0,
-        };
-    }
-    if let Some(i) = n.prescribed.iter().position(|x| x.flat == name) {
-        return Atom::Prescribed {
-            index: i as u32,
-            order: 0,
-        };
-    }
-    if let Some(i) = n.integrals.iter().position(|x| x == name) {
-        return Atom::ModalIntegral(i as u32);
-    }
-    if let Some(i) = n.vars.iter().position(|x| x == name) {
-        return Atom::Var(i as u32);
-    }
-    if name == "t" {
-        return Atom::Time;
-    }
-    panic!("unknown name {name:?} in test expression")
-}
-
-fn build(ctx: &mut Ctx, e: &Expr) -> ExprId {
-    match &e.kind {
-        ExprKind::Number { numer, denom } => ctx.num(BigRational::new(
-            numer.parse::<BigInt>().expect("numerator"),
-            denom.parse::<BigInt>().expect("denominator"),
-        )),
-        ExprKind::Name { name, .. } => {
-            let a = find_atom(ctx, &name.name);
-            ctx.atom(a)
-        }
-        ExprKind::Neg(a) => {
-            let x = build(ctx, a);
-            ctx.neg(x)
-        }
-        ExprKind::Binary(op, a, b) => {
-            let x = build(ctx, a);
-            if *op == BinOp::Pow {
-                let n = match &b.kind {
-                    ExprKind::Number { numer, .. } => numer.parse::<i64>().expect("int"),
-                    ExprKind::Neg(inner) => match &inner.kind {
-                        ExprKind::Number { numer, .. } => -numer.parse::<i64>().expect("int"),
-                        _ => panic!("exponent"),
-                    },
-                    _ => panic!("exponent"),
-                };
-                return ctx.pow(x, n);
-            }
-            let y = build(ctx, b);
-            match op {
-                BinOp::Add => ctx.add2(x, y),
-                BinOp::Sub => ctx.sub(x, y),
-                BinOp::Mul => ctx.mul2(x, y),
-                BinOp::Div => ctx.div(x, y),
-                BinOp::Pow => unreachable!(),
-            }
-        }
-        ExprKind::Call { func, args, .. } => {
-            if func.name == "der" {
-                let ExprKind::Name { name, .. } = &args[0].kind else {
-                    panic!("der of a name")
-                };
-                let n = if args.len() == 2 {
-                    match &args[1].kind {
-                        ExprKind::Number { numer, .. } => numer.parse::<u8>().expect("order"),
-                        _ => panic!("order"),
-                    }
-                } else {
-                    1
-                };
-                let a = match find_atom(ctx, &name.name) {
-                    Atom::Coord { index, .. } => Atom::Coord { index, order: n },
-                    Atom::Prescribed { index, .. } => Atom::Prescribed { index, order: n },
-                    other => panic!("der of {other:?}"),
-                };
-                return ctx.atom(a);
-            }
-            let f = Func::from_name(&func.name).expect("function");
-            let x = build(ctx, &args[0]);
-            ctx.func(f, x)
-        }
-    }
+    ctx.parse(text)
+        .unwrap_or_else(|e| panic!("{text:?} does not read: {e}"))
 }
