@@ -172,3 +172,147 @@ fn an_unwritable_output_is_an_error_and_leaves_no_temp_file() {
     );
     assert_eq!(names(dir.path()), vec!["x.csv".to_string()]);
 }
+
+/// A reader that goes away (`flexdyn simulate | head -1`) ends the run quietly with status 0,
+/// as ripgrep and the coreutils do; before, it was a panic with a backtrace and status 101.
+#[test]
+fn a_closed_pipe_ends_the_run_quietly() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    // Far more than a pipe's buffer (64 KiB), so the writes after the reader left fail.
+    let args = ["simulate", "--samples", "200000"];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .args(args)
+        .env_remove("RUST_BACKTRACE")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    // The reader is dropped here: the pipe is closed with most of the output unread.
+    assert!(first.starts_with("t,"), "{first}");
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.is_empty(), "stderr not empty:\n{err}");
+}
+
+/// A full disk behind standard output is a plain error that names standard output.
+#[test]
+#[cfg(target_os = "linux")]
+fn a_full_standard_output_is_a_plain_error() {
+    for args in [
+        &["simulate", "--samples", "11"][..],
+        &["modes"][..],
+        &["check", "models/compliant_3rpr.lag"][..],
+    ] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+            .args(args)
+            .env_remove("RUST_BACKTRACE")
+            .stdout(full)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write standard output: No space left on device"),
+            "{args:?}: {err}"
+        );
+        for bad in ["panicked", "RUST_BACKTRACE"] {
+            assert!(!err.contains(bad), "{args:?}: {err}");
+        }
+    }
+}
+
+/// The temporaries `.NAME.*.tmp` of `name` in `dir`.
+fn temporaries(dir: &Path, name: &str) -> Vec<String> {
+    names(dir)
+        .into_iter()
+        .filter(|n| n.starts_with(&format!(".{name}.")) && n.ends_with(".tmp"))
+        .collect()
+}
+
+/// SIGINT or SIGTERM while a large CSV is being written removes the temporary file and exits
+/// 128 + the signal (130, 143), as shells report; before, each interrupt left a temporary of
+/// up to hundreds of MB behind.
+#[test]
+#[cfg(target_os = "linux")]
+fn an_interrupt_while_writing_leaves_no_file_behind() {
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<_> = [("INT", "int.csv", 130), ("TERM", "term.csv", 143)]
+        .into_iter()
+        .map(|(signal, name, code)| {
+            let child = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+                .args(["simulate", "--samples", "300000", "--out", name])
+                .current_dir(dir.path())
+                .spawn()
+                .unwrap();
+            (signal, name, code, child)
+        })
+        .collect();
+    for (signal, name, code, mut child) in runs {
+        // Wait until the output is being written, then interrupt.
+        let start = Instant::now();
+        while temporaries(dir.path(), name).is_empty() {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "{name}: the run ended before its output was being written"
+            );
+            assert!(
+                start.elapsed() < Duration::from_secs(300),
+                "{name}: no temporary"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let pid = child.id().to_string();
+        let sent = Command::new("kill")
+            .args([format!("-{signal}"), pid])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(code), "{name}: {status:?}");
+        assert!(
+            temporaries(dir.path(), name).is_empty(),
+            "{name}: {:?}",
+            names(dir.path())
+        );
+    }
+    // Both were interrupted while writing: no final file either (outputs are whole or absent).
+    assert!(names(dir.path()).is_empty(), "{:?}", names(dir.path()));
+}
+
+/// A temporary left by a killed run (SIGKILL cannot be caught) is swept by the next run that
+/// writes the same output; another output's temporary, and a running process's, stay.
+#[test]
+#[cfg(target_os = "linux")]
+fn the_next_run_sweeps_stale_temporaries_of_its_output() {
+    let dir = tempfile::tempdir().unwrap();
+    // pid_max is at most 2^22 on Linux: no process has this id.
+    let stale = ".s.csv.4194305.tmp";
+    let other = ".t.csv.4194305.tmp";
+    let running = format!(".s.csv.{}.tmp", std::process::id());
+    for f in [stale, other, &running] {
+        std::fs::write(dir.path().join(f), b"partial").unwrap();
+    }
+    let out = dir.path().join("s.csv");
+    let (code, err) = run(&[
+        "simulate",
+        "--samples",
+        "11",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let mut expected = vec![other.to_string(), running, "s.csv".to_string()];
+    expected.sort();
+    assert_eq!(names(dir.path()), expected);
+}

@@ -4,7 +4,6 @@
 //! | module | what it provides |
 //! | --- | --- |
 //! | [`config`] | Tables 1 and 2, geometry, trajectory, solver settings; `--config`/`--set` |
-//! | [`atomic`] | [`atomic_write`]: no partial output file, ever |
 //! | [`table`] | column tables and their CSV text |
 //! | [`plot`] | SVG line plots (plotters, no system fonts needed) |
 //! | [`report`] | the HTML report `index.html` |
@@ -13,9 +12,9 @@
 //! | [`sweep`] | parameter sweeps in parallel, with a progress bar |
 //! | [`reproduce`] | Figures 4–10: data, plots, report |
 //!
-//! Everything here returns [`AppError`]; nothing that user input reaches panics.
+//! Everything here returns [`AppError`]; nothing that user input reaches panics. Files are
+//! written whole or not at all by [`crate::output::write_atomic`].
 
-pub mod atomic;
 pub mod config;
 pub mod plot;
 pub mod report;
@@ -25,7 +24,6 @@ pub mod sim;
 pub mod sweep;
 pub mod table;
 
-pub use atomic::atomic_write;
 pub use config::{Config, ModelKind, SolverKind};
 
 use std::path::PathBuf;
@@ -121,6 +119,10 @@ pub enum AppError {
         /// The underlying error.
         cause: std::io::Error,
     },
+    /// Writing an output file failed (it was written through [`crate::output::write_atomic`],
+    /// so no partial file is left).
+    #[error(transparent)]
+    Write(#[from] crate::output::WriteError),
     /// Drawing a plot failed.
     #[error("plot `{name}`: {message}")]
     Plot {

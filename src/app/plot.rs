@@ -3,13 +3,13 @@
 //! plotters is used without its font backend (no font-kit, no system font libraries, so CI on a
 //! fresh machine builds it). Its SVG backend writes text as `<text>` elements that the browser
 //! lays out, so titles, axis labels and legends render; plotters only estimates their size for
-//! the layout. Plots are drawn into a string and written with [`atomic_write`].
+//! the layout. Plots are drawn into a string and written with [`crate::output::write_atomic`].
 
 use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{AppError, atomic_write};
+use super::AppError;
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -219,7 +219,10 @@ impl Plot {
     /// Renders the plot and writes it to `path`, atomically.
     pub fn write_svg(&self, path: &Path) -> Result<(), AppError> {
         let name = path.display().to_string();
-        atomic_write(path, self.to_svg(&name)?.as_bytes())
+        Ok(crate::output::write_atomic(
+            path,
+            self.to_svg(&name)?.as_bytes(),
+        )?)
     }
 }
 

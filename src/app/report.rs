@@ -7,7 +7,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{AppError, atomic_write};
+use super::AppError;
 
 /// Whether the data support the paper's claim.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -21,7 +21,8 @@ pub enum Verdict {
 }
 
 impl Verdict {
-    fn word(self) -> &'static str {
+    /// The verdict as a person writes it: "confirmed", "not confirmed", "qualified".
+    pub fn word(self) -> &'static str {
         match self {
             Self::Confirmed => "confirmed",
             Self::NotConfirmed => "not confirmed",
@@ -111,7 +112,10 @@ pub fn render(intro: &[String], figures: &[FigureReport]) -> String {
 
 /// Writes the report to `dir/index.html`, atomically.
 pub fn write(dir: &Path, intro: &[String], figures: &[FigureReport]) -> Result<(), AppError> {
-    atomic_write(&dir.join("index.html"), render(intro, figures).as_bytes())
+    Ok(crate::output::write_atomic(
+        &dir.join("index.html"),
+        render(intro, figures).as_bytes(),
+    )?)
 }
 
 #[cfg(test)]

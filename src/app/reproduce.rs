@@ -14,7 +14,7 @@ use super::report::{FigureReport, Verdict};
 use super::sim::{self, Run, Settings, max_abs};
 use super::sweep::{linspace, progress, with_value};
 use super::table::Table;
-use super::{AppError, atomic, report};
+use super::{AppError, report};
 
 /// Sizes of the reproduction: the number of samples and sweep points.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -794,7 +794,10 @@ pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figur
 
 /// Runs the whole reproduction and writes `DIR/fig*.csv`, `DIR/fig*.svg` and `DIR/index.html`.
 pub fn reproduce(base: &Config, dir: &Path, plan: Plan) -> Result<Vec<FigureReport>, AppError> {
-    atomic::ensure_dir(dir)?;
+    std::fs::create_dir_all(dir).map_err(|cause| AppError::Io {
+        path: dir.to_path_buf(),
+        cause,
+    })?;
     let bar = progress(plan.jobs(), "reproduce");
     let figs = figures(base, plan, &bar)?;
     bar.finish_and_clear();

@@ -4,9 +4,11 @@
 //! header line and numbers in Rust's shortest round-trip form, so a CSV re-read gives back the
 //! exact values that were plotted and reported.
 
+use std::fmt::Write as _;
+use std::io::Write;
 use std::path::Path;
 
-use super::{AppError, atomic_write};
+use super::AppError;
 
 /// Named columns of equal length.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -63,29 +65,40 @@ impl Table {
     }
 
     /// The table as CSV text.
-    pub fn to_csv(&self) -> Result<String, AppError> {
-        let mut w = csv::Writer::from_writer(Vec::new());
-        let csv_err = |e: csv::Error| AppError::BadValue {
-            key: "csv".into(),
-            value: e.to_string(),
-            expected: "writable CSV".into(),
+    pub fn to_csv(&self) -> String {
+        let mut bytes = Vec::new();
+        // Writing into memory cannot fail.
+        let _ = self.write_csv_to(&mut bytes);
+        String::from_utf8_lossy(&bytes).into_owned()
+    }
+
+    /// Streams the table as CSV into `out`, row by row (a million-row series is never held
+    /// as text); the only errors are `out`'s.
+    pub fn write_csv_to(&self, out: &mut dyn Write) -> std::io::Result<()> {
+        let mut w = csv::Writer::from_writer(out);
+        let io = |e: csv::Error| match e.into_kind() {
+            csv::ErrorKind::Io(e) => e,
+            other => std::io::Error::other(format!("{other:?}")),
         };
-        w.write_record(&self.names).map_err(csv_err)?;
+        w.write_record(&self.names).map_err(io)?;
+        let mut field = String::new();
         for r in 0..self.rows() {
-            w.write_record(self.columns.iter().map(|c| format!("{}", c[r])))
-                .map_err(csv_err)?;
+            for c in &self.columns {
+                field.clear();
+                // Shortest round-trip form; formatting into a String cannot fail.
+                let _ = write!(field, "{}", c[r]);
+                w.write_field(&field).map_err(io)?;
+            }
+            w.write_record(None::<&[u8]>).map_err(io)?;
         }
-        let bytes = w.into_inner().map_err(|e| AppError::BadValue {
-            key: "csv".into(),
-            value: e.to_string(),
-            expected: "writable CSV".into(),
-        })?;
-        Ok(String::from_utf8_lossy(&bytes).into_owned())
+        w.flush()
     }
 
     /// Writes the table as CSV to `path`, atomically.
     pub fn write_csv(&self, path: &Path) -> Result<(), AppError> {
-        atomic_write(path, self.to_csv()?.as_bytes())
+        Ok(crate::output::write_atomic_with(path, |w| {
+            self.write_csv_to(w)
+        })?)
     }
 
     /// Reads a CSV written by [`Table::write_csv`] (used by tests and by re-plotting).
@@ -131,7 +144,7 @@ mod tests {
                 vec![0.1 + 0.2, -1.234_567_890_123e-7, f64::MIN_POSITIVE],
             )
             .unwrap();
-        let text = t.to_csv().unwrap();
+        let text = t.to_csv();
         assert!(text.starts_with("t,w1_mid\n"), "{text}");
         assert_eq!(Table::from_csv(&text).unwrap(), t);
     }

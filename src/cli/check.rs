@@ -20,14 +20,14 @@ pub fn run(args: Args) -> miette::Result<()> {
     let (shown, source) = load_model(&args.file)?;
     match flexdyn_codegen::derive(&shown, &source, &args.generator.options()) {
         Ok(d) => {
-            println!(
-                "{shown}: ok — model `{}`: {} coordinates, {} prescribed coordinates, {} parameters, {} modal integrals",
+            flexdyn::output::print(format!(
+                "{shown}: ok — model `{}`: {}, {}, {}, {}\n",
                 d.name,
-                d.coords.len(),
-                d.prescribed.len(),
-                d.params.len(),
-                d.integrals.len()
-            );
+                super::count(d.coords.len(), "coordinate"),
+                super::count(d.prescribed.len(), "prescribed coordinate"),
+                super::count(d.params.len(), "parameter"),
+                super::count(d.integrals.len(), "modal integral"),
+            ))?;
             Ok(())
         }
         Err(failure) => {

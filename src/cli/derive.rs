@@ -38,14 +38,14 @@ pub fn run(args: Args) -> miette::Result<()> {
             return Err(Reported.into());
         }
     };
-    match args.format {
-        Format::Text => print!("{}", flexdyn_codegen::classify::render_text(&d)),
-        Format::Latex => print!("{}", flexdyn_codegen::classify::render_latex(&d)),
+    let text = match args.format {
+        Format::Text => flexdyn_codegen::classify::render_text(&d),
+        Format::Latex => flexdyn_codegen::classify::render_latex(&d),
         Format::Json => {
             let s = flexdyn_codegen::classify::summary(&d);
-            let text = serde_json::to_string_pretty(&s).map_err(|e| miette::miette!("{e}"))?;
-            println!("{text}");
+            serde_json::to_string_pretty(&s).map_err(|e| miette::miette!("{e}"))? + "\n"
         }
-    }
+    };
+    flexdyn::output::print(text)?;
     Ok(())
 }

@@ -3,8 +3,6 @@
 
 use std::path::PathBuf;
 
-use miette::IntoDiagnostic;
-
 use super::{GeneratorArgs, Reported, load_model};
 
 /// Options of `flexdyn emit`.
@@ -30,12 +28,8 @@ pub fn run(args: Args) -> miette::Result<()> {
         }
     };
     match args.out {
-        None => {
-            print!("{}", generated.code);
-            Ok(())
-        }
-        Some(path) => flexdyn::output::write_atomic(&path, generated.code.as_bytes())
-            .into_diagnostic()
-            .map_err(|e| e.wrap_err(format!("cannot write {}", path.display()))),
+        None => flexdyn::output::print(&generated.code)?,
+        Some(path) => flexdyn::output::write_atomic(&path, generated.code.as_bytes())?,
     }
+    Ok(())
 }

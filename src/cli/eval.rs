@@ -79,31 +79,33 @@ pub fn run(args: Args) -> miette::Result<()> {
             serde_json::json!(d.coords.iter().map(|c| &c.name).collect::<Vec<_>>());
         json["prescribed"] =
             serde_json::json!(d.prescribed.iter().map(|c| &c.name).collect::<Vec<_>>());
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&json).map_err(|e| miette::miette!("{e}"))?
-        );
+        let text = serde_json::to_string_pretty(&json).map_err(|e| miette::miette!("{e}"))?;
+        flexdyn::output::print(text + "\n")?;
         return Ok(());
     }
     let names: Vec<&str> = d.coords.iter().map(|c| c.name.as_str()).collect();
     let width = names.iter().map(|n| n.len()).max().unwrap_or(1).max(6);
-    println!("model `{}` ({} coordinates)", d.name, names.len());
-    println!("\nmass matrix M:");
+    let mut out = format!(
+        "model `{}` ({})\n\nmass matrix M:\n",
+        d.name,
+        super::count(names.len(), "coordinate")
+    );
     for (i, n) in names.iter().enumerate() {
         let row: Vec<String> = (0..names.len())
             .map(|j| format!("{:>13.6e}", ev.mass[(i, j)]))
             .collect();
-        println!("  {n:<width$} [{}]", row.join(" "));
+        out += &format!("  {n:<width$} [{}]\n", row.join(" "));
     }
-    println!(
-        "\nright-hand side f (M q̈ = f), and accelerations q̈ ({:?}):",
+    out += &format!(
+        "\nright-hand side f (M q̈ = f), and accelerations q̈ ({:?}):\n",
         ev.solver
     );
     for (i, n) in names.iter().enumerate() {
-        println!(
-            "  {n:<width$} f = {:>14.7e}   q̈ = {:>14.7e}",
+        out += &format!(
+            "  {n:<width$} f = {:>14.7e}   q̈ = {:>14.7e}\n",
             ev.rhs[i], ev.qddot[i]
         );
     }
+    flexdyn::output::print(out)?;
     Ok(())
 }

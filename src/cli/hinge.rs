@@ -254,7 +254,7 @@ fn table(hinge: &CircularHinge, notch: Notch, r: &HingeReport) -> String {
 /// Runs `flexdyn hinge`.
 pub fn run(args: Args) -> miette::Result<()> {
     let text = render(&args)?;
-    print!("{text}");
+    flexdyn::output::print(text)?;
     Ok(())
 }
 

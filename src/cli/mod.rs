@@ -78,6 +78,15 @@ pub fn load_model(path: &std::path::Path) -> miette::Result<(String, String)> {
     }
 }
 
+/// `n` and the noun, plural unless `n` is 1: "1 coordinate", "3 coordinates".
+pub fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 /// Splits a `NAME=VALUE` argument; the value must be a finite number.
 pub fn parse_assignment(arg: &str) -> miette::Result<(String, f64)> {
     let Some((name, value)) = arg.split_once('=') else {

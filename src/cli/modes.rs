@@ -245,13 +245,14 @@ pub fn render_text(args: &Args, report: &ModesReport) -> Result<String, ModesErr
 /// Runs `flexdyn modes`.
 pub fn run(args: Args) -> Result<()> {
     let report = compute(&args)?;
-    if args.json {
-        let text = serde_json::to_string_pretty(&report)
-            .map_err(|e| miette::miette!("could not write JSON: {e}"))?;
-        println!("{text}");
+    let text = if args.json {
+        serde_json::to_string_pretty(&report)
+            .map_err(|e| miette::miette!("could not write JSON: {e}"))?
+            + "\n"
     } else {
-        print!("{}", render_text(&args, &report)?);
-    }
+        render_text(&args, &report)?
+    };
+    flexdyn::output::print(text)?;
     Ok(())
 }
 

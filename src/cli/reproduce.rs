@@ -20,9 +20,11 @@ pub struct Args {
 pub fn run(args: Args) -> miette::Result<()> {
     let cfg = args.config.load()?;
     let reports = reproduce(&cfg, &args.out, Plan::default())?;
+    let mut text = String::new();
     for r in &reports {
-        println!("{}: {} — {:?}", r.id, r.title, r.verdict);
+        text += &format!("{}: {} — {}\n", r.id, r.title, r.verdict.word());
     }
-    println!("wrote {}", args.out.join("index.html").display());
+    text += &format!("wrote {}\n", args.out.join("index.html").display());
+    flexdyn::output::print(text)?;
     Ok(())
 }

@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use miette::IntoDiagnostic;
 
 use flexdyn::app::sim::{self, Settings};
-use flexdyn::app::{Config, ModelKind, SolverKind, atomic_write};
+use flexdyn::app::{Config, ModelKind, SolverKind};
+use flexdyn::output;
 
 /// Options shared by `simulate`, `sweep` and `reproduce`: which model, which configuration
 /// file and which overrides.
@@ -83,15 +84,15 @@ pub fn run(args: Args) -> miette::Result<()> {
         }
     }
     let run = sim::simulate(&cfg, &Settings::from_config(&cfg))?;
-    let csv = run.table()?.to_csv()?;
+    let table = run.table()?;
     match &args.out {
-        Some(path) => atomic_write(path, csv.as_bytes())?,
-        None if !args.json => print!("{csv}"),
+        Some(path) => table.write_csv(path)?,
+        None if !args.json => output::to_stdout(|w| table.write_csv_to(w))?,
         None => {}
     }
     if args.json {
         let text = serde_json::to_string_pretty(&run.summary()).into_diagnostic()?;
-        println!("{text}");
+        output::print(text + "\n")?;
     }
     Ok(())
 }

@@ -2,9 +2,10 @@
 
 use std::path::PathBuf;
 
+use flexdyn::app::AppError;
 use flexdyn::app::sim::Settings;
 use flexdyn::app::sweep::{Metric, linspace, progress, sweep};
-use flexdyn::app::{AppError, atomic_write};
+use flexdyn::output;
 
 use super::simulate::ConfigArgs;
 
@@ -53,10 +54,9 @@ pub fn run(args: Args) -> miette::Result<()> {
         &bar,
     )?;
     bar.finish_and_clear();
-    let csv = table.to_csv()?;
     match &args.out {
-        Some(path) => atomic_write(path, csv.as_bytes())?,
-        None => print!("{csv}"),
+        Some(path) => table.write_csv(path)?,
+        None => output::to_stdout(|w| table.write_csv_to(w))?,
     }
     Ok(())
 }
