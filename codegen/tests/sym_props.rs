@@ -26,16 +26,9 @@ fn arb() -> impl Strategy<Value = E> {
             (inner.clone(), inner.clone()).prop_map(|(a, b)| E::Add(Box::new(a), Box::new(b))),
             (inner.clone(), inner.clone()).prop_map(|(a, b)| E::Sub(Box::new(a), Box::new(b))),
             (inner.clone(), inner.clone()).prop_map(|(a, b)| E::Mul(Box::new(a), Box::new(b))),
-            (inner.clone(), 2i64..4).prop_map(|(a, n)| E::Pow(Box::new(a), n)),
-            (
-                inner.clone(),
-                prop_oneof![
-                    Just(Func::Sin),
-                    Just(Func::Cos),
-                    Just(Func::Exp),
-                    Just(Func::Tanh)
-                ]
-            )
+            (inner.clone(), prop_oneof![2i64..4, -2i64..0])
+                .prop_map(|(a, n)| E::Pow(Box::new(a), n)),
+            (inner.clone(), prop::sample::select(Func::ALL.to_vec()))
                 .prop_map(|(a, f)| E::F(f, Box::new(a))),
         ]
     })
@@ -62,7 +55,12 @@ fn build(c: &mut Ctx, e: &E) -> ExprId {
             c.pow(x, *n)
         }
         E::F(f, a) => {
-            let x = build(c, a);
+            let mut x = build(c, a);
+            if matches!(f, Func::Ln | Func::Sqrt) {
+                // a positive argument, 1 + x², so most cases have a real value
+                let (one, sq) = (c.one(), c.pow(x, 2));
+                x = c.add2(one, sq);
+            }
             c.func(*f, x)
         }
     }
@@ -79,24 +77,43 @@ fn close(x: f64, y: f64, tol: f64) -> bool {
     (x - y).abs() <= tol * (1.0 + x.abs().max(y.abs()))
 }
 
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(200)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(200), ..ProptestConfig::default() })]
+    // Constant expressions (about a quarter) are rejected by the derivative test; every
+    // test still needs `cases` accepted cases.
+    #![proptest_config(ProptestConfig { cases: cases(), max_global_rejects: 4 * cases(), ..ProptestConfig::default() })]
 
     #[test]
     fn derivative_matches_finite_difference(e in arb(), p in prop::array::uniform3(-1.0f64..1.0)) {
         let mut c = Ctx::new();
         let x = build(&mut c, &e);
-        let d = c.diff(x, Atom::Param(0));
-        let f = |v: f64| c.eval(x, &at([v, p[1], p[2]]));
-        let fd = |h: f64| (f(p[0] + h) - f(p[0] - h)) / (2.0 * h);
+        // with respect to a parameter that occurs (else both sides are trivially 0)
+        let atoms = c.atoms(x);
+        let Some(&wrt @ Atom::Param(k)) = atoms.first() else {
+            return Err(TestCaseError::reject("a constant"));
+        };
+        let (k, name) = (k as usize, c.atom_name(wrt));
+        let d = c.diff(x, wrt);
+        let f = |v: f64| {
+            let mut q = p;
+            q[k] = v;
+            c.eval(x, &at(q))
+        };
+        let fd = |h: f64| (f(p[k] + h) - f(p[k] - h)) / (2.0 * h);
         let (coarse, fine) = (fd(2e-5), fd(1e-5));
         let exact = c.eval(d, &at(p));
         // The finite difference is a truth only where it is trustworthy: a moderate value (no
         // cancellation in f(a + h) - f(a - h)) and two step sizes that agree (a small h^2
         // error term; `sin(u^9)` or `x + exp(64)` fail one of the two and are skipped).
-        prop_assume!(fine.is_finite() && exact.is_finite() && f(p[0]).abs() < 1e6);
+        prop_assume!(fine.is_finite() && exact.is_finite() && f(p[k]).abs() < 1e6);
         prop_assume!(close(coarse, fine, 1e-6));
-        prop_assert!(close(exact, fine, 1e-4), "d/da {} = {} ({exact}) vs fd {fine}", c.text(x), c.text(d));
+        prop_assert!(close(exact, fine, 1e-4), "d/d{name} {} = {} ({exact}) vs fd {fine}", c.text(x), c.text(d));
     }
 
     #[test]
@@ -157,7 +174,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(200), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
 
     /// The merge-based product of two terms is the canonical product.
     #[test]
