@@ -1,6 +1,8 @@
 //! The engine's text form (`sym::text`): printing and reading are inverse on every node
 //! kind, reading errors are typed values with a position, and no input panics the reader.
 
+mod sym_support;
+
 use flexdyn_codegen::sym::{Atom, Ctx, Expr, ExprId, Func, Name, Node, ParseErrorKind};
 use num_bigint::BigInt;
 use num_rational::BigRational;
@@ -363,4 +365,41 @@ fn deepest_nesting_reads() {
     let text = format!("{}a{}", "sin(".repeat(n), ")".repeat(n));
     let e = c.parse(&text).expect("within the limit");
     assert_eq!(c.text(e), text);
+}
+
+/// Every expression of every shipped model's derivation (energies, forces, residuals, every
+/// classified piece) reads back as the same id.
+#[test]
+fn derived_models_read_back() {
+    let dir = format!("{}/../models", env!("CARGO_MANIFEST_DIR"));
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .expect("models folder")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "lag"))
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 6, "{paths:?}");
+    let mut kinds_seen = 0u16;
+    for path in paths {
+        let src = std::fs::read_to_string(&path).expect("read");
+        let mut d = sym_support::derive_src(&src);
+        let mut all = vec![d.kinetic, d.potential];
+        all.extend(d.forces.iter().copied());
+        for eq in &d.equations {
+            all.push(eq.residual);
+            all.push(eq.coriolis);
+            all.push(eq.forcing);
+            for v in [&eq.mass, &eq.k0, &eq.kt, &eq.coupling] {
+                all.extend(v.iter().copied());
+            }
+        }
+        for e in all {
+            kinds(&d.ctx, e, &mut kinds_seen);
+            let text = d.ctx.text(e);
+            assert_eq!(d.ctx.parse(&text), Ok(e), "{}: {text}", path.display());
+        }
+    }
+    // numbers, atoms, sums, products, powers and functions were read; the derived energies
+    // are linearised already (no basis functions or integrals: the generator covers those)
+    assert_eq!(kinds_seen, 0x3f, "node kinds: {kinds_seen:#010b}");
 }
