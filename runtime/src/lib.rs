@@ -7,6 +7,7 @@
 //! | module | what it provides |
 //! | --- | --- |
 //! | [`dynamics`] | the traits a generated model implements and a solver drives |
+//! | [`model`] | [`GeneratedModel`], the contract tying a generated module's types and names together |
 //! | [`basis`] | clamped–clamped Timoshenko and Euler–Bernoulli mode shapes |
 //! | [`quadrature`] | Gauss–Legendre rules and modal integrals of products of mode shapes |
 //! | [`hinge`] | circular flexure-hinge compliance: Lobontiu, Paros–Weisbord, exact integrals |
@@ -20,6 +21,7 @@ pub mod basis;
 pub mod dynamics;
 pub mod hinge;
 pub mod kinematics;
+pub mod model;
 pub mod ode;
 pub mod perturbation;
 pub mod quadrature;
@@ -29,6 +31,7 @@ pub use dynamics::{
     Dynamics, DynamicsError, LinearParametric, ModeShapes, NotLinearParametric, ParamError,
     Prescribed, PrescribedUse, Prescription,
 };
+pub use model::{BuildError, GeneratedModel, NoShapes, Quantity, SiUnit};
 
 /// Re-exported so generated code and users name the same nalgebra as the runtime.
 pub use nalgebra;

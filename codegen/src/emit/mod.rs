@@ -15,6 +15,7 @@
 //! Everything that depends on neither time nor state is computed once, in `Model::new`.
 
 mod ast;
+pub mod contract;
 mod cse;
 
 use std::fmt::Write as _;
@@ -90,6 +91,10 @@ pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
     out.push_str(&frame[0]);
     out.push_str(&model[0]);
     out.push_str(&frame[1]);
+    out.push_str(&contract::contract_impl(d).map_err(|detail| EmitError {
+        model: d.name.clone(),
+        detail,
+    })?);
     Ok(out)
 }
 
@@ -1865,7 +1870,9 @@ mod tests {
             items.append(&mut frame[1].items);
             let mut whole: syn::File = syn::parse_str("").expect("an empty file parses");
             whole.items = items;
-            let expected = prettyplease::unparse(&whole);
+            // The contract impl is printed on its own and appended after the parts.
+            let expected = prettyplease::unparse(&whole)
+                + &contract::contract_impl(&d).expect("the contract impl prints");
             let got = emit(&d, &name).expect("the model emits");
             let got = got.split_once('\n').expect("a stamp line").1;
             assert_eq!(got, expected, "{name}");
