@@ -174,13 +174,23 @@ proptest! {
     }
 
     /// Any string: the reader returns (never panics), and whatever it accepts is canonical
-    /// text away from itself: printing it and reading that again gives the same id.
+    /// text away from itself: printing it and reading that again gives the same id; the
+    /// engine then differentiates, evaluates and expands it (idempotently) without a panic.
     #[test]
     fn arbitrary_text_never_panics(s in "[-+*/^(),' .0-9a-z_]{0,40}|\\PC{0,40}") {
         let mut c = named();
         if let Ok(e) = c.parse(&s) {
             let t = c.text(e);
             prop_assert_eq!(c.parse(&t), Ok(e), "{:?} read as {}", s, t);
+            c.max_terms = 2000;
+            let d = c.diff(e, Atom::Param(0));
+            let dt = c.dt(e);
+            for x in [e, d, dt] {
+                c.eval(x, &|_| 0.5);
+                if let Ok(y) = c.expand(x) {
+                    prop_assert_eq!(c.expand(y), Ok(y), "expanding {} twice", c.text(x));
+                }
+            }
         }
     }
 
@@ -402,4 +412,21 @@ fn derived_models_read_back() {
     // numbers, atoms, sums, products, powers and functions were read; the derived energies
     // are linearised already (no basis functions or integrals: the generator covers those)
     assert_eq!(kinds_seen, 0x3f, "node kinds: {kinds_seen:#010b}");
+}
+
+/// The largest derivative orders the text can state differentiate without an overflow
+/// panic (the order saturates at its type's maximum, as the time derivative's does).
+#[test]
+fn extreme_orders_differentiate() {
+    let mut c = named();
+    let e = c
+        .parse("der(u, 255) + phi_1^(4294967295)(x)")
+        .expect("reads");
+    let x = c.atom(Atom::Var(0));
+    let d = c.diff(e, Atom::Var(0));
+    let want = c.basis(0, 1, u32::MAX, x);
+    assert_eq!(d, want, "{}", c.text(d));
+    let dt = c.dt(e);
+    let want = c.parse("der(u, 255)").expect("reads");
+    assert_eq!(dt, want, "{}", c.text(dt));
 }

@@ -264,7 +264,7 @@ impl Ctx {
                 arg,
             } => {
                 let da = self.deriv(arg, wrt, memo);
-                let b = self.basis(family, mode, deriv + 1, arg);
+                let b = self.basis(family, mode, deriv.saturating_add(1), arg);
                 self.mul_slice(&[b, da])
             }
             Node::Integral { var, lo, hi, body } => {
