@@ -6,6 +6,7 @@
 pub use flexdyn_runtime as runtime;
 
 pub mod app;
+pub mod input;
 pub mod output;
 
 /// The generated models, one module per `models/*.lag` file (the crate `flexdyn-models`).

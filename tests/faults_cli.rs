@@ -22,6 +22,7 @@ fn run(args: &[&str]) -> (Option<i32>, String) {
 /// `expected`.
 fn check(args: &[&str], expected: &[&str]) {
     let (code, err) = run(args);
+    let err = unwrapped(&err);
     assert_ne!(code, Some(0), "{args:?} succeeded; stderr: {err}");
     assert!(code.is_some(), "{args:?} was killed by a signal");
     for e in expected {
@@ -33,6 +34,16 @@ fn check(args: &[&str], expected: &[&str]) {
     for bad in ["panicked", "RUST_BACKTRACE", "unwrap"] {
         assert!(!err.contains(bad), "{args:?}: `{bad}` in stderr:\n{err}");
     }
+}
+
+/// A report with miette's line wrapping undone (`│` continuation lines joined by a space), so
+/// that a sentence can be looked for whole.
+fn unwrapped(report: &str) -> String {
+    report
+        .lines()
+        .map(|l| l.trim_start().trim_start_matches(['│', '×']).trim())
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The names in `dir`, sorted.
@@ -315,4 +326,171 @@ fn the_next_run_sweeps_stale_temporaries_of_its_output() {
     let mut expected = vec![other.to_string(), running, "s.csv".to_string()];
     expected.sort();
     assert_eq!(names(dir.path()), expected);
+}
+
+/// Runs `flexdyn args…` and returns (exit code, stdout, stderr).
+fn run_out(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .args(args)
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("the flexdyn binary runs");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// No nonsense with exit 0: one table of ranges for every command, tolerances that give
+/// meaningful results, and results that overflow are errors that say what overflowed.
+#[test]
+fn no_nonsense_with_exit_zero() {
+    // `modes` accepted K = 2 that `simulate` refuses: the same range now.
+    check(
+        &["modes", "--set", "K=2"],
+        &["`link.K` = 2 is out of range (0, 1]"],
+    );
+    check(
+        &["simulate", "--set", "K=2", "--samples", "11"],
+        &["`link.K` = 2 is out of range (0, 1]"],
+    );
+    check(
+        &["hinge", "--set", "t=1"],
+        &["`hinge.t` = 1 m is out of range (0, 0.1]"],
+    );
+    // In range, but the stiffness overflows: an error naming it, not `inf` with exit 0.
+    check(
+        &["hinge", "--set", "R=1e-300"],
+        &["by Lobontiu's formula is not finite"],
+    );
+    // rtol = 1 reported a 2.8e5 m deflection: out of the range the measurement supports.
+    check(
+        &["simulate", "--rtol", "1", "--samples", "11"],
+        &[
+            "`solver.rtol` = 1 is out of range (0, 0.01]",
+            "error control",
+        ],
+    );
+    check(
+        &["simulate", "--atol", "1", "--samples", "11"],
+        &["`solver.atol` = 1 m is out of range (0, 1e-6]"],
+    );
+    // At the edge of the range the answer is still the right one (within 0.2 % of rtol 1e-8).
+    let max_w = |rtol: &str| -> f64 {
+        let (code, out, err) = run_out(&["simulate", "--rtol", rtol, "--samples", "11", "--json"]);
+        assert_eq!(code, Some(0), "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["max_abs_w_mid_m"][0].as_f64().unwrap()
+    };
+    let (edge, tight) = (max_w("1e-2"), max_w("1e-8"));
+    assert!((edge / tight - 1.0).abs() < 2e-3, "{edge} vs {tight}");
+}
+
+/// Options do what they say, or are refused.
+#[test]
+fn options_do_what_they_say() {
+    // `reproduce --model …` changed nothing: refused before any work.
+    for args in [
+        &["reproduce", "--model", "compliant_3rpr_eb"][..],
+        &["reproduce", "--set", "model=compliant_3rpr_eb"][..],
+    ] {
+        check(args, &["reproduce takes no model"]);
+    }
+    // STEPS = 1 ignored TO silently.
+    check(
+        &["sweep", "h", "0.001", "0.002", "1"],
+        &[
+            "STEPS = 1 evaluates FROM alone",
+            "TO (0.002) would be ignored",
+        ],
+    );
+    // `inf` was reported as "`link.h` = NaN".
+    check(
+        &["sweep", "h", "0.001", "inf", "3"],
+        &["TO is `inf`, which is not a finite number"],
+    );
+    // Negative numbers are values, then checked against their range, not a parser hint
+    // about `--`.
+    check(
+        &["simulate", "--rtol", "-1e-8"],
+        &["`solver.rtol` = -1e-8 is out of range"],
+    );
+    check(
+        &["simulate", "--t-end", "-1"],
+        &["`solver.t_end` = -1 s is out of range (0, 1000]"],
+    );
+    let (code, out, err) = run_out(&["sweep", "thp", "-0.1", "0.1", "5", "--metric", "freq1"]);
+    assert_eq!(code, Some(0), "{err}");
+    let keys: Vec<&str> = out
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(keys, ["-0.1", "-0.05", "0", "0.05", "0.1"], "{out}");
+}
+
+/// Configuration files: keys live in tables, numbers are numbers.
+#[test]
+fn configuration_files_say_where_keys_go() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let top = file("top.toml", "G = 1e9\n");
+    check(
+        &["simulate", "--config", &top],
+        &["`G` is at the top level", "keys live in tables", "`link.G`"],
+    );
+    let (_, err) = run(&["simulate", "--config", &top]);
+    assert!(!err.contains("did you mean `G`"), "{err}");
+    let quoted = file("quoted.toml", "[solver]\nsamples = \"11\"\n");
+    check(
+        &["simulate", "--config", &quoted],
+        &["`solver.samples`", "without quotes", "quoted.toml"],
+    );
+}
+
+/// Output a person reads.
+#[test]
+fn output_a_person_reads() {
+    // Grid keys are the decimals of the grid, not 0.0045000000000000005.
+    let (code, out, err) = run_out(&["sweep", "h", "0.001", "0.005", "9", "--metric", "freq1"]);
+    assert_eq!(code, Some(0), "{err}");
+    let keys: Vec<&str> = out
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(
+        keys,
+        [
+            "0.001", "0.0015", "0.002", "0.0025", "0.003", "0.0035", "0.004", "0.0045", "0.005"
+        ]
+    );
+    // "1 coordinate", not "1 coordinates".
+    let (code, out, err) = run_out(&["check", "models/driven_oscillator.lag"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        out.contains("1 coordinate, 1 prescribed coordinate, 3 parameters, 0 modal integrals"),
+        "{out}"
+    );
+    // A whole number, said as a sentence.
+    check(
+        &["simulate", "--samples", "2.5"],
+        &["`solver.samples` = `2.5`: expected a whole number in [2, 1e6]"],
+    );
+    // A 100 KB argument is not echoed back whole.
+    let long = format!("G={}", "x".repeat(100_000));
+    let (code, err) = run(&["simulate", "--set", &long]);
+    assert_eq!(code, Some(1));
+    assert!(err.len() < 1000, "{} bytes of error", err.len());
+    assert!(err.contains("(100000 bytes)"), "{err}");
+    // The sample count has a limit that says why (1e7 samples took 4.5 GB for a summary).
+    check(
+        &["simulate", "--samples", "10000000", "--json"],
+        &["[2, 1e6]", "in memory"],
+    );
 }

@@ -19,6 +19,7 @@ use std::fmt;
 use std::path::Path;
 
 use super::AppError;
+use crate::input;
 
 /// Which generated model a configuration drives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -52,7 +53,8 @@ impl ModelKind {
             .ok_or_else(|| AppError::UnknownName {
                 what: "model",
                 name: s.to_string(),
-                suggestion: nearest(s, Self::ALL.iter().map(|k| k.name())),
+                suggestion: crate::input::nearest(s, Self::ALL.iter().map(|k| k.name()))
+                    .map(str::to_string),
                 valid: Self::ALL.iter().map(|k| k.name().to_string()).collect(),
             })
     }
@@ -113,7 +115,8 @@ impl SolverKind {
             .ok_or_else(|| AppError::UnknownName {
                 what: "solver",
                 name: s.to_string(),
-                suggestion: nearest(s, Self::ALL.iter().map(|k| k.name())),
+                suggestion: crate::input::nearest(s, Self::ALL.iter().map(|k| k.name()))
+                    .map(str::to_string),
                 valid: Self::ALL.iter().map(|k| k.name().to_string()).collect(),
             })
     }
@@ -142,6 +145,12 @@ pub struct Spec {
     pub optional: bool,
     /// Whether the value must be a whole number.
     pub integer: bool,
+    /// Whether the value follows from other keys in a configuration (`link.A = b·h`): such a
+    /// key is only set directly by commands that take it alone (`modes`), and has this range
+    /// there.
+    pub derived: bool,
+    /// Why the range ends where it does, when that is not plain physics; said in the error.
+    pub why: &'static str,
     /// What the key means.
     pub doc: &'static str,
 }
@@ -155,6 +164,8 @@ const fn pos(key: &'static str, unit: &'static str, max: f64, doc: &'static str)
         max,
         optional: false,
         integer: false,
+        derived: false,
+        why: "",
         doc,
     }
 }
@@ -181,12 +192,25 @@ const fn range(
         max,
         optional: false,
         integer: false,
+        derived: false,
+        why: "",
         doc,
     }
 }
 
-/// Every numeric key, its unit and range. Ranges are physical (a length is positive, a shear
-/// coefficient is at most 1), with generous upper limits that catch unit mistakes.
+const fn derived(s: Spec) -> Spec {
+    Spec {
+        derived: true,
+        optional: true,
+        ..s
+    }
+}
+
+/// Every numeric key, its unit and range: the one table of ranges for every command that takes
+/// a physical value (`simulate`, `sweep`, `reproduce`, and the link of `modes` and the hinge of
+/// `hinge` by their short names). Ranges are physical (a length is positive, a shear
+/// coefficient is at most 1), with generous upper limits that catch unit mistakes; the
+/// tolerances and the sample count end where results stop being meaningful (see `why`).
 pub const SPECS: &[Spec] = &[
     pos(
         "link.L",
@@ -215,6 +239,18 @@ pub const SPECS: &[Spec] = &[
     ),
     pos("link.rho", "kg/m^3", 1e5, "density (Table 1)"),
     pos("link.E", "Pa", 1e13, "Young's modulus (Table 1)"),
+    derived(pos(
+        "link.A",
+        "m^2",
+        1e-2,
+        "cross-section area (in a configuration: link.b · link.h)",
+    )),
+    derived(pos(
+        "link.I",
+        "m^4",
+        1e-5,
+        "second moment of area (in a configuration: link.b · link.h³ / 12)",
+    )),
     pos(
         "hinge.Lf",
         "m",
@@ -296,26 +332,41 @@ pub const SPECS: &[Spec] = &[
         std::f64::consts::PI,
         "constant platform orientation",
     ),
-    pos(
-        "solver.rtol",
-        "1",
-        1.0,
-        "relative tolerance of the adaptive integrators",
-    ),
-    pos(
-        "solver.atol",
-        "m",
-        1.0,
-        "absolute tolerance on the modal coordinates",
-    ),
+    // Measured on the defaults (docs/cli/simulate.md, "Tolerances"): RKF45's max |w| is off by
+    // 0.09 % at rtol = 1e-2 and 0.3 % at 0.3, and at rtol = 1 its error estimate no longer
+    // controls the step (2.6e5 m instead of 1.1e-6 m).
+    Spec {
+        why: "; above 0.01 the error control of RKF45 stops being reliable (at rtol = 1 it \
+              reports deflections 1e11 times too large)",
+        ..pos(
+            "solver.rtol",
+            "1",
+            1e-2,
+            "relative tolerance of the adaptive integrators",
+        )
+    },
+    // The modal coordinates are ~1e-6 m: atol = 1e-6 m changes max |w| by 0.04 %,
+    // atol = 1 m by a factor of 180.
+    Spec {
+        why: "; the modal coordinates are about 1e-6 m, and a larger absolute tolerance \
+              stops controlling their error",
+        ..pos(
+            "solver.atol",
+            "m",
+            1e-6,
+            "absolute tolerance on the modal coordinates",
+        )
+    },
     Spec {
         integer: true,
         min: 2.0,
         min_inclusive: true,
+        why: "; a run holds every sample in memory (about 450 bytes each), and 1e6 samples \
+              are already far denser than the solver's steps",
         ..pos(
             "solver.samples",
             "1",
-            1e7,
+            1e6,
             "number of uniformly spaced output times",
         )
     },
@@ -330,20 +381,9 @@ pub const SPECS: &[Spec] = &[
 /// Keys whose values are words, not numbers.
 pub const TEXT_KEYS: &[&str] = &["model", "solver.method"];
 
-fn spec(key: &str) -> Option<&'static Spec> {
+/// The range of a numeric key (for commands that check one value at a time).
+pub fn spec(key: &str) -> Option<&'static Spec> {
     SPECS.iter().find(|s| s.key == key)
-}
-
-/// The nearest of `candidates` to `name` (Jaro–Winkler), if any is reasonably close.
-pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
-    let mut best: Option<(f64, &str)> = None;
-    for c in candidates {
-        let score = strsim::jaro_winkler(&name.to_lowercase(), &c.to_lowercase());
-        if best.is_none_or(|(s, _)| score > s) {
-            best = Some((score, c));
-        }
-    }
-    best.filter(|(s, _)| *s >= 0.7).map(|(_, c)| c.to_string())
 }
 
 /// A complete configuration: the model, the solver and every numeric value.
@@ -418,22 +458,46 @@ impl Config {
         let mut flat = Vec::new();
         flatten("", table, &mut flat);
         for (key, value) in flat {
+            // Only `model` lives at the top level; `G = 1e9` there means `[link] G = 1e9`.
+            if !key.contains('.') && key != "model" {
+                let mut dotted: Vec<String> = all_keys()
+                    .filter(|k| short(k) == key)
+                    .map(str::to_string)
+                    .collect();
+                if dotted.is_empty() {
+                    let shorts: Vec<&str> = all_keys().map(short).collect();
+                    if let Some(near) = input::nearest(&key, shorts) {
+                        dotted = all_keys()
+                            .filter(|k| short(k) == near)
+                            .map(str::to_string)
+                            .collect();
+                    }
+                }
+                return Err(AppError::TopLevelKey {
+                    origin: origin.to_string(),
+                    key: input::shown(&key),
+                    dotted,
+                });
+            }
+            let word = TEXT_KEYS.contains(&key.as_str());
             let text = match &value {
-                toml::Value::String(s) => s.clone(),
-                toml::Value::Integer(i) => i.to_string(),
-                toml::Value::Float(f) => format!("{f:e}"),
+                toml::Value::String(s) if word => s.clone(),
+                toml::Value::Integer(i) if !word => i.to_string(),
+                toml::Value::Float(f) if !word => format!("{f:e}"),
                 other => {
+                    let expected = match spec(&key) {
+                        _ if word => "a name in quotes".to_string(),
+                        Some(s) if s.unit == "1" => "a number, without quotes".to_string(),
+                        Some(s) => format!("a number in {}, without quotes", s.unit),
+                        None => return Err(unknown_key(&key)),
+                    };
                     return Err(AppError::BadValue {
                         key,
-                        value: other.to_string(),
-                        expected: format!("a number or a word (in {origin})"),
+                        value: input::shown(&other.to_string()),
+                        expected: format!("{expected} (in {origin})"),
                     });
                 }
             };
-            if key == "model" {
-                self.model = ModelKind::parse(&text)?;
-                continue;
-            }
             self.set_exact(&key, &text)?;
         }
         Ok(())
@@ -441,15 +505,9 @@ impl Config {
 
     /// Applies one `NAME=VALUE` override; NAME is a dotted key or an unambiguous bare name.
     pub fn set(&mut self, assignment: &str) -> Result<(), AppError> {
-        let (name, value) = assignment
-            .split_once('=')
-            .ok_or_else(|| AppError::BadValue {
-                key: assignment.to_string(),
-                value: String::new(),
-                expected: "NAME=VALUE, for example G=2.67e10".into(),
-            })?;
-        let key = resolve_key(name.trim())?;
-        self.set_exact(&key, value.trim())?;
+        let (name, value) = input::split_assignment(assignment, "G=2.67e10")?;
+        let key = resolve_key(name)?;
+        self.set_exact(&key, value)?;
         self.validate()
     }
 
@@ -461,6 +519,7 @@ impl Config {
             value: value.to_string(),
             expected: "a numeric key".into(),
         })?;
+        refuse_derived(s)?;
         check_range(s, value)?;
         self.values.insert(s.key, value);
         self.validate()
@@ -478,9 +537,10 @@ impl Config {
         let s = spec(key).ok_or_else(|| unknown_key(key))?;
         let v: f64 = value.parse().map_err(|_| AppError::BadValue {
             key: key.to_string(),
-            value: value.to_string(),
+            value: input::shown(value),
             expected: format!("a number in {}", s.unit),
         })?;
+        refuse_derived(s)?;
         check_range(s, v)?;
         self.values.insert(s.key, v);
         Ok(())
@@ -503,18 +563,10 @@ impl Config {
                 key: "geometry.Rb".into(),
                 value: rb,
                 range: format!(
-                    "greater than the leg length 2·hinge.Lf + link.L = {leg} m, so that the \
-                     platform radius Rb − leg is positive"
+                    "({leg}, 10]: it must exceed the leg length 2·hinge.Lf + link.L, so that \
+                     the platform radius Rb − leg is positive"
                 ),
                 unit: "m",
-            });
-        }
-        if self.t_end() <= 0.0 {
-            return Err(AppError::OutOfRange {
-                key: "solver.t_end".into(),
-                value: self.t_end(),
-                range: "greater than 0".into(),
-                unit: "s",
             });
         }
         Ok(())
@@ -645,7 +697,8 @@ fn unknown_key(name: &str) -> AppError {
     AppError::UnknownName {
         what: "configuration key",
         name: name.to_string(),
-        suggestion: nearest(name, all_keys().chain(shorts.iter().copied())),
+        suggestion: input::nearest(name, all_keys().chain(shorts.iter().copied()))
+            .map(str::to_string),
         valid: all_keys().map(str::to_string).collect(),
     }
 }
@@ -680,23 +733,47 @@ fn num(v: f64) -> String {
     }
 }
 
-fn check_range(s: &Spec, v: f64) -> Result<(), AppError> {
+/// Checks `v` against the range of `s`: an error names the key, the value, the range and,
+/// where the range is not plain physics, why it ends there.
+pub fn check_range(s: &Spec, v: f64) -> Result<(), AppError> {
     let low_ok = if s.min_inclusive {
         v >= s.min
     } else {
         v > s.min
     };
-    let whole = !s.integer || v.fract() == 0.0;
-    if v.is_finite() && low_ok && v <= s.max && whole {
+    let open = if s.min_inclusive { "[" } else { "(" };
+    let interval = format!("{open}{}, {}]", num(s.min), num(s.max));
+    if !(v.is_finite() && low_ok && v <= s.max) {
+        let whole = if s.integer { ", a whole number" } else { "" };
+        return Err(AppError::OutOfRange {
+            key: s.key.to_string(),
+            value: v,
+            range: format!("{interval}{whole}{}", s.why),
+            unit: s.unit,
+        });
+    }
+    if s.integer && v.fract() != 0.0 {
+        return Err(AppError::BadValue {
+            key: s.key.to_string(),
+            value: v.to_string(),
+            expected: format!("a whole number in {interval}"),
+        });
+    }
+    Ok(())
+}
+
+/// A key that a configuration computes from others cannot be set in it.
+fn refuse_derived(s: &Spec) -> Result<(), AppError> {
+    if !s.derived {
         return Ok(());
     }
-    let open = if s.min_inclusive { "[" } else { "(" };
-    let kind = if s.integer { "a whole number in " } else { "" };
-    Err(AppError::OutOfRange {
+    Err(AppError::BadValue {
         key: s.key.to_string(),
-        value: v,
-        range: format!("{kind}{open}{}, {}]", num(s.min), num(s.max)),
-        unit: s.unit,
+        value: "a value".into(),
+        expected: format!(
+            "no value: a configuration computes it ({}); only `flexdyn modes` takes it directly",
+            s.doc
+        ),
     })
 }
 
@@ -741,7 +818,20 @@ mod tests {
         check("solver.rtl=1e-6", "did you mean `solver.rtol`");
         check("G=-1", "`link.G` = -1 Pa is out of range (0, 1e12]");
         check("K=1.5", "`link.K` = 1.5 is out of range (0, 1]");
-        check("samples=2.5", "a whole number in [2, 1e7]");
+        check(
+            "samples=2.5",
+            "`solver.samples` = `2.5`: expected a whole number in [2, 1e6]",
+        );
+        check(
+            "samples=1e7",
+            "is out of range [2, 1e6], a whole number; a run holds",
+        );
+        check("rtol=1", "`solver.rtol` = 1 is out of range (0, 0.01]");
+        check(
+            "atol=1e-3",
+            "`solver.atol` = 0.001 m is out of range (0, 1e-6]",
+        );
+        check("A=1e-5", "a configuration computes it");
         check("samples=1", "`solver.samples`");
         check("G=abc", "expected a number in Pa");
         check("G", "NAME=VALUE");
@@ -844,5 +934,26 @@ mod tests {
         assert!(e.to_string().contains("x.toml"), "{e}");
         let e = Config::from_toml_over_defaults("[link]\nh = 0.0\n", "x.toml", None).unwrap_err();
         assert!(e.to_string().contains("link.h"), "{e}");
+        // Keys live in tables: a top-level `G` is `link.G` misplaced, not an unknown `G`.
+        let e = Config::from_toml_over_defaults("G = 1e9\n", "x.toml", None).unwrap_err();
+        let e = e.to_string();
+        assert!(e.contains("x.toml: `G` is at the top level"), "{e}");
+        assert!(e.contains("under [link] (the dotted key `link.G`)"), "{e}");
+        assert!(!e.contains("did you mean `G`"), "{e}");
+        // A number in quotes is not a number.
+        let e = Config::from_toml_over_defaults("[solver]\nsamples = \"11\"\n", "x.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`solver.samples`") && e.contains("without quotes"),
+            "{e}"
+        );
+        let e = Config::from_toml_over_defaults("[solver]\nmethod = 3\n", "x.toml", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`solver.method`") && e.contains("in quotes"),
+            "{e}"
+        );
     }
 }

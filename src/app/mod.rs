@@ -39,6 +39,22 @@ fn readable(v: f64) -> String {
     }
 }
 
+/// "write `G = …` under [link] (the dotted key `link.G`)", for each dotted key meant.
+fn top_level_hint(dotted: &[String]) -> String {
+    let places: Vec<String> = dotted
+        .iter()
+        .map(|d| {
+            let (table, name) = d.split_once('.').unwrap_or(("", d));
+            format!("`{name} = …` under [{table}] (the dotted key `{d}`)")
+        })
+        .collect();
+    if places.is_empty() {
+        String::new()
+    } else {
+        format!(": write {}", places.join(" or "))
+    }
+}
+
 fn unit_suffix(unit: &str) -> String {
     if unit == "1" {
         String::new()
@@ -96,6 +112,23 @@ pub enum AppError {
         /// The key's unit.
         unit: &'static str,
     },
+    /// A key at the top level of a configuration file, where only `model` belongs.
+    #[error(
+        "{origin}: `{key}` is at the top level, but configuration keys live in tables ([link], \
+         [hinge], [platform], [geometry], [trajectory], [solver]){}",
+        top_level_hint(dotted)
+    )]
+    TopLevelKey {
+        /// The file.
+        origin: String,
+        /// The key as written.
+        key: String,
+        /// The dotted keys it may mean (the same short name, or the nearest one).
+        dotted: Vec<String>,
+    },
+    /// A `NAME=VALUE` argument that is not one.
+    #[error(transparent)]
+    Assignment(#[from] crate::input::AssignmentError),
     /// Required keys without a value.
     #[error("missing configuration values: {}", keys.join(", "))]
     MissingKeys {

@@ -4,10 +4,13 @@
 use std::io::IsTerminal;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::ToPrimitive;
 use rayon::prelude::*;
 
 use super::AppError;
-use super::config::{Config, nearest, resolve_key};
+use super::config::{Config, resolve_key};
 use super::sim::{self, Settings};
 use super::table::Table;
 
@@ -47,7 +50,7 @@ impl Metric {
             _ => Err(AppError::UnknownName {
                 what: "metric",
                 name: s.to_string(),
-                suggestion: nearest(s, Self::NAMES),
+                suggestion: crate::input::nearest(s, Self::NAMES).map(str::to_string),
                 valid: Self::NAMES.iter().map(|s| s.to_string()).collect(),
             }),
         }
@@ -83,13 +86,43 @@ impl Metric {
 }
 
 /// `steps` values evenly spaced from `from` to `to` (both included; one step gives `from`).
+///
+/// Each value is `from + k·(to − from)/(steps − 1)` computed exactly, from the decimals that
+/// `from` and `to` print as, and rounded once to the nearest `f64`: so a grid from 0.001 to
+/// 0.005 holds 0.0045, which prints as `0.0045`, not the `0.0045000000000000005` that the same
+/// formula gives in floating point.
 pub fn linspace(from: f64, to: f64, steps: usize) -> Vec<f64> {
     match steps {
         0 => Vec::new(),
         1 => vec![from],
-        n => (0..n)
-            .map(|k| from + (to - from) * k as f64 / (n - 1) as f64)
-            .collect(),
+        n => {
+            let (lo, hi) = (exact_decimal(from), exact_decimal(to));
+            let step = (hi.clone() - lo.clone()) / BigRational::from_integer((n - 1).into());
+            (0..n)
+                .map(|k| {
+                    let v = lo.clone() + step.clone() * BigRational::from_integer(k.into());
+                    v.to_f64().unwrap_or(f64::NAN)
+                })
+                .collect()
+        }
+    }
+}
+
+/// The exact value of the shortest decimal that prints as `v` (`0.1` is 1/10, not the binary
+/// fraction nearest to it). `v` must be finite.
+fn exact_decimal(v: f64) -> BigRational {
+    // `{:e}` is Rust's shortest round-trip form: `4.5e-3`, `-1e0`, `0e0`.
+    let text = format!("{v:e}");
+    let (mantissa, exp) = text.split_once('e').unwrap_or((&text, "0"));
+    let exp: i32 = exp.parse().unwrap_or(0);
+    let fraction_digits = mantissa.split_once('.').map_or(0, |(_, f)| f.len()) as i32;
+    let digits: BigInt = mantissa.replace('.', "").parse().unwrap_or_default();
+    let e = exp - fraction_digits;
+    let ten = BigInt::from(10);
+    if e >= 0 {
+        BigRational::from_integer(digits * num_traits::pow(ten, e as usize))
+    } else {
+        BigRational::new(digits, num_traits::pow(ten, (-e) as usize))
     }
 }
 
@@ -178,6 +211,29 @@ mod tests {
         assert_eq!(linspace(1.0, 2.0, 3), vec![1.0, 1.5, 2.0]);
         assert_eq!(linspace(1.0, 2.0, 1), vec![1.0]);
         assert!(linspace(1.0, 2.0, 0).is_empty());
+    }
+
+    #[test]
+    fn grid_values_print_as_the_decimals_they_are() {
+        // In floating point, 0.001 + 7·(0.005 − 0.001)/8 is 0.0045000000000000005.
+        let shown: Vec<String> = linspace(0.001, 0.005, 9)
+            .iter()
+            .map(|v| v.to_string())
+            .collect();
+        assert_eq!(
+            shown,
+            [
+                "0.001", "0.0015", "0.002", "0.0025", "0.003", "0.0035", "0.004", "0.0045", "0.005"
+            ]
+        );
+        let thirds = linspace(0.0, 1.0, 4);
+        assert_eq!(thirds, vec![0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]);
+        assert_eq!(linspace(-0.1, 0.1, 3), vec![-0.1, 0.0, 0.1]);
+        assert_eq!(linspace(2.6e9, 2.67e10, 2), vec![2.6e9, 2.67e10]);
+        assert_eq!(
+            exact_decimal(-4.5e-3),
+            BigRational::new((-45).into(), 10_000.into())
+        );
     }
 
     #[test]

@@ -59,6 +59,16 @@ impl Table {
         &self.names
     }
 
+    /// The first value that is infinite or NaN, as (column name, row), scanning row by row.
+    pub fn first_non_finite(&self) -> Option<(&str, usize)> {
+        (0..self.rows()).find_map(|r| {
+            self.columns
+                .iter()
+                .position(|c| !c[r].is_finite())
+                .map(|i| (self.names[i].as_str(), r))
+        })
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, Vec::len)

@@ -56,15 +56,13 @@ pub fn run(args: Args) -> miette::Result<()> {
     for a in &args.set {
         let (name, value) = parse_assignment(a)?;
         if !valid.iter().any(|v| v == &name) {
-            let hint = match flexdyn_codegen::diagnostics::messages::nearest(
-                &name,
-                valid.iter().map(String::as_str),
-            ) {
+            let hint = match flexdyn::input::nearest(&name, valid.iter().map(String::as_str)) {
                 Some(n) => format!("did you mean `{n}`?"),
                 None => format!("the names are: {}", valid.join(", ")),
             };
             return Err(miette::miette!(
-                "`{name}` is not a value of model `{}`; {hint}",
+                "`{}` is not a value of model `{}`; {hint}",
+                flexdyn::input::shown(&name),
                 d.name
             ));
         }

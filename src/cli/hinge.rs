@@ -3,6 +3,8 @@
 //! Defaults are the paper's Table 2 (t = 0.5 mm, R = 3 mm, b = 3 mm, E = 7.1e10 Pa, and
 //! H = 3 mm for `--notch truncated`); see `docs/cli/hinge.md`.
 
+use flexdyn::app::config;
+use flexdyn::input;
 use flexdyn_runtime::hinge::{CircularHinge, HingeError, HingeReport, Notch};
 use serde::Serialize;
 
@@ -32,13 +34,14 @@ enum NotchShape {
     Truncated,
 }
 
-/// The parameters `--set` accepts: name, meaning, unit.
-const PARAMETERS: [(&str, &str, &str); 5] = [
-    ("t", "neck thickness", "m"),
-    ("R", "notch radius", "m"),
-    ("b", "hinge width", "m"),
-    ("E", "Young's modulus", "Pa"),
-    ("H", "block height (truncated notch only)", "m"),
+/// The parameters `--set` accepts: name, meaning, unit, and the configuration key whose range
+/// it shares (the hinge is cut from the link's material, so `E` is `link.E`).
+const PARAMETERS: [(&str, &str, &str, &str); 5] = [
+    ("t", "neck thickness", "m", "hinge.t"),
+    ("R", "notch radius", "m", "hinge.R"),
+    ("b", "hinge width", "m", "hinge.b"),
+    ("E", "Young's modulus", "Pa", "link.E"),
+    ("H", "block height (truncated notch only)", "m", "hinge.H"),
 ];
 
 /// Words a user might type instead of a parameter's name, for suggestions.
@@ -58,23 +61,30 @@ const ALIASES: [(&str, &str); 10] = [
 /// What can go wrong on the command line of `flexdyn hinge`.
 #[derive(Debug, thiserror::Error, miette::Diagnostic)]
 enum CliError {
-    /// `--set` without `=`.
-    #[error("`--set {given}` is not of the form NAME=VALUE")]
-    #[diagnostic(help("for example `--set t=0.4e-3`; the names are t, R, b, E and H"))]
-    Malformed { given: String },
+    /// `--set` that is not NAME=VALUE.
+    #[error(transparent)]
+    #[diagnostic(help("the names are t, R, b, E and H"))]
+    Malformed(#[from] flexdyn::input::AssignmentError),
     /// A name that is not one of t, R, b, E, H.
     #[error("`--set {name}=…`: there is no hinge parameter `{name}`")]
     #[diagnostic(help("{suggestion}"))]
     UnknownName { name: String, suggestion: String },
     /// A value that does not parse as a number.
-    #[error("`--set {name}={value}`: `{value}` is not a number")]
+    #[error("{cause}")]
     #[diagnostic(help("{name} is the {meaning} in {unit}: a finite number, e.g. {name}=3e-3"))]
     NotANumber {
+        cause: flexdyn::input::NumberError,
         name: &'static str,
-        value: String,
         meaning: &'static str,
         unit: &'static str,
     },
+    /// A value outside the range every command shares (`flexdyn::app::config::SPECS`).
+    #[error(transparent)]
+    Range(#[from] flexdyn::app::AppError),
+    /// A result that overflowed (extreme but valid parameters).
+    #[error("{quantity} is not finite ({value}): the parameters overflow it")]
+    #[diagnostic(help("t, R and b are lengths in metres and E a modulus in Pa"))]
+    NotFinite { quantity: &'static str, value: f64 },
     /// H given without `--notch truncated`.
     #[error("`--set H=…` sets the block height, which only the truncated notch uses")]
     #[diagnostic(help("add `--notch truncated`, or drop `--set H`"))]
@@ -115,24 +125,27 @@ fn configure(args: &Args) -> Result<(CircularHinge, Notch), CliError> {
     let mut hinge = CircularHinge::TABLE_2;
     let mut height = None;
     for given in &args.set {
-        let (name, value) = given.split_once('=').ok_or_else(|| CliError::Malformed {
-            given: given.clone(),
-        })?;
-        let name = name.trim();
-        let &(name, meaning, unit) =
+        let (name, value) = input::split_assignment(given, "t=0.4e-3")?;
+        let &(name, meaning, unit, key) =
             PARAMETERS
                 .iter()
                 .find(|p| p.0 == name)
                 .ok_or_else(|| CliError::UnknownName {
-                    name: name.to_string(),
+                    name: input::shown(name),
                     suggestion: suggest(name),
                 })?;
-        let value: f64 = value.trim().parse().map_err(|_| CliError::NotANumber {
-            name,
-            value: value.to_string(),
-            meaning,
-            unit,
-        })?;
+        let value =
+            input::parse_number(&format!("the value of {name}"), value).map_err(|cause| {
+                CliError::NotANumber {
+                    cause,
+                    name,
+                    meaning,
+                    unit,
+                }
+            })?;
+        if let Some(spec) = config::spec(key) {
+            config::check_range(spec, value)?;
+        }
         match name {
             "t" => hinge.t = value,
             "R" => hinge.radius = value,
@@ -155,30 +168,44 @@ fn configure(args: &Args) -> Result<(CircularHinge, Notch), CliError> {
 
 /// "did you mean …" for an unknown `--set` name: the closest name or alias.
 fn suggest(name: &str) -> String {
-    let lower = name.to_lowercase();
-    let candidates = PARAMETERS
+    let words = PARAMETERS
         .iter()
-        .map(|p| (p.0, p.0))
-        .chain(ALIASES.iter().copied());
-    let mut best = ("t", f64::NEG_INFINITY);
-    for (word, target) in candidates {
-        let score = strsim::normalized_levenshtein(&lower, &word.to_lowercase());
-        if score > best.1 {
-            best = (target, score);
-        }
+        .map(|p| p.0)
+        .chain(ALIASES.iter().map(|a| a.0));
+    let target =
+        input::nearest(name, words).map(|w| ALIASES.iter().find(|a| a.0 == w).map_or(w, |a| a.1));
+    match PARAMETERS.iter().find(|p| Some(p.0) == target) {
+        Some((target, meaning, unit, _)) => format!(
+            "did you mean `{target}` ({meaning}, {unit})? Names are case-sensitive: t, R, b, E, H"
+        ),
+        None => "the names are t (neck thickness), R (notch radius), b (width), E (Young's \
+                 modulus) and H (block height), case-sensitive"
+            .to_string(),
     }
-    let (target, meaning, unit) = PARAMETERS
-        .iter()
-        .copied()
-        .find(|p| p.0 == best.0)
-        .unwrap_or(PARAMETERS[0]);
-    format!("did you mean `{target}` ({meaning}, {unit})? Names are case-sensitive: t, R, b, E, H")
 }
 
 /// The text `flexdyn hinge` prints for a command line.
 fn render(args: &Args) -> Result<String, CliError> {
     let (hinge, notch) = configure(args)?;
     let report = hinge.report(notch)?;
+    for (quantity, value) in [
+        ("γ", report.gamma),
+        ("the notch length", report.notch_length),
+        ("k_θ by Lobontiu's formula", report.lobontiu.k_theta),
+        ("k_x by Lobontiu's formula", report.lobontiu.k_x),
+        ("k_θ by Paros–Weisbord", report.paros_weisbord.k_theta),
+        ("k_x by Paros–Weisbord", report.paros_weisbord.k_x),
+        (
+            "k_θ by simplified Paros–Weisbord",
+            report.paros_weisbord_simplified_k_theta,
+        ),
+        ("k_θ by the exact integrals", report.exact.k_theta),
+        ("k_x by the exact integrals", report.exact.k_x),
+    ] {
+        if !value.is_finite() {
+            return Err(CliError::NotFinite { quantity, value });
+        }
+    }
     if args.json {
         let json = Json {
             k_theta: KTheta {
@@ -369,7 +396,11 @@ mod tests {
                 .unwrap_or_default();
             assert!(h.contains(help), "{line:?}: help `{h}` lacks `{help}`");
         };
-        check(&["--set", "t"], "not of the form NAME=VALUE", "t=0.4e-3");
+        check(
+            &["--set", "t"],
+            "not of the form NAME=VALUE",
+            "the names are",
+        );
         check(
             &["--set", "r=1e-3"],
             "no hinge parameter `r`",
@@ -393,17 +424,29 @@ mod tests {
         );
         check(
             &["--set", "b=abc"],
-            "`abc` is not a number",
+            "the value of b is `abc`",
             "hinge width in m",
         );
-        check(&["--set", "t=0"], "t = 0 is invalid", "finite and positive");
+        // The ranges are the configuration's, for every command.
         check(
-            &["--set", "R=-1e-3"],
-            "R = -0.001 is invalid: it must be finite and > 0",
+            &["--set", "t=0"],
+            "`hinge.t` = 0 m is out of range (0, 0.1]",
             "",
         );
-        check(&["--set", "E=inf"], "E = inf is invalid", "");
-        check(&["--set", "b=NaN"], "b = NaN is invalid", "");
+        check(
+            &["--set", "R=-1e-3"],
+            "`hinge.R` = -0.001 m is out of range",
+            "",
+        );
+        check(
+            &["--set", "R=1"],
+            "`hinge.R` = 1 m is out of range (0, 0.1]",
+            "",
+        );
+        check(&["--set", "E=inf"], "the value of E is `inf`", "");
+        check(&["--set", "b=NaN"], "not a finite number", "");
+        // Valid ranges, but the stiffness overflows: an error, not `inf` with exit 0.
+        check(&["--set", "R=1e-300"], "is not finite", "");
         check(
             &["--set", "H=1e-3"],
             "only the truncated notch",

@@ -89,25 +89,8 @@ pub fn count(n: usize, noun: &str) -> String {
 
 /// Splits a `NAME=VALUE` argument; the value must be a finite number.
 pub fn parse_assignment(arg: &str) -> miette::Result<(String, f64)> {
-    let Some((name, value)) = arg.split_once('=') else {
-        return Err(miette::miette!(
-            "`{arg}` is not of the form NAME=VALUE (for example `--set m=1.5`)"
-        ));
-    };
-    let name = name.trim();
-    if name.is_empty() {
-        return Err(miette::miette!("`{arg}` has no name before `=`"));
-    }
-    let v: f64 = value.trim().parse().map_err(|_| {
-        miette::miette!(
-            "the value of `{name}`, `{value}`, is not a number (for example `{name}=1.5e-3`)"
-        )
-    })?;
-    if !v.is_finite() {
-        return Err(miette::miette!(
-            "the value of `{name}` must be finite, not `{value}`"
-        ));
-    }
+    let (name, value) = flexdyn::input::split_assignment(arg, "m=1.5")?;
+    let v = flexdyn::input::parse_number(&format!("the value of `{name}`"), value)?;
     Ok((name.to_string(), v))
 }
 

@@ -4,12 +4,18 @@
 //! parameter `p_j` (`p² = ρAω²L⁴/(EI)`, ERRATA 3.14; `p = (β_jL)²` for Euler–Bernoulli),
 //! `ω_j` in rad/s and `f_j = ω_j/2π` in Hz. See `docs/cli/modes.md`.
 
+use flexdyn::app::config;
+use flexdyn::input;
 use flexdyn_runtime::basis::{
-    BasisError, FrequencyEquation, LinkProperties, PARAMETER_NAMES, PARAMETER_RANGE, Theory,
-    euler_bernoulli_beta_l, timoshenko_p_roots,
+    BasisError, FrequencyEquation, LinkProperties, PARAMETER_NAMES, Theory, euler_bernoulli_beta_l,
+    timoshenko_p_roots,
 };
 use miette::{Diagnostic, Result};
 use serde::Serialize;
+
+/// The help of a bad value.
+const PARAMETER_RANGE_HELP: &str = "a number in SI units (e.g. G=2.6e10); the ranges are \
+     those of `flexdyn simulate --set link.NAME`";
 
 /// Largest `--count` accepted: far beyond any model's needs, small enough to answer at once.
 const MAX_COUNT: usize = 1000;
@@ -57,13 +63,10 @@ pub struct Args {
 /// What can go wrong in `flexdyn modes`.
 #[derive(Debug, thiserror::Error, Diagnostic)]
 pub enum ModesError {
-    /// `--set` without `=`.
-    #[error("`--set {given}` is not of the form NAME=VALUE")]
-    #[diagnostic(help("for example `--set G=2.6e10`; the names are L, E, G, K, A, I, rho"))]
-    Malformed {
-        /// The argument given.
-        given: String,
-    },
+    /// `--set` that is not NAME=VALUE.
+    #[error(transparent)]
+    #[diagnostic(help("the names are L, E, G, K, A, I, rho"))]
+    Malformed(#[from] flexdyn::input::AssignmentError),
     /// `--set` with a name that is not a link parameter.
     #[error("unknown link parameter `{name}` in `--set`")]
     #[diagnostic(help("{help}"))]
@@ -74,13 +77,21 @@ pub enum ModesError {
         help: String,
     },
     /// `--set` with a value that is not a number.
-    #[error("the value `{value}` of {name} is not a number")]
-    #[diagnostic(help("{name} must be a number, {PARAMETER_RANGE}, in SI units (e.g. 2.6e10)"))]
-    NotANumber {
-        /// The parameter.
-        name: String,
-        /// The text given.
-        value: String,
+    #[error(transparent)]
+    #[diagnostic(help("{PARAMETER_RANGE_HELP}"))]
+    NotANumber(#[from] flexdyn::input::NumberError),
+    /// A value outside the range every command shares (`flexdyn::app::config::SPECS`).
+    #[error(transparent)]
+    Range(#[from] flexdyn::app::AppError),
+    /// A frequency that overflowed (an extreme parameter value).
+    #[error(
+        "ω of mode {mode} is not finite ({value}): the parameters overflow (check L, E, I, A, rho)"
+    )]
+    NotFinite {
+        /// The mode, from 1.
+        mode: usize,
+        /// The value computed.
+        value: f64,
     },
     /// `--count` out of range.
     #[error("--count {count} is out of range: it must be in 1..={MAX_COUNT}")]
@@ -122,43 +133,28 @@ pub struct ModesReport {
 pub fn link_from_sets(sets: &[String]) -> Result<LinkProperties, ModesError> {
     let mut link = LinkProperties::table1();
     for s in sets {
-        let Some((name, value)) = s.split_once('=') else {
-            return Err(ModesError::Malformed { given: s.clone() });
-        };
-        let (name, value) = (name.trim(), value.trim());
+        let (name, value) = input::split_assignment(s, "G=2.6e10")?;
         if !PARAMETER_NAMES.contains(&name) {
             return Err(ModesError::UnknownName {
-                name: name.to_string(),
+                name: input::shown(name),
                 help: suggestion(name),
             });
         }
-        let v: f64 = value.parse().map_err(|_| ModesError::NotANumber {
-            name: name.to_string(),
-            value: value.to_string(),
-        })?;
+        let v = input::parse_number(&format!("the value of {name}"), value)?;
+        // The same range as `simulate --set link.<name>`.
+        if let Some(spec) = config::spec(&format!("link.{name}")) {
+            config::check_range(spec, v)?;
+        }
         link.set(name, v)?;
     }
     Ok(link)
 }
 
-/// "did you mean …?" by the better of Jaro–Winkler and normalised Damerau–Levenshtein
-/// similarity (case-insensitive, so transpositions such as `roh` count), else the list of names.
+/// "did you mean …?", else the list of names.
 fn suggestion(name: &str) -> String {
-    let lower = name.to_lowercase();
-    let best = PARAMETER_NAMES
-        .iter()
-        .map(|&n| {
-            let n_lower = n.to_lowercase();
-            let score = strsim::jaro_winkler(&lower, &n_lower)
-                .max(strsim::normalized_damerau_levenshtein(&lower, &n_lower));
-            (score, n)
-        })
-        .max_by(|a, b| a.0.total_cmp(&b.0));
-    match best {
-        Some((score, n)) if score >= 0.6 => {
-            format!("did you mean `{n}`? The names are L, E, G, K, A, I, rho")
-        }
-        _ => "the names are L, E, G, K, A, I, rho".to_string(),
+    match input::nearest(name, PARAMETER_NAMES) {
+        Some(n) => format!("did you mean `{n}`? The names are L, E, G, K, A, I, rho"),
+        None => "the names are L, E, G, K, A, I, rho".to_string(),
     }
 }
 
@@ -189,19 +185,22 @@ pub fn compute(args: &Args) -> Result<ModesReport, ModesError> {
                 .collect()
         }
     };
-    let modes = p
-        .iter()
-        .enumerate()
-        .map(|(i, &p)| {
-            let omega = link.omega_from_p(p);
-            ModeRow {
-                j: i + 1,
-                p,
-                omega_rad_s: omega,
-                freq_hz: omega / (2.0 * std::f64::consts::PI),
-            }
-        })
-        .collect();
+    let mut modes = Vec::new();
+    for (i, &p) in p.iter().enumerate() {
+        let omega = link.omega_from_p(p);
+        if !omega.is_finite() || omega == 0.0 {
+            return Err(ModesError::NotFinite {
+                mode: i + 1,
+                value: omega,
+            });
+        }
+        modes.push(ModeRow {
+            j: i + 1,
+            p,
+            omega_rad_s: omega,
+            freq_hz: omega / (2.0 * std::f64::consts::PI),
+        });
+    }
     Ok(ModesReport {
         theory: theory.name(),
         modes,
@@ -216,19 +215,28 @@ pub fn render_text(args: &Args, report: &ModesReport) -> Result<String, ModesErr
         (TheoryArg::Timoshenko, false) => "Timoshenko, full frequency equation",
         (TheoryArg::Timoshenko, true) => "Timoshenko, truncated equation (3.15)",
     };
-    let mut out = format!(
-        "clamped–clamped link ({equation})\n\
-         L = {} m, E = {:e} Pa, G = {:e} Pa, K = {}, A = {:e} m², I = {:e} m⁴, rho = {} kg/m³\n\
-         p² = ρAω²L⁴/(EI); second-spectrum cut-off ω_c = {:.6e} rad/s\n\n",
-        link.length,
-        link.youngs_modulus,
-        link.shear_modulus,
-        link.shear_coefficient,
-        link.area,
-        link.second_moment,
-        link.density,
-        link.cutoff_omega(),
-    );
+    // Euler–Bernoulli uses neither shear (G, K) nor the second spectrum.
+    let mut out = match args.theory {
+        TheoryArg::EulerBernoulli => format!(
+            "clamped–clamped link ({equation})\n\
+             L = {} m, E = {:e} Pa, A = {:e} m², I = {:e} m⁴, rho = {} kg/m³\n\
+             p = (βL)² with cos βL cosh βL = 1; p² = ρAω²L⁴/(EI)\n\n",
+            link.length, link.youngs_modulus, link.area, link.second_moment, link.density,
+        ),
+        TheoryArg::Timoshenko => format!(
+            "clamped–clamped link ({equation})\n\
+             L = {} m, E = {:e} Pa, G = {:e} Pa, K = {}, A = {:e} m², I = {:e} m⁴, rho = {} kg/m³\n\
+             p² = ρAω²L⁴/(EI); second-spectrum cut-off ω_c = {:.6e} rad/s\n\n",
+            link.length,
+            link.youngs_modulus,
+            link.shear_modulus,
+            link.shear_coefficient,
+            link.area,
+            link.second_moment,
+            link.density,
+            link.cutoff_omega(),
+        ),
+    };
     out.push_str(&format!(
         "{:>4}  {:>16}  {:>18}  {:>16}\n",
         "j", "p", "omega (rad/s)", "f (Hz)"
@@ -347,10 +355,16 @@ mod tests {
         assert!(help(&["--set", "roh=1"]).contains("did you mean `rho`?"));
         assert!(help(&["--set", "zzzzzz=1"]).starts_with("the names are"));
         assert!(err(&["--set", "G"]).contains("NAME=VALUE"));
-        assert!(err(&["--set", "G=abc"]).contains("`abc` of G is not a number"));
+        assert!(err(&["--set", "G=abc"]).contains("the value of G is `abc`"));
         let e = err(&["--set", "G=-1"]);
-        assert!(e.contains("G = -1") && e.contains("finite and > 0"), "{e}");
-        assert!(err(&["--set", "L=inf"]).contains("finite and > 0"));
+        assert!(
+            e.contains("`link.G` = -1 Pa is out of range (0, 1e12]"),
+            "{e}"
+        );
+        assert!(err(&["--set", "L=inf"]).contains("not a finite number"));
+        // The ranges are those of `simulate`: K ≤ 1.
+        let e = err(&["--set", "K=2"]);
+        assert!(e.contains("`link.K` = 2 is out of range (0, 1]"), "{e}");
         assert!(err(&["--count", "0"]).contains("1..=1000"));
         assert!(err(&["--theory", "euler-bernoulli", "--truncated"]).contains("timoshenko only"));
     }
@@ -361,6 +375,15 @@ mod tests {
         let r = compute(&a).unwrap();
         let t = render_text(&a, &r).unwrap();
         assert!(t.contains("Timoshenko, full frequency equation"));
+        assert!(t.contains("G = ") && t.contains("cut-off"), "{t}");
+        let a = args(&["--theory", "euler-bernoulli"]);
+        let eb = render_text(&a, &compute(&a).unwrap()).unwrap();
+        for unused in ["G = ", "K = ", "cut-off"] {
+            assert!(
+                !eb.contains(unused),
+                "{unused} in the Euler–Bernoulli header:\n{eb}"
+            );
+        }
         assert_eq!(
             t.lines()
                 .filter(|l| l.trim_start().starts_with(['1', '2', '3']))

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use flexdyn::app::ModelKind;
 use flexdyn::app::reproduce::{Plan, reproduce};
 
 use super::simulate::ConfigArgs;
@@ -12,13 +13,34 @@ pub struct Args {
     /// Folder for the CSV files, SVG plots and index.html (created if needed).
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    #[command(flatten)]
-    config: ConfigArgs,
+    /// A TOML file with any subset of the keys of models/compliant_3rpr.toml (its `model`, if
+    /// any, must be compliant_3rpr: each figure picks the models it compares).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Override one value, e.g. `--set G=2.67e10` or `--set link.h=0.002` (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// Refused: each figure picks the models it compares (kept only to say so).
+    #[arg(long, hide = true)]
+    model: Option<String>,
 }
 
 /// Runs `flexdyn reproduce`.
 pub fn run(args: Args) -> miette::Result<()> {
-    let cfg = args.config.load()?;
+    let config = ConfigArgs {
+        model: None,
+        config: args.config,
+        set: args.set,
+    };
+    let cfg = config.load()?;
+    if args.model.is_some() || cfg.model != ModelKind::Timoshenko {
+        return Err(miette::miette!(
+            help = "drop --model, and `model` from --set and the configuration file; the \
+                    physical values of every figure come from the configuration",
+            "reproduce takes no model: each figure runs the models it compares (compliant_3rpr, \
+             and compliant_3rpr_eb in Figures 4 and 9)"
+        ));
+    }
     let reports = reproduce(&cfg, &args.out, Plan::default())?;
     let mut text = String::new();
     for r in &reports {

@@ -48,17 +48,17 @@ pub struct Args {
     #[arg(long)]
     solver: Option<String>,
     /// Relative tolerance (default: solver.rtol).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     rtol: Option<f64>,
     /// Absolute tolerance on the modal coordinates, m (default: solver.atol).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     atol: Option<f64>,
     /// End time, s (default: the trajectory's t_f).
-    #[arg(long = "t-end")]
+    #[arg(long = "t-end", allow_hyphen_values = true)]
     t_end: Option<f64>,
-    /// Number of uniformly spaced output times (default 1001).
-    #[arg(long)]
-    samples: Option<usize>,
+    /// Number of uniformly spaced output times (default: solver.samples, 1001).
+    #[arg(long, allow_hyphen_values = true)]
+    samples: Option<f64>,
     /// Write the time series to this CSV file (default: print it on standard output).
     #[arg(long, value_name = "FILE.csv")]
     out: Option<PathBuf>,
@@ -77,7 +77,7 @@ pub fn run(args: Args) -> miette::Result<()> {
         ("solver.rtol", args.rtol),
         ("solver.atol", args.atol),
         ("solver.t_end", args.t_end),
-        ("solver.samples", args.samples.map(|n| n as f64)),
+        ("solver.samples", args.samples),
     ] {
         if let Some(v) = v {
             cfg.set_value(key, v)?;
@@ -85,6 +85,14 @@ pub fn run(args: Args) -> miette::Result<()> {
     }
     let run = sim::simulate(&cfg, &Settings::from_config(&cfg))?;
     let table = run.table()?;
+    if let Some((column, row)) = table.first_non_finite() {
+        let t = table.column("t").map_or(f64::NAN, |t| t[row]);
+        return Err(miette::miette!(
+            "the solution overflowed: {column} is {} at t = {t:e} s (check the parameters \
+             and tolerances)",
+            table.column(column).map_or(f64::NAN, |c| c[row])
+        ));
+    }
     match &args.out {
         Some(path) => table.write_csv(path)?,
         None if !args.json => output::to_stdout(|w| table.write_csv_to(w))?,
