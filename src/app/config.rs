@@ -699,7 +699,10 @@ fn unknown_key(name: &str) -> AppError {
         name: name.to_string(),
         suggestion: input::nearest(name, all_keys().chain(shorts.iter().copied()))
             .map(str::to_string),
-        valid: all_keys().map(str::to_string).collect(),
+        valid: all_keys()
+            .filter(|k| spec(k).is_none_or(|s| !s.derived))
+            .map(str::to_string)
+            .collect(),
     }
 }
 
