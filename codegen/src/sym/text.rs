@@ -19,8 +19,10 @@
 //! Reading builds through the canonical constructors, so every spelling of an expression
 //! reads as its canonical form (`b + a` and `a + b` give the same id). A name resolves
 //! against the context's tables in the order parameters, coordinates, prescribed
-//! coordinates, variables, modal integrals, then `t`, then the numbered fallbacks; names
-//! that two tables share cannot round-trip (the DSL's checker rejects such models).
+//! coordinates, variables, modal integrals, then `t`, then the numbered fallbacks. A name
+//! two tables share reads as the first one's, so it does not round-trip: the checker keeps
+//! declared names distinct, but nothing keeps a parameter from being called like a modal
+//! integral (`i_phi_1`) or like an indexed name's flat form (`delta_1_2`).
 //!
 //! Errors are values, never panics: a [`ParseError`] carries the byte position and what was
 //! expected there. Nesting is limited ([`MAX_DEPTH`]) so no input exhausts the stack, and
