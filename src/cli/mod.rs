@@ -6,6 +6,7 @@ mod check;
 mod derive;
 mod emit;
 mod eval;
+mod fmu;
 mod hinge;
 mod modes;
 mod reproduce;
@@ -30,6 +31,8 @@ enum Command {
     Derive(derive::Args),
     /// Print the generated Rust module of a model (the bytes build.rs writes).
     Emit(emit::Args),
+    /// Build an FMI 2.0 FMU (Model Exchange and Co-Simulation) of any model.
+    Fmu(fmu::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
     Modes(modes::Args),
     /// Flexure-hinge stiffness by each formula.
@@ -49,6 +52,7 @@ pub fn run(cli: Cli) -> miette::Result<()> {
         Command::Derive(args) => derive::run(args),
         Command::Emit(args) => emit::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::Fmu(args) => fmu::run(args),
         Command::Modes(args) => modes::run(args),
         Command::Hinge(args) => hinge::run(args),
         Command::Simulate(args) => simulate::run(args),

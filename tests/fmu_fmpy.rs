@@ -1,0 +1,461 @@
+//! FMUs built by `flexdyn fmu`, checked in FMPy (pinned, in the virtual environment
+//! `scripts/fmpy-venv.sh` makes under target/): `fmpy.validate_fmu` reports nothing, and the
+//! simulations as Model Exchange (FMPy's CVode) and as Co-Simulation (`fmi2DoStep`'s RKF45)
+//! match an independent solution — the interpreter's equations (`flexdyn_codegen::interp`,
+//! not the generated code) integrated by classic RK4 for the lumped models, the
+//! application's simulation for the 3-RPR stage.
+//!
+//! Without the environment these tests say so loudly and pass; `.ci/run` always makes it and
+//! sets `FLEXDYN_REQUIRE_FMPY=1`, under which a missing environment fails.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::{Value, json};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn python() -> Option<PathBuf> {
+    let p = repo().join("target/fmpy-venv/bin/python");
+    if p.is_file() {
+        return Some(p);
+    }
+    if std::env::var_os("FLEXDYN_REQUIRE_FMPY").is_some() {
+        panic!(
+            "FMPy's environment {} is missing; run scripts/fmpy-venv.sh",
+            p.display()
+        );
+    }
+    eprintln!(
+        "\n########## SKIPPED: FMPy environment {} missing — run scripts/fmpy-venv.sh (CI does) ##########\n",
+        p.display()
+    );
+    None
+}
+
+/// Runs `flexdyn fmu` and returns its output (panics with its stderr on failure).
+fn flexdyn_fmu(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+        .arg("fmu")
+        .args(args)
+        .output()
+        .expect("flexdyn runs")
+}
+
+fn build(model: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![model.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = flexdyn_fmu(&args);
+    assert!(
+        o.status.success(),
+        "flexdyn fmu {args:?} failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Runs the FMPy driver on one FMU.
+fn fmpy(py: &Path, dir: &Path, request: Value) -> Value {
+    let req = dir.join(format!(
+        "request-{}.json",
+        request["tag"].as_str().unwrap_or("x")
+    ));
+    let res = req.with_extension("result.json");
+    std::fs::write(&req, request.to_string()).unwrap();
+    let o = Command::new(py)
+        .arg(repo().join("tests/fmpy/run_fmu.py"))
+        .arg(&req)
+        .arg(&res)
+        .output()
+        .expect("python runs");
+    assert!(
+        o.status.success(),
+        "FMPy driver failed:\n{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(&res).unwrap()).unwrap()
+}
+
+fn column(run: &Value, name: &str) -> Vec<f64> {
+    run[name]
+        .as_array()
+        .unwrap_or_else(|| panic!("no column {name} in {run}"))
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
+/// The interpreter's accelerations integrated by classic RK4 with step `h`, sampled at
+/// `times` (multiples of `h`), from the state `y0 = [q, q̇]`. `prescribed(t)` gives
+/// `(name, value, rate, accel)`.
+fn reference(
+    d: &flexdyn_codegen::Derived,
+    params: &BTreeMap<String, f64>,
+    y0: &[f64],
+    prescribed: &dyn Fn(f64) -> Vec<(String, f64, f64, f64)>,
+    times: &[f64],
+    h: f64,
+) -> Vec<Vec<f64>> {
+    let n = d.coords.len();
+    let accel = |t: f64, y: &[f64]| -> Vec<f64> {
+        let mut v = params.clone();
+        v.insert("t".into(), t);
+        for (k, c) in d.coords.iter().enumerate() {
+            v.insert(c.name.clone(), y[k]);
+            v.insert(format!("{}_dot", c.name), y[n + k]);
+        }
+        for (name, x, r, a) in prescribed(t) {
+            v.insert(name.clone(), x);
+            v.insert(format!("{name}_dot"), r);
+            v.insert(format!("{name}_ddot"), a);
+        }
+        let e = flexdyn_codegen::interp::evaluate(d, &v).expect("interpreter");
+        let mut dy = y[n..].to_vec();
+        dy.extend(e.qddot.iter());
+        dy
+    };
+    let mut y: Vec<f64> = y0.to_vec();
+    assert_eq!(y.len(), 2 * n, "the initial state is [q, q̇]");
+    let mut t = 0.0;
+    let mut out = Vec::new();
+    for &target in times {
+        let steps = ((target - t) / h).round() as usize;
+        for _ in 0..steps {
+            let k1 = accel(t, &y);
+            let y2: Vec<f64> = y.iter().zip(&k1).map(|(a, b)| a + 0.5 * h * b).collect();
+            let k2 = accel(t + 0.5 * h, &y2);
+            let y3: Vec<f64> = y.iter().zip(&k2).map(|(a, b)| a + 0.5 * h * b).collect();
+            let k3 = accel(t + 0.5 * h, &y3);
+            let y4: Vec<f64> = y.iter().zip(&k3).map(|(a, b)| a + h * b).collect();
+            let k4 = accel(t + h, &y4);
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            t += h;
+        }
+        out.push(y[..n].to_vec());
+    }
+    out
+}
+
+fn derive(path: &Path) -> flexdyn_codegen::Derived {
+    let text = std::fs::read_to_string(path).unwrap();
+    flexdyn_codegen::derive(&path.display().to_string(), &text, &Default::default())
+        .expect("the model derives")
+}
+
+/// The largest difference of FMU coordinates from the reference, over all samples.
+fn max_error(run: &Value, names: &[String], truth: &[Vec<f64>]) -> f64 {
+    let mut err = 0.0_f64;
+    for (k, name) in names.iter().enumerate() {
+        let got = column(run, name);
+        assert_eq!(got.len(), truth.len(), "samples of {name}");
+        for (g, row) in got.iter().zip(truth) {
+            err = err.max((g - row[k]).abs());
+        }
+    }
+    err
+}
+
+struct Lumped<'a> {
+    tag: &'a str,
+    model: PathBuf,
+    set: Vec<(&'a str, f64)>,
+    q0: Vec<(&'a str, f64)>,
+    stop: f64,
+    /// A prescribed coordinate driven through FMU inputs as a ramp `v t`: (name, v).
+    ramp: Option<(&'a str, f64)>,
+    /// A parameter changed through FMI (a start value), checked against the reference with
+    /// that value, as `--set` would build it.
+    change: Option<(&'a str, f64)>,
+}
+
+/// Builds, validates and simulates a lumped model as ME and CS; both match the reference to
+/// 1e-8 (absolute, the coordinates being of order one).
+fn check_lumped(py: &Path, dir: &Path, case: &Lumped<'_>) -> f64 {
+    let d = derive(&case.model);
+    let fmu = dir.join(format!("{}.fmu", case.tag));
+    let sets: Vec<String> = case.set.iter().map(|(k, v)| format!("{k}={v:?}")).collect();
+    let mut extra = Vec::new();
+    for s in &sets {
+        extra.extend(["--set", s.as_str()]);
+    }
+    build(&case.model, &fmu, &extra);
+    let names: Vec<String> = d.coords.iter().map(|c| c.name.clone()).collect();
+    let mut start = serde_json::Map::new();
+    for (k, v) in &case.q0 {
+        start.insert(k.to_string(), json!(v));
+    }
+    // The CS tolerance of fmi2DoStep's RKF45, set through FMI like any parameter.
+    let mut cs_start = start.clone();
+    cs_start.insert("solver.rtol".into(), json!(1e-12));
+    cs_start.insert("solver.atol".into(), json!(1e-14));
+    let interval = 0.01;
+    // A ramp is exact under FMPy's linear interpolation of inputs (ME) and under the FMU's
+    // second-order hold of value, rate and acceleration inputs (CS).
+    let inputs = case.ramp.map(|(name, v)| {
+        json!({"time": [0.0, case.stop], name: [0.0, v * case.stop],
+               format!("{name}_dot"): [v, v], format!("{name}_ddot"): [0.0, 0.0]})
+    });
+    let mut runs = vec![
+        json!({"name": "me", "fmi_type": "ModelExchange", "stop_time": case.stop,
+               "output_interval": interval, "relative_tolerance": 1e-12,
+               "start_values": start, "outputs": names, "inputs": inputs}),
+        json!({"name": "cs", "fmi_type": "CoSimulation", "stop_time": case.stop,
+               "output_interval": interval, "start_values": cs_start, "outputs": names,
+               "inputs": inputs}),
+    ];
+    if let Some((p, v)) = case.change {
+        let mut changed = start.clone();
+        changed.insert(p.to_string(), json!(v));
+        runs.push(
+            json!({"name": "changed", "fmi_type": "ModelExchange", "stop_time": case.stop,
+               "output_interval": interval, "relative_tolerance": 1e-12,
+               "start_values": changed, "outputs": names, "inputs": inputs}),
+        );
+    }
+    let result = fmpy(
+        py,
+        dir,
+        json!({"tag": case.tag, "fmu": fmu, "runs": runs, "bad_sequence": true}),
+    );
+    assert_eq!(result["problems"], json!([]), "{}: validate_fmu", case.tag);
+    let params: BTreeMap<String, f64> = case.set.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    // The initial state [q, q̇] from the start values by name (0 where none is given).
+    let given = |n: &str| {
+        case.q0
+            .iter()
+            .find(|(k, _)| *k == n)
+            .map_or(0.0, |(_, v)| *v)
+    };
+    let mut q0: Vec<f64> = d.coords.iter().map(|c| given(&c.name)).collect();
+    q0.extend(d.coords.iter().map(|c| given(&format!("{}_dot", c.name))));
+    let times = column(&result["runs"]["me"], "time");
+    let drive = |t: f64| {
+        case.ramp
+            .map(|(name, v)| vec![(name.to_string(), v * t, v, 0.0)])
+            .unwrap_or_default()
+    };
+    let truth = reference(&d, &params, &q0, &drive, &times, 5e-4);
+    let me = max_error(&result["runs"]["me"], &names, &truth);
+    let cs = max_error(&result["runs"]["cs"], &names, &truth);
+    eprintln!(
+        "{}: max |FMU − reference|: ME {me:.2e}, CS {cs:.2e}",
+        case.tag
+    );
+    assert!(me < 1e-8, "{}: ME error {me:e}", case.tag);
+    assert!(cs < 1e-8, "{}: CS error {cs:e}", case.tag);
+    if let Some((p, v)) = case.change {
+        let mut changed = params.clone();
+        changed.insert(p.to_string(), v);
+        let truth2 = reference(&d, &changed, &q0, &drive, &times, 5e-4);
+        let err = max_error(&result["runs"]["changed"], &names, &truth2);
+        let moved = max_error(&result["runs"]["changed"], &names, &truth);
+        eprintln!(
+            "{}: {p} = {v} through FMI: error {err:.2e}, change {moved:.2e}",
+            case.tag
+        );
+        assert!(err < 1e-8, "{}: changed {p}: error {err:e}", case.tag);
+        assert!(
+            moved > 1e-3,
+            "{}: changing {p} changed nothing ({moved:e})",
+            case.tag
+        );
+    }
+    let bad = &result["bad_sequence"];
+    assert_eq!(
+        bad["status"],
+        json!(3),
+        "fmi2GetDerivatives before init: {bad}"
+    );
+    let said = bad["messages"].to_string();
+    assert!(said.contains("fmi2GetDerivatives is not allowed"), "{said}");
+    me.max(cs)
+}
+
+#[test]
+fn lumped_models_match_the_interpreter_in_fmpy() {
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    // A model nobody shipped, outside models/: a double pendulum (state-dependent mass).
+    let unseen = dir.path().join("double_pendulum.lag");
+    std::fs::write(
+        &unseen,
+        "model double_pendulum \"two point masses on massless rods\"\n\
+         param m1 [kg] \"first mass\"\nparam m2 [kg] \"second mass\"\n\
+         param l1 [m] \"first rod\"\nparam l2 [m] \"second rod\"\n\
+         param g [m/s^2] \"gravity\"\n\
+         coord a [rad] \"first rod from the downward vertical\"\n\
+         coord b [rad] \"second rod from the downward vertical\"\n\
+         kinetic = 1/2*(m1 + m2)*l1^2*der(a)^2 + 1/2*m2*l2^2*der(b)^2 \
+                   + m2*l1*l2*der(a)*der(b)*cos(a - b)\n\
+         potential = -(m1 + m2)*g*l1*cos(a) - m2*g*l2*cos(b)\n",
+    )
+    .unwrap();
+    // Without values, the error lists every missing parameter.
+    let o = flexdyn_fmu(&[
+        unseen.to_str().unwrap(),
+        "-o",
+        dir.path().join("x.fmu").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("m1, m2, l1, l2, g"), "{err}");
+    assert!(!dir.path().join("x.fmu").exists(), "no FMU on error");
+
+    let models = repo().join("models");
+    // The verified case so far. Still to add: driven_oscillator through ramp inputs,
+    // cart_pendulum, and the double pendulum above beyond its missing-parameter error.
+    let cases = [Lumped {
+        tag: "spring_pendulum",
+        model: models.join("spring_pendulum.lag"),
+        set: vec![("m", 1.0), ("k", 40.0), ("l0", 1.0), ("g", 9.81)],
+        q0: vec![("r", 1.2), ("theta", 0.6), ("theta_dot", 0.3)],
+        stop: 2.0,
+        ramp: None,
+        change: Some(("k", 60.0)),
+    }];
+    for case in &cases {
+        check_lumped(&py, dir.path(), case);
+    }
+}
+
+/// The 3-RPR stage with Timoshenko links and its own drive: deflections match the
+/// application's simulation (RKF45 at tight tolerance) to 1e-6 of their peak, as ME and as
+/// CS; changing the shear stiffness through FMI changes them as `--set G=…` does.
+#[test]
+fn stage_3rpr_matches_the_application_in_fmpy() {
+    use flexdyn::app::sim::{Settings, simulate};
+    use flexdyn::app::{Config, ModelKind, SolverKind};
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("compliant_3rpr.fmu");
+    build(&repo().join("models/compliant_3rpr.lag"), &fmu, &[]);
+    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let mut stiff = cfg.clone();
+    stiff.set_value("link.G", 2.67e10).unwrap();
+    let kag = stiff.model_params()["KAG"];
+    let (stop, samples) = (cfg.t_end(), 101);
+    let interval = stop / (samples - 1) as f64;
+    let w: Vec<String> = ["mid", "l5"]
+        .iter()
+        .flat_map(|at| (1..=3).map(move |i| format!("w{i}_{at}")))
+        .collect();
+    let cs_start = json!({"solver.rtol": 1e-10, "solver.atol": 1e-16});
+    let result = fmpy(
+        &py,
+        dir.path(),
+        json!({"tag": "3rpr", "fmu": fmu, "runs": [
+            {"name": "me", "fmi_type": "ModelExchange", "stop_time": stop,
+             "output_interval": interval, "relative_tolerance": 1e-10,
+             "start_values": {}, "outputs": w},
+            {"name": "cs", "fmi_type": "CoSimulation", "stop_time": stop,
+             "output_interval": interval, "start_values": cs_start, "outputs": w},
+            {"name": "stiff", "fmi_type": "ModelExchange", "stop_time": stop,
+             "output_interval": interval, "relative_tolerance": 1e-10,
+             "start_values": {"KAG": kag}, "outputs": w},
+        ]}),
+    );
+    assert_eq!(result["problems"], json!([]), "validate_fmu");
+    let settings = Settings {
+        solver: SolverKind::Rkf45,
+        rtol: 1e-11,
+        atol: 1e-17,
+        t_end: stop,
+        samples,
+    };
+    for (run, c) in [("me", &cfg), ("cs", &cfg), ("stiff", &stiff)] {
+        let truth = simulate(c, &settings).unwrap();
+        let columns: Vec<&Vec<f64>> = truth.w_mid.iter().chain(truth.w_l5.iter()).collect();
+        for (name, want) in w.iter().zip(columns) {
+            let got = column(&result["runs"][run], name);
+            let peak = want.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            let err = got
+                .iter()
+                .zip(want)
+                .fold(0.0_f64, |m, (g, t)| m.max((g - t).abs()));
+            eprintln!(
+                "3-RPR {run} {name}: peak {peak:.3e} m, error {:.2e} of peak",
+                err / peak
+            );
+            assert!(peak > 1e-9, "{name}: no deflection");
+            assert!(
+                err <= 1e-6 * peak,
+                "{run} {name}: error {err:e} vs peak {peak:e}"
+            );
+        }
+    }
+    let base = column(&result["runs"]["me"], "w1_mid");
+    let moved = column(&result["runs"]["stiff"], "w1_mid");
+    let peak = base.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let change = base
+        .iter()
+        .zip(&moved)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        change > 1e-3 * peak,
+        "KAG through FMI changed w1_mid by only {change:e}"
+    );
+}
+
+/// The code block of docs/embedding.md after the marker `<!-- example: LANG -->`.
+fn doc_example(doc: &str, lang: &str) -> String {
+    let marker = format!("<!-- example: {lang} -->");
+    let rest = &doc[doc.find(&marker).expect("marker") + marker.len()..];
+    let start = rest.find("```").expect("a code block") + 3;
+    let body = &rest[start..];
+    let body = &body[body.find('\n').unwrap() + 1..];
+    body[..body.find("```").expect("end of block")].to_string()
+}
+
+/// The worked example of docs/embedding.md, as written: the shell command builds the FMU,
+/// the Python simulates it and prints an energy drift at the solver's tolerance.
+#[test]
+fn the_documented_example_runs() {
+    let Some(py) = python() else { return };
+    let doc = std::fs::read_to_string(repo().join("docs/embedding.md")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let bin = dir.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_flexdyn"), bin.join("flexdyn")).unwrap();
+    std::os::unix::fs::symlink(repo().join("models"), dir.path().join("models")).unwrap();
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let sh = Command::new("bash")
+        .args(["-euc", &doc_example(&doc, "sh")])
+        .current_dir(dir.path())
+        .env("PATH", &path)
+        .output()
+        .unwrap();
+    assert!(
+        sh.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sh.stderr)
+    );
+    std::fs::write(dir.path().join("example.py"), doc_example(&doc, "python")).unwrap();
+    let run = Command::new(&py)
+        .arg("example.py")
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{out}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let drift: f64 = out
+        .split("energy drift ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no drift in {out}"));
+    assert!(drift < 1e-6, "energy drift {drift:e}:\n{out}");
+    assert!(out.contains("CS with k = 60: r(2) = "), "{out}");
+}
