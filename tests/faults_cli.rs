@@ -483,11 +483,21 @@ fn output_a_person_reads() {
         &["`solver.samples` = `2.5`: expected a whole number in [2, 1e6]"],
     );
     // A 100 KB argument is not echoed back whole.
-    let long = format!("G={}", "x".repeat(100_000));
-    let (code, err) = run(&["simulate", "--set", &long]);
-    assert_eq!(code, Some(1));
-    assert!(err.len() < 1000, "{} bytes of error", err.len());
-    assert!(err.contains("(100000 bytes)"), "{err}");
+    let x = "x".repeat(100_000);
+    let (value, name, hinge) = (format!("G={x}"), format!("{x}=1"), format!("t={x}"));
+    for args in [
+        &["simulate", "--set", &value][..],
+        &["simulate", "--set", &name][..],
+        &["simulate", "--solver", &x][..],
+        &["modes", "--set", &name][..],
+        &["hinge", "--set", &hinge][..],
+        &[x.as_str()][..],
+    ] {
+        let (code, err) = run(args);
+        assert!(matches!(code, Some(1 | 2)), "{code:?}");
+        assert!(err.len() < 1000, "{} bytes of error", err.len());
+        assert!(unwrapped(&err).contains("(100000 bytes)"), "{err}");
+    }
     // The sample count has a limit that says why (1e7 samples took 4.5 GB for a summary).
     check(
         &["simulate", "--samples", "10000000", "--json"],

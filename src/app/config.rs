@@ -52,7 +52,7 @@ impl ModelKind {
             .find(|k| k.name() == s)
             .ok_or_else(|| AppError::UnknownName {
                 what: "model",
-                name: s.to_string(),
+                name: input::shown(s),
                 suggestion: crate::input::nearest(s, Self::ALL.iter().map(|k| k.name()))
                     .map(str::to_string),
                 valid: Self::ALL.iter().map(|k| k.name().to_string()).collect(),
@@ -114,7 +114,7 @@ impl SolverKind {
             .find(|k| k.name() == s)
             .ok_or_else(|| AppError::UnknownName {
                 what: "solver",
-                name: s.to_string(),
+                name: input::shown(s),
                 suggestion: crate::input::nearest(s, Self::ALL.iter().map(|k| k.name()))
                     .map(str::to_string),
                 valid: Self::ALL.iter().map(|k| k.name().to_string()).collect(),
@@ -696,7 +696,7 @@ fn unknown_key(name: &str) -> AppError {
     let shorts: Vec<&str> = all_keys().map(short).collect();
     AppError::UnknownName {
         what: "configuration key",
-        name: name.to_string(),
+        name: input::shown(name),
         suggestion: input::nearest(name, all_keys().chain(shorts.iter().copied()))
             .map(str::to_string),
         valid: all_keys()

@@ -49,7 +49,7 @@ impl Metric {
             "freq3" => Ok(Self::Freq(3)),
             _ => Err(AppError::UnknownName {
                 what: "metric",
-                name: s.to_string(),
+                name: crate::input::shown(s),
                 suggestion: crate::input::nearest(s, Self::NAMES).map(str::to_string),
                 valid: Self::NAMES.iter().map(|s| s.to_string()).collect(),
             }),
