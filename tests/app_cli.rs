@@ -171,3 +171,60 @@ fn reproduce_writes_every_figure_and_a_report() {
         "{fig10:?}"
     );
 }
+
+/// `sweep --shard K/N` runs a deterministic slice; `sweep merge` joins the slices, in any order,
+/// into exactly the bytes one run writes, and names the points a missing shard leaves out.
+#[test]
+fn sharded_sweeps_merge_into_the_single_run_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let sweep = ["sweep", "h", "0.001", "0.005", "9", "--metric", "freq1"];
+    let run = |extra: &[&str]| {
+        let mut args = sweep.to_vec();
+        args.extend_from_slice(extra);
+        let (ok, _, err) = flexdyn(&args);
+        assert!(ok, "{extra:?}: {err}");
+    };
+    run(&["--out", &path("whole.csv")]);
+    for k in 1..=3 {
+        run(&[
+            "--shard",
+            &format!("{k}/3"),
+            "--out",
+            &path(&format!("s{k}.csv")),
+        ]);
+    }
+    let s2 = std::fs::read_to_string(path("s2.csv")).unwrap();
+    assert!(
+        s2.starts_with("point,points,link.h,freq1_hz\n1,9,0.0015,"),
+        "{s2}"
+    );
+    assert_eq!(s2.lines().count(), 1 + 3, "points 1, 4 and 7:\n{s2}");
+    let (ok, _, err) = flexdyn(&[
+        "sweep",
+        "merge",
+        &path("s3.csv"),
+        &path("s1.csv"),
+        &path("s2.csv"),
+        "--out",
+        &path("merged.csv"),
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(
+        std::fs::read(path("merged.csv")).unwrap(),
+        std::fs::read(path("whole.csv")).unwrap()
+    );
+    let (ok, _, err) = flexdyn(&["sweep", "merge", &path("s1.csv"), &path("s3.csv")]);
+    assert!(!ok);
+    // miette wraps long lines with `│`: join them.
+    let err: Vec<&str> = err.split_whitespace().filter(|w| *w != "│").collect();
+    let err = err.join(" ");
+    assert!(err.contains("missing: 1, 4, 7"), "{err}");
+    let (ok, _, err) = flexdyn(&["sweep", "merge", &path("whole.csv")]);
+    assert!(!ok);
+    assert!(err.contains("columns point, points"), "{err}");
+    check_error(
+        &["sweep", "h", "0.001", "0.005", "9", "--shard", "4/3"],
+        "K/N with 1 ≤ K ≤ N",
+    );
+}

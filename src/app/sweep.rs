@@ -126,6 +126,119 @@ fn exact_decimal(v: f64) -> BigRational {
     }
 }
 
+/// A deterministic slice of a sweep's points, for batch schedulers (a SLURM job array, a
+/// Kubernetes Indexed Job): shard `K` of `N` holds the points `k` with `k mod N = K − 1`, so
+/// every shard gets cheap and expensive parts of the range alike.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// `K`, from 1.
+    pub index: usize,
+    /// `N`.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `K/N` with 1 ≤ K ≤ N ≤ 100000.
+    pub fn parse(s: &str) -> Result<Self, AppError> {
+        let bad = || AppError::BadValue {
+            key: "--shard".into(),
+            value: crate::input::shown(s),
+            expected: "K/N with 1 ≤ K ≤ N ≤ 100000, e.g. 3/8 (shard 3 of 8)".into(),
+        };
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (k, n): (usize, usize) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if k == 0 || k > n || n > 100_000 {
+            return Err(bad());
+        }
+        Ok(Self { index: k, count: n })
+    }
+
+    /// The indices of this shard's points among `points`.
+    pub fn points(self, points: usize) -> Vec<usize> {
+        (self.index - 1..points).step_by(self.count).collect()
+    }
+}
+
+/// The columns a shard's CSV has before the sweep's own: the point's index in the whole grid
+/// and the number of points, so that [`merge`] can order the rows and see a missing shard.
+pub const SHARD_COLUMNS: [&str; 2] = ["point", "points"];
+
+/// Joins shard tables into the table a single run gives: rows ordered by point, the two shard
+/// columns dropped. Every point must be there exactly once.
+pub fn merge(shards: &[(String, Table)]) -> Result<Table, AppError> {
+    let mut names: Option<&[String]> = None;
+    let mut rows: Vec<(usize, Vec<f64>)> = Vec::new();
+    let mut total = None;
+    for (origin, t) in shards {
+        let bad = |expected: String| AppError::BadValue {
+            key: origin.clone(),
+            value: t.names().join(","),
+            expected,
+        };
+        if t.names().len() < 3 || t.names()[..2] != SHARD_COLUMNS {
+            return Err(bad(
+                "a shard of `flexdyn sweep --shard`: columns point, points, …".into(),
+            ));
+        }
+        match names {
+            None => names = Some(t.names()),
+            Some(n) if n != t.names() => {
+                return Err(bad(format!(
+                    "the columns of the other shards, {}",
+                    n.join(",")
+                )));
+            }
+            Some(_) => {}
+        }
+        let col = |i: usize| t.column(&t.names()[i]).unwrap_or_default();
+        for r in 0..t.rows() {
+            let n = col(1)[r] as usize;
+            if *total.get_or_insert(n) != n {
+                return Err(bad(format!(
+                    "{} points, as the other shards",
+                    total.unwrap_or(0)
+                )));
+            }
+            let row = (2..t.names().len()).map(|i| col(i)[r]).collect();
+            rows.push((col(0)[r] as usize, row));
+        }
+    }
+    rows.sort_by_key(|r| r.0);
+    let total = total.unwrap_or(0);
+    let in_order = rows.len() == total && rows.iter().enumerate().all(|(k, r)| r.0 == k);
+    if !in_order {
+        let mut seen = vec![false; total];
+        for r in &rows {
+            if let Some(s) = seen.get_mut(r.0) {
+                *s = true;
+            }
+        }
+        let missing: Vec<String> = (0..total)
+            .filter(|&k| !seen[k])
+            .take(10)
+            .map(|k| k.to_string())
+            .collect();
+        return Err(AppError::BadValue {
+            key: "sweep merge".into(),
+            value: format!("{} rows for {total} points", rows.len()),
+            expected: if missing.is_empty() {
+                "each point once (a shard was given twice)".into()
+            } else {
+                format!("every point; missing: {}", missing.join(", "))
+            },
+        });
+    }
+    let names = names.unwrap_or_default();
+    let mut out = Table::new();
+    for (i, name) in names.iter().enumerate().skip(2) {
+        out.push(name.clone(), rows.iter().map(|r| r.1[i - 2]).collect())?;
+    }
+    Ok(out)
+}
+
 /// A progress bar on standard error, hidden when it is not a terminal.
 pub fn progress(len: u64, what: &str) -> ProgressBar {
     let target = if std::io::stderr().is_terminal() {
