@@ -2,7 +2,7 @@
 //! deflection with the tolerance, and the mass matrix of every model.
 //!
 //! The references are independent: Dop853 (ode_solvers' 8th-order Dormand–Prince) checks
-//! flexdyn's RKF45, and the perturbation series (exact Duhamel integral in the modal basis,
+//! flexdyn's RKF45, and the perturbation series (each order in closed form in the modal basis,
 //! no time stepping of the ODE) checks both.
 
 use flexdyn::app::sim::{self, Generated, Run, Settings};
@@ -56,10 +56,10 @@ fn rkf45_dop853_and_perturbation_agree_on_the_default_simulation() {
     let e_pt = rel_diff(&pt, dop);
     eprintln!("RKF45 vs Dop853: {e_rk:e}; perturbation vs Dop853: {e_pt:e} (of the peak)");
     assert!(e_rk < 1e-9, "RKF45 vs Dop853: {e_rk:e}");
-    // The perturbation series is exact for forcing interpolated on a grid of 1000 steps per
-    // shortest period, so its error is the interpolation's. Measured: 9.3e-9 of the peak; the
-    // bound leaves a factor of 10.
-    assert!(e_pt < 1e-7, "perturbation vs Dop853: {e_pt:e}");
+    // The perturbation series, asked for 1e-10, must be within 1e-10 of the peak (its error
+    // is the truncation of the series and the interpolation of the forcing by Chebyshev
+    // panels, both controlled). Measured: 8.4e-13.
+    assert!(e_pt < 1e-10, "perturbation vs Dop853: {e_pt:e}");
     let info = pt.series.as_ref().unwrap();
     assert!(info.epsilon.is_finite() && info.orders >= 1, "{info:?}");
 }

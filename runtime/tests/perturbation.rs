@@ -6,7 +6,7 @@ use flexdyn_runtime::dynamics::{
 use flexdyn_runtime::nalgebra::{DMatrix, DVector, Matrix2, SMatrix, SVector, Vector1, Vector2};
 use flexdyn_runtime::ode::{Method, Rkf45Options, rkf45, simulate};
 use flexdyn_runtime::perturbation::{
-    PerturbationError, PerturbationOptions, solve, solve_dynamics, solve_matrices,
+    PerturbationError, PerturbationOptions, Scheme, solve, solve_dynamics, solve_matrices,
 };
 use ode_solvers::System;
 
@@ -24,9 +24,11 @@ fn v1(v: f64) -> DVector<f64> {
     DVector::from_element(1, v)
 }
 
+/// The grid scheme at `steps_per_period`.
 fn opts(steps_per_period: usize) -> PerturbationOptions {
     PerturbationOptions {
         steps_per_period,
+        scheme: Scheme::Grid,
         ..PerturbationOptions::default()
     }
 }
@@ -83,6 +85,10 @@ fn linear_forcing_is_integrated_exactly_even_on_a_coarse_grid() {
     let err = oscillator_error(w, &|t| v1(a + b * t), q0, v0, &exact, &times, &opts(8));
     println!("linear forcing, 8 steps per period: max error {err:.2e}");
     assert!(err < 1e-13, "{err:e}");
+    let d = PerturbationOptions::default();
+    let err = oscillator_error(w, &|t| v1(a + b * t), q0, v0, &exact, &times, &d);
+    println!("linear forcing, Chebyshev scheme: max error {err:.2e}");
+    assert!(err < 1e-13, "{err:e}");
     // Low frequencies take the series branch of the step coefficients: still exact. The
     // reference is the exact solution's power series in ω² (the closed form above would lose
     // eight digits to cancellation here); its first omitted term is below 1e-20.
@@ -97,9 +103,14 @@ fn linear_forcing_is_integrated_exactly_even_on_a_coarse_grid() {
                 + b * (p(2) / 2.0 - w2 * p(4) / 24.0 + w2 * w2 * p(6) / 720.0),
         )
     };
-    let err = oscillator_error(w, &|t| v1(a + b * t), 0.0, 0.0, &exact, &times, &opts(8));
-    println!("ω = 1e-3: max error {err:.2e} on a solution of size ~17");
-    assert!(err < 1e-13, "low frequency: {err:e}");
+    for o in [opts(8), PerturbationOptions::default()] {
+        let err = oscillator_error(w, &|t| v1(a + b * t), 0.0, 0.0, &exact, &times, &o);
+        println!(
+            "ω = 1e-3 ({:?}): max error {err:.2e} on a solution of size ~17",
+            o.scheme
+        );
+        assert!(err < 1e-13, "low frequency: {err:e}");
+    }
 }
 
 #[test]
@@ -222,8 +233,6 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         let error_at = |order: usize| {
             let o = PerturbationOptions {
                 fixed_order: Some(order),
-                steps_per_period: 1000,
-                richardson: true,
                 ..PerturbationOptions::default()
             };
             let sol = solve_matrices(
@@ -253,8 +262,7 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         };
         println!("ε = {eps}: order, max |q − q_RKF45|, size of the last term, error ratio");
         let mut errs = Vec::new();
-        // The floor: RKF45 at rtol 1e-11 and the extrapolated grid (1000 steps per period) are
-        // both good to ~1e-10 here.
+        // The floor: RKF45 at rtol 1e-11 is good to ~1e-10 here.
         let floor = 1e-9;
         for order in 0..12 {
             let (err, term) = error_at(order);
@@ -283,8 +291,6 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         // And the automatic stop meets the RKF45 reference to the grid accuracy.
         let o = PerturbationOptions {
             tol: 1e-10,
-            steps_per_period: 1000,
-            richardson: true,
             ..PerturbationOptions::default()
         };
         let sol = solve_matrices(
@@ -407,72 +413,76 @@ fn two_dof_non_diagonal_mass_matches_rkf45() {
         flexdyn_runtime::ode::Tolerances::new(1e-11, 1e-14),
     )
     .unwrap();
-    let o = PerturbationOptions {
-        tol: 1e-10,
-        steps_per_period: 4000,
-        ..PerturbationOptions::default()
-    };
-    let sol = solve(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
-    let via_dynamics = solve_dynamics(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
-    assert_eq!(sol, via_dynamics);
-    // Re-evaluating K(t) at every order instead of caching Φᵀ K changes only rounding.
-    let uncached = solve(
-        &sys,
-        &drive,
-        &q0,
-        &qd0,
-        &times,
-        &PerturbationOptions {
-            cache_parametric: false,
-            ..o.clone()
-        },
-    )
-    .unwrap();
-    assert_eq!(uncached.order, sol.order);
-    for (a, b) in sol.q.iter().zip(&uncached.q) {
-        assert!((a - b).amax() < 1e-14, "{:e}", (a - b).amax());
+    for scheme in [Scheme::Chebyshev, Scheme::Grid] {
+        let o = PerturbationOptions {
+            tol: 1e-10,
+            steps_per_period: 4000,
+            scheme,
+            ..PerturbationOptions::default()
+        };
+        let sol = solve(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
+        let via_dynamics = solve_dynamics(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
+        assert_eq!(sol, via_dynamics);
+        // Grid scheme: re-evaluating K(t) at every order instead of caching Φᵀ K changes only
+        // rounding.
+        let uncached = solve(
+            &sys,
+            &drive,
+            &q0,
+            &qd0,
+            &times,
+            &PerturbationOptions {
+                cache_parametric: false,
+                ..o.clone()
+            },
+        )
+        .unwrap();
+        assert_eq!(uncached.order, sol.order);
+        for (a, b) in sol.q.iter().zip(&uncached.q) {
+            assert!((a - b).amax() < 1e-14, "{:e}", (a - b).amax());
+        }
+        let scale = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
+        let err_q = sol
+            .q
+            .iter()
+            .zip(&reference.q)
+            .map(|(a, b)| (a - b).amax())
+            .fold(0.0, f64::max);
+        let vscale = reference.qd.iter().map(|q| q.amax()).fold(0.0, f64::max);
+        let err_v = sol
+            .qd
+            .iter()
+            .zip(&reference.qd)
+            .map(|(a, b)| (a - b).amax())
+            .fold(0.0, f64::max);
+        println!(
+            "2-DOF, {scheme:?}: ε = {:.4}, order {}, terms {:?}, frequencies {:?}",
+            sol.epsilon, sol.order, sol.terms, sol.frequencies
+        );
+        println!(
+            "  relative error q {:.2e}, q̇ {:.2e}",
+            err_q / scale,
+            err_v / vscale
+        );
+        assert!(err_q < 1e-6 * scale, "{:e}", err_q / scale);
+        assert!(err_v < 1e-6 * vscale, "{:e}", err_v / vscale);
+        // The frequencies are those of (K0, M): det(K0 − ω² M) = 0.
+        for w in &sol.frequencies {
+            let d = (TwoDof::k0() - TwoDof::m() * (w * w)).determinant();
+            assert!(d.abs() < 1e-9 * TwoDof::k0().norm_squared(), "det {d}");
+        }
+        // ε is the largest relative modal perturbation: check against the generalized eigenvalues
+        // of (K(t), K0) — for this K(t) ∝ cos, max |λ(Ω⁻¹ΦᵀKΦΩ⁻¹)| = max |λ(K, K0)|.
+        let k0_chol = TwoDof::k0().cholesky().unwrap();
+        let li = k0_chol.l().try_inverse().unwrap();
+        let base = li * Matrix2::new(3.0, 1.0, 1.0, 2.0) * li.transpose();
+        let expected = 0.1 * base.symmetric_eigenvalues().amax();
+        assert!(
+            (sol.epsilon - expected).abs() < 1e-3 * expected,
+            "ε {} vs {expected}",
+            sol.epsilon
+        );
     }
-    let scale = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
-    let err_q = sol
-        .q
-        .iter()
-        .zip(&reference.q)
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
-    let vscale = reference.qd.iter().map(|q| q.amax()).fold(0.0, f64::max);
-    let err_v = sol
-        .qd
-        .iter()
-        .zip(&reference.qd)
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
-    println!(
-        "2-DOF: ε = {:.4}, order {}, terms {:?}, frequencies {:?}",
-        sol.epsilon, sol.order, sol.terms, sol.frequencies
-    );
-    println!(
-        "  relative error q {:.2e}, q̇ {:.2e}",
-        err_q / scale,
-        err_v / vscale
-    );
-    assert!(err_q < 1e-6 * scale, "{:e}", err_q / scale);
-    assert!(err_v < 1e-6 * vscale, "{:e}", err_v / vscale);
-    // The frequencies are those of (K0, M): det(K0 − ω² M) = 0.
-    for w in &sol.frequencies {
-        let d = (TwoDof::k0() - TwoDof::m() * (w * w)).determinant();
-        assert!(d.abs() < 1e-9 * TwoDof::k0().norm_squared(), "det {d}");
-    }
-    // ε is the largest relative modal perturbation: check against the generalized eigenvalues
-    // of (K(t), K0) — for this K(t) ∝ cos, max |λ(Ω⁻¹ΦᵀKΦΩ⁻¹)| = max |λ(K, K0)|.
-    let k0_chol = TwoDof::k0().cholesky().unwrap();
-    let li = k0_chol.l().try_inverse().unwrap();
-    let base = li * Matrix2::new(3.0, 1.0, 1.0, 2.0) * li.transpose();
-    let expected = 0.1 * base.symmetric_eigenvalues().amax();
-    assert!(
-        (sol.epsilon - expected).abs() < 1e-3 * expected,
-        "ε {} vs {expected}",
-        sol.epsilon
-    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -485,6 +495,17 @@ fn run(
     f: &dyn Fn(f64) -> DVector<f64>,
     t_end: f64,
 ) -> Result<(), PerturbationError> {
+    run_with(m, k0, kt, f, t_end, &PerturbationOptions::default())
+}
+
+fn run_with(
+    m: DMatrix<f64>,
+    k0: DMatrix<f64>,
+    kt: &dyn Fn(f64) -> DMatrix<f64>,
+    f: &dyn Fn(f64) -> DVector<f64>,
+    t_end: f64,
+    o: &PerturbationOptions,
+) -> Result<(), PerturbationError> {
     let n = m.nrows();
     solve_matrices(
         &m,
@@ -494,7 +515,7 @@ fn run(
         &DVector::from_element(n, 0.1),
         &DVector::zeros(n),
         &linspace(0.0, t_end, 5),
-        &opts(64),
+        o,
     )
     .map(|_| ())
 }
@@ -579,18 +600,24 @@ fn a_large_perturbation_is_reported_as_not_converged() {
 
 #[test]
 fn non_finite_forcing_and_stiffness_are_reported_with_their_time() {
-    let f = |t: f64| v1(if t > 1.0 { f64::NAN } else { 1.0 });
-    match run(m1(1.0), m1(1.0), &|_| m1(0.1), &f, 2.0).unwrap_err() {
-        PerturbationError::NonFiniteForcing { t, coordinate } => {
-            assert_eq!(coordinate, 0);
-            assert!(t > 1.0 && t < 1.0 + 0.1, "t = {t}");
+    // The first sample past the bad time: within a grid step (64 per period) for the grid
+    // scheme, within the node spacing of one degree-16 panel over [0, 2] (0.2) for Chebyshev.
+    for (o, within) in [(opts(64), 0.1), (PerturbationOptions::default(), 0.2)] {
+        let f = |t: f64| v1(if t > 1.0 { f64::NAN } else { 1.0 });
+        match run_with(m1(1.0), m1(1.0), &|_| m1(0.1), &f, 2.0, &o).unwrap_err() {
+            PerturbationError::NonFiniteForcing { t, coordinate } => {
+                assert_eq!(coordinate, 0);
+                assert!(t > 1.0 && t < 1.0 + within, "t = {t}");
+            }
+            other => panic!("expected NonFiniteForcing, got {other:?}"),
         }
-        other => panic!("expected NonFiniteForcing, got {other:?}"),
-    }
-    let kt = |t: f64| m1(if t > 1.5 { f64::INFINITY } else { 0.1 });
-    match run(m1(1.0), m1(1.0), &kt, &|_| v1(1.0), 2.0).unwrap_err() {
-        PerturbationError::NonFiniteStiffness { t } => assert!(t > 1.5 && t < 1.6, "t = {t}"),
-        other => panic!("expected NonFiniteStiffness, got {other:?}"),
+        let kt = |t: f64| m1(if t > 1.5 { f64::INFINITY } else { 0.1 });
+        match run_with(m1(1.0), m1(1.0), &kt, &|_| v1(1.0), 2.0, &o).unwrap_err() {
+            PerturbationError::NonFiniteStiffness { t } => {
+                assert!(t > 1.5 && t < 1.5 + within, "t = {t}")
+            }
+            other => panic!("expected NonFiniteStiffness, got {other:?}"),
+        }
     }
 }
 
@@ -683,10 +710,25 @@ fn bad_sizes_times_and_options_are_typed_errors() {
             &[0.0, 1e9],
             &PerturbationOptions {
                 max_grid_points: 1000,
+                scheme: Scheme::Grid,
                 ..d()
             },
         ),
         "max_grid_points",
+    );
+    check(
+        solve1(&[0.0, 1.0], &PerturbationOptions { degree: 4, ..d() }),
+        "invalid degree = 4",
+    );
+    check(
+        solve1(
+            &[0.0, 1.0],
+            &PerturbationOptions {
+                max_panels: 0,
+                ..d()
+            },
+        ),
+        "invalid max_panels = 0",
     );
     let nan_q0 = solve_matrices(
         &m1(1.0),

@@ -82,7 +82,7 @@ proptest! {
         y0.fixed_rows_mut::<3>(0).copy_from(&q0);
         let mut p = p;
         let reference = rkf45(&mut p, 0.0, &y0, &times, &Rkf45Options::with_tolerances(1e-11, 1e-13)).unwrap();
-        let opts = PerturbationOptions { tol: 1e-10, steps_per_period: 500, richardson: true, ..PerturbationOptions::default() };
+        let opts = PerturbationOptions { tol: 1e-10, ..PerturbationOptions::default() };
         let kt = |t: f64| to_d(&p.kt(t));
         let f = |t: f64| DVector::from_column_slice(p.f(t).as_slice());
         let result = solve_matrices(

@@ -1,0 +1,997 @@
+//! The Chebyshev scheme: every order as polynomial amplitudes times `exp(iω_j t)` on panels
+//! that resolve the forcing, each oscillator solved in closed form.
+//!
+//! **Panels.** The span is cut into `P` equal panels (`P = 1, 2, 4, …`); on each, with local
+//! time `τ ∈ [−1, 1]` (`t = c + hτ`), `f(t)` and `K(t)` are sampled at the `D + 1`
+//! Chebyshev–Lobatto points and interpolated by polynomials of degree `D`. Nothing here
+//! depends on the modal frequencies, so the number of panels is set by how fast the forcing
+//! varies.
+//!
+//! **Representation.** Per independent block of `(M, K0, K(t))` (found from the exact zeros),
+//! in the block's modal coordinates, every order of mode `l` on a panel is
+//!
+//! ```text
+//! η_l(τ) = Re Σ_s A_{l,s}(τ) exp(iμ_s τ),   μ_0 = 0,   μ_s = ω_s h for the "fast" modes s
+//! ```
+//!
+//! with `A_{l,s}` complex polynomials of degree `D` (Chebyshev coefficients). A mode is fast
+//! on a panel when `ω h ≥ Θ = 1`; slower modes are polynomials themselves (slot 0). The
+//! forcing of order `k`, `−Φᵀ K(t) Φ η_{k−1}`, is then again such a sum (products of
+//! polynomials taken at the nodes), and its frequencies stay in the same set.
+//!
+//! **Each oscillator in closed form.** `η'' + w² η = P(τ) e^{iμτ}` (`w = ωh`) has, with
+//! `ν₁ = μ − w`, `ν₂ = μ + w`, the polynomial particular solution `Q e^{iμτ}`,
+//! `(d/dτ + iν₁)(d/dτ + iν₂) Q = P`, found by two first-order back-substitutions on the
+//! Chebyshev coefficients when `|ν₁|, |ν₂| ≥ Θ`. Near resonance (`|ν₁| < Θ`, including
+//! `μ = w`, the secular case) the part `e^{iwτ} ∫ e^{iν₁σ} P dσ / 2iw` is kept at the mode's
+//! own frequency with the slow factor `e^{iν₁σ}` folded into the polynomial. A slow mode's
+//! response to slow forcing is the exact series `Σ (−w²)ᵏ I^{2k+2} G` of repeated Chebyshev
+//! integrals. The homogeneous part (`A cos wτ + B sin wτ`, or its polynomial for a slow mode)
+//! matches the value and rate at the panel's start. Polynomial forcing is therefore
+//! integrated exactly, to every order, and the cost per panel is independent of `ω_max`.
+//!
+//! **Error estimates.** Per order, the interpolation error is bounded from the last two
+//! Chebyshev coefficients of every interpolated forcing (`|δη| ≤ T max|δg| / ω`, or
+//! `T² max|δg| / 2`, the Duhamel bound) plus what truncating an amplitude to degree `D`
+//! dropped; the panels are doubled until the sum over the orders is below `tol` times the
+//! solution. The size of each order is its max norm over the Chebyshev nodes of all panels.
+//! (A bound by the sums of the amplitudes' coefficients would be rigorous but useless: near
+//! the slow-mode limit the slots' particular and homogeneous parts cancel by orders of
+//! magnitude.)
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+use super::{
+    PerturbationError, PerturbationOptions, PerturbationSolution, check_dim, eval_parametric,
+    symmetric, validate_options, validate_times,
+};
+
+type C = Complex<f64>;
+
+/// Frequencies (in radians per panel half-width) below which an exponential is treated as
+/// slow, i.e. folded into a polynomial: the back-substitution of `U' + iνU = P` amplifies
+/// rounding in the top coefficients by about `2^D D!/ν^D`, harmless for `ν ≥ 1` at `D ≤ 24`.
+const THETA: f64 = 1.0;
+
+/// Chebyshev–Lobatto points and the transforms between values and coefficients.
+struct Cheb {
+    d: usize,
+    /// `x_j = cos(π j / d)`, from 1 down to −1.
+    x: Vec<f64>,
+    /// coefficients = `v2c` · values.
+    v2c: DMatrix<f64>,
+    /// values = `c2v` · coefficients.
+    c2v: DMatrix<f64>,
+}
+
+impl Cheb {
+    fn new(d: usize) -> Self {
+        let pi = std::f64::consts::PI;
+        let x: Vec<f64> = (0..=d).map(|j| (pi * j as f64 / d as f64).cos()).collect();
+        let c2v = DMatrix::from_fn(d + 1, d + 1, |j, k| (pi * (j * k) as f64 / d as f64).cos());
+        let v2c = DMatrix::from_fn(d + 1, d + 1, |k, j| {
+            let wj = if j == 0 || j == d { 0.5 } else { 1.0 };
+            let wk = if k == 0 || k == d { 0.5 } else { 1.0 };
+            2.0 / d as f64 * wj * wk * (pi * (j * k) as f64 / d as f64).cos()
+        });
+        Cheb { d, x, v2c, c2v }
+    }
+
+    /// Complex coefficients from complex values (two real transforms).
+    fn coeffs(&self, values: &[C]) -> Vec<C> {
+        let n = self.d + 1;
+        (0..n)
+            .map(|k| {
+                let mut acc = C::new(0.0, 0.0);
+                for (j, v) in values.iter().enumerate() {
+                    acc += v * self.v2c[(k, j)];
+                }
+                acc
+            })
+            .collect()
+    }
+
+    fn values(&self, coeffs: &[C]) -> Vec<C> {
+        let n = self.d + 1;
+        (0..n)
+            .map(|j| {
+                let mut acc = C::new(0.0, 0.0);
+                for (k, c) in coeffs.iter().enumerate().take(n) {
+                    acc += c * self.c2v[(j, k)];
+                }
+                acc
+            })
+            .collect()
+    }
+}
+
+/// `|c_{D−1}| + |c_D|`: the usual estimate of a Chebyshev interpolant's error.
+fn tail(c: &[C]) -> f64 {
+    let n = c.len();
+    c[n - 1].norm() + c[n - 2].norm()
+}
+
+/// Coefficients of `f'` from those of `f` (same length).
+fn deriv(c: &[C]) -> Vec<C> {
+    let n = c.len();
+    let mut d = vec![C::new(0.0, 0.0); n + 1];
+    for k in (1..n).rev() {
+        d[k - 1] = d[k + 1] + c[k] * (2.0 * k as f64);
+    }
+    d[0] *= 0.5;
+    d.truncate(n);
+    d
+}
+
+/// Coefficients of `∫_{−1}^τ f` (one longer).
+fn integ(c: &[C]) -> Vec<C> {
+    let n = c.len();
+    let at = |k: usize| if k < n { c[k] } else { C::new(0.0, 0.0) };
+    let mut f = vec![C::new(0.0, 0.0); n + 1];
+    f[1] = at(0) - at(2) * 0.5;
+    for (k, fk) in f.iter_mut().enumerate().skip(2) {
+        *fk = (at(k - 1) - at(k + 1)) / (2.0 * k as f64);
+    }
+    let mut s = C::new(0.0, 0.0);
+    for (k, fk) in f.iter().enumerate().skip(1) {
+        s += if k % 2 == 0 { *fk } else { -*fk };
+    }
+    f[0] = -s;
+    f
+}
+
+/// The polynomial `U` with `U' + iνU = p` (`ν ≠ 0`), by back-substitution from the top.
+fn solve1(p: &[C], nu: f64) -> Vec<C> {
+    let n = p.len();
+    let inv = C::new(0.0, -1.0 / nu); // 1/(iν)
+    let mut u = vec![C::new(0.0, 0.0); n];
+    // d[k]: coefficient k of U' (before halving d[0]); d[k] = d[k+2] + 2(k+1) u[k+1].
+    let (mut d1, mut d2) = (C::new(0.0, 0.0), C::new(0.0, 0.0)); // d[k+1], d[k+2]
+    for k in (0..n).rev() {
+        let dk = if k + 1 < n {
+            d2 + u[k + 1] * (2.0 * (k + 1) as f64)
+        } else {
+            C::new(0.0, 0.0)
+        };
+        let dk_used = if k == 0 { dk * 0.5 } else { dk };
+        u[k] = (p[k] - dk_used) * inv;
+        d2 = d1;
+        d1 = dk;
+    }
+    u
+}
+
+/// Value and τ-derivative at `τ = −1` (`end = false`) or `τ = 1`.
+fn ends(c: &[C], end: bool) -> (C, C) {
+    let (mut v, mut dv) = (C::new(0.0, 0.0), C::new(0.0, 0.0));
+    for (k, ck) in c.iter().enumerate() {
+        let k2 = (k * k) as f64;
+        if end || k % 2 == 0 {
+            v += ck;
+        } else {
+            v -= ck;
+        }
+        if end || k % 2 == 1 {
+            dv += ck * k2;
+        } else {
+            dv -= ck * k2;
+        }
+    }
+    (v, dv)
+}
+
+/// One independent block of coordinates and its modes.
+struct Block {
+    /// The global coordinates of the block.
+    idx: Vec<usize>,
+    /// Mass-normalised modes, columns (`q_block = Φ η`).
+    phi: DMatrix<f64>,
+    omega: Vec<f64>,
+    /// Modal initial values and rates.
+    eta0: Vec<f64>,
+    etad0: Vec<f64>,
+}
+
+/// Connected components of the coupling pattern, each sorted, in order of first coordinate.
+fn components(n: usize, coupled: &dyn Fn(usize, usize) -> bool) -> Vec<Vec<usize>> {
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for i in 0..n {
+        for j in 0..i {
+            if coupled(i, j) {
+                let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut out: Vec<Vec<usize>> = Vec::new();
+    let mut root_of: Vec<Option<usize>> = vec![None; n];
+    for i in 0..n {
+        let r = find(&mut parent, i);
+        match root_of[r] {
+            Some(g) => out[g].push(i),
+            None => {
+                root_of[r] = Some(out.len());
+                out.push(vec![i]);
+            }
+        }
+    }
+    out
+}
+
+/// Modes of every block; the frequency check counts modes over all blocks, ascending.
+fn blocks(
+    m: &DMatrix<f64>,
+    k0: &DMatrix<f64>,
+    groups: &[Vec<usize>],
+    q0: &DVector<f64>,
+    qd0: &DVector<f64>,
+) -> Result<Vec<Block>, PerturbationError> {
+    let mut out = Vec::new();
+    let mut all: Vec<f64> = Vec::new();
+    for idx in groups {
+        let nb = idx.len();
+        let mb = DMatrix::from_fn(nb, nb, |r, c| m[(idx[r], idx[c])]);
+        let kb = DMatrix::from_fn(nb, nb, |r, c| k0[(idx[r], idx[c])]);
+        let chol = mb
+            .clone()
+            .cholesky()
+            .ok_or(PerturbationError::MassNotPositiveDefinite)?;
+        let l = chol.l();
+        let linv_k = l
+            .solve_lower_triangular(&kb)
+            .ok_or(PerturbationError::MassNotPositiveDefinite)?;
+        let a = l
+            .solve_lower_triangular(&linv_k.transpose())
+            .ok_or(PerturbationError::MassNotPositiveDefinite)?;
+        let a = (&a + a.transpose()) * 0.5;
+        let eig = a.symmetric_eigen();
+        let mut order: Vec<usize> = (0..nb).collect();
+        order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+        let lambda: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+        all.extend_from_slice(&lambda);
+        let v = DMatrix::from_fn(nb, nb, |r, c| eig.eigenvectors[(r, order[c])]);
+        let phi = l
+            .transpose()
+            .solve_upper_triangular(&v)
+            .ok_or(PerturbationError::MassNotPositiveDefinite)?;
+        let qb = DVector::from_fn(nb, |r, _| q0[idx[r]]);
+        let vb = DVector::from_fn(nb, |r, _| qd0[idx[r]]);
+        let pm = phi.transpose() * &mb;
+        out.push(Block {
+            idx: idx.clone(),
+            eta0: (&pm * qb).iter().copied().collect(),
+            etad0: (&pm * vb).iter().copied().collect(),
+            phi,
+            omega: lambda.iter().map(|l| l.max(0.0).sqrt()).collect(),
+        });
+    }
+    all.sort_by(f64::total_cmp);
+    let largest = all.last().copied().unwrap_or(0.0);
+    for (i, &lam) in all.iter().enumerate() {
+        if lam.is_nan() || lam <= 0.0 || lam <= 1e-12 * largest.abs() {
+            return Err(PerturbationError::NonPositiveStiffness {
+                mode: i + 1,
+                eigenvalue: lam,
+                largest,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// `K(t)` and `f(t)` at every node of `panels` panels, in time order, projected on the blocks'
+/// modes; `None` if `K(t)` couples two blocks somewhere (the caller merges them).
+struct Sampled {
+    /// `[panel][block][node]` → `Φᵀ K Φ` (block modal), nodes in the order of `Cheb::x`.
+    b: Vec<Vec<Vec<DMatrix<f64>>>>,
+    /// `[panel][block]` → `Φᵀ f`, `n_b × (D + 1)`.
+    g: Vec<Vec<DMatrix<f64>>>,
+    epsilon: f64,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sample(
+    parametric: &dyn Fn(f64) -> DMatrix<f64>,
+    forcing: &dyn Fn(f64) -> DVector<f64>,
+    n: usize,
+    blocks: &[Block],
+    block_of: &[usize],
+    cheb: &Cheb,
+    t0: f64,
+    h: f64,
+    panels: usize,
+    extra: &mut Vec<(usize, usize)>,
+) -> Result<Option<Sampled>, PerturbationError> {
+    let d = cheb.d;
+    let mut bs = Vec::with_capacity(panels);
+    let mut gs = Vec::with_capacity(panels);
+    let mut epsilon: f64 = 0.0;
+    for p in 0..panels {
+        let c = t0 + h * (2 * p + 1) as f64;
+        let mut bp: Vec<Vec<DMatrix<f64>>> = blocks
+            .iter()
+            .map(|bl| vec![DMatrix::zeros(bl.idx.len(), bl.idx.len()); d + 1])
+            .collect();
+        let mut gp: Vec<DMatrix<f64>> = blocks
+            .iter()
+            .map(|bl| DMatrix::zeros(bl.idx.len(), d + 1))
+            .collect();
+        // Nodes in increasing time (x from −1 up), so an error names the first bad time.
+        for j in (0..=d).rev() {
+            let t = if j == d {
+                t0 + h * (2 * p) as f64
+            } else if j == 0 {
+                t0 + h * (2 * p + 2) as f64
+            } else {
+                c + h * cheb.x[j]
+            };
+            let f = forcing(t);
+            check_dim("the forcing f(t)", f.shape(), (n, 1))?;
+            if let Some(i) = f.iter().position(|x| !x.is_finite()) {
+                return Err(PerturbationError::NonFiniteForcing { t, coordinate: i });
+            }
+            let kt = eval_parametric(parametric, t, n)?;
+            for r in 0..n {
+                for s in 0..n {
+                    if kt[(r, s)] != 0.0 && block_of[r] != block_of[s] {
+                        extra.push((r, s));
+                    }
+                }
+            }
+            if !extra.is_empty() {
+                return Ok(None);
+            }
+            for (bi, bl) in blocks.iter().enumerate() {
+                let nb = bl.idx.len();
+                let kb = DMatrix::from_fn(nb, nb, |r, s| kt[(bl.idx[r], bl.idx[s])]);
+                let modal = bl.phi.transpose() * kb * &bl.phi;
+                let fb = DVector::from_fn(nb, |r, _| f[bl.idx[r]]);
+                let gb = bl.phi.transpose() * fb;
+                gp[bi].set_column(j, &gb);
+                let scaled =
+                    DMatrix::from_fn(nb, nb, |r, s| modal[(r, s)] / (bl.omega[r] * bl.omega[s]));
+                let asym = (&scaled - scaled.transpose()).amax();
+                let norm = if asym <= 1e-12 * scaled.amax() {
+                    scaled.symmetric_eigenvalues().amax()
+                } else {
+                    scaled.singular_values().max()
+                };
+                epsilon = epsilon.max(norm);
+                bp[bi][j] = modal;
+            }
+        }
+        bs.push(bp);
+        gs.push(gp);
+    }
+    Ok(Some(Sampled {
+        b: bs,
+        g: gs,
+        epsilon,
+    }))
+}
+
+/// The scheme's entry: [`super::solve_matrices`] with [`super::Scheme::Chebyshev`].
+#[allow(clippy::too_many_arguments)]
+pub(super) fn solve(
+    mass: &DMatrix<f64>,
+    stiffness: &DMatrix<f64>,
+    parametric: &dyn Fn(f64) -> DMatrix<f64>,
+    forcing: &dyn Fn(f64) -> DVector<f64>,
+    q0: &DVector<f64>,
+    qd0: &DVector<f64>,
+    times: &[f64],
+    options: &PerturbationOptions,
+) -> Result<PerturbationSolution<DVector<f64>>, PerturbationError> {
+    validate_options(options)?;
+    validate_times(times)?;
+    let n = mass.nrows();
+    if n == 0 {
+        return Err(PerturbationError::Dimension {
+            what: "the mass matrix",
+            got: "0×0".into(),
+            expected: "at least 1×1 (one coordinate)".into(),
+        });
+    }
+    check_dim("the mass matrix", mass.shape(), (n, n))?;
+    check_dim("the stiffness matrix K0", stiffness.shape(), (n, n))?;
+    check_dim("q0", q0.shape(), (n, 1))?;
+    check_dim("qd0", qd0.shape(), (n, 1))?;
+    for (what, v) in [("q0", q0), ("qd0", qd0)] {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(PerturbationError::NonFiniteInput {
+                what: format!("{what}[{i}]"),
+            });
+        }
+    }
+    let m = symmetric(mass, "mass")?;
+    let k0 = symmetric(stiffness, "stiffness")?;
+    let cheb = Cheb::new(options.degree);
+    let t0 = times[0];
+    let span = times[times.len() - 1] - t0;
+    // Coupling from M and K0; K(t)'s pattern is added as it is sampled.
+    let mut extra: Vec<(usize, usize)> = Vec::new();
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    let mut panels = 1usize;
+    loop {
+        let coupled = |i: usize, j: usize| {
+            m[(i, j)] != 0.0
+                || k0[(i, j)] != 0.0
+                || m[(j, i)] != 0.0
+                || k0[(j, i)] != 0.0
+                || pairs
+                    .iter()
+                    .any(|&(a, b)| (a, b) == (i, j) || (b, a) == (i, j))
+        };
+        let groups = components(n, &coupled);
+        let bl = blocks(&m, &k0, &groups, q0, qd0)?;
+        let mut block_of = vec![0; n];
+        for (b, g) in groups.iter().enumerate() {
+            for &i in g {
+                block_of[i] = b;
+            }
+        }
+        let h = 0.5 * span / panels as f64;
+        let Some(sampled) = sample(
+            parametric, forcing, n, &bl, &block_of, &cheb, t0, h, panels, &mut extra,
+        )?
+        else {
+            pairs.append(&mut extra);
+            continue;
+        };
+        let run = Run {
+            cheb: &cheb,
+            blocks: &bl,
+            sampled: &sampled,
+            h,
+            panels,
+            n,
+        };
+        let refine = panels * 2 <= options.max_panels && span > 0.0;
+        // Forcing and K(t) not resolved: refine before solving anything.
+        if refine && !run.inputs_resolved(options.tol) {
+            panels *= 2;
+            continue;
+        }
+        let Some(mut sol) = run.series(times, options, refine)? else {
+            panels *= 2;
+            continue;
+        };
+        if span == 0.0 {
+            sol.qd = vec![qd0.clone(); times.len()];
+        }
+        if sol.interpolation > options.tol * sol.scale && span > 0.0 {
+            return Err(PerturbationError::Unresolved {
+                panels,
+                interpolation: sol.interpolation,
+                scale: sol.scale,
+                tol: options.tol,
+            });
+        }
+        return Ok(sol);
+    }
+}
+
+/// One attempt at a given number of panels.
+struct Run<'a> {
+    cheb: &'a Cheb,
+    blocks: &'a [Block],
+    sampled: &'a Sampled,
+    h: f64,
+    panels: usize,
+    n: usize,
+}
+
+/// One order on one panel and block: `amp[(l·S + s)·(D+1) + k]`, Chebyshev coefficients.
+type Amp = Vec<C>;
+
+impl Run<'_> {
+    /// Whether the interpolants of `Φᵀf` and `ΦᵀKΦ` have tails below `tol` of their size.
+    fn inputs_resolved(&self, tol: f64) -> bool {
+        let mut gmax: f64 = 0.0;
+        let mut gtail: f64 = 0.0;
+        let mut bmax: f64 = 0.0;
+        let mut btail: f64 = 0.0;
+        let d = self.cheb.d;
+        for p in 0..self.panels {
+            for (bi, bl) in self.blocks.iter().enumerate() {
+                let nb = bl.idx.len();
+                let g = &self.sampled.g[p][bi];
+                for l in 0..nb {
+                    let v: Vec<C> = (0..=d).map(|j| C::new(g[(l, j)], 0.0)).collect();
+                    gmax = gmax.max(v.iter().map(|x| x.re.abs()).fold(0.0, f64::max));
+                    gtail = gtail.max(tail(&self.cheb.coeffs(&v)));
+                    for i in 0..nb {
+                        let v: Vec<C> = (0..=d)
+                            .map(|j| C::new(self.sampled.b[p][bi][j][(l, i)], 0.0))
+                            .collect();
+                        bmax = bmax.max(v.iter().map(|x| x.re.abs()).fold(0.0, f64::max));
+                        btail = btail.max(tail(&self.cheb.coeffs(&v)));
+                    }
+                }
+            }
+        }
+        gtail <= tol * gmax && btail <= tol * bmax
+    }
+
+    /// The slots of a block: slot 0 is slow; then the fast modes (`ω h ≥ Θ`).
+    fn slots(&self, bl: &Block) -> (Vec<f64>, Vec<Option<usize>>) {
+        let mut mu = vec![0.0];
+        let mut slot_of = vec![None; bl.omega.len()];
+        for (l, &w) in bl.omega.iter().enumerate() {
+            if w * self.h >= THETA {
+                slot_of[l] = Some(mu.len());
+                mu.push(w * self.h);
+            }
+        }
+        (mu, slot_of)
+    }
+
+    /// The orders on these panels; `None` when `refine` is allowed and the interpolation bound
+    /// so far exceeds half the tolerance (more panels are needed).
+    fn series(
+        &self,
+        times: &[f64],
+        options: &PerturbationOptions,
+        refine: bool,
+    ) -> Result<Option<PerturbationSolution<DVector<f64>>>, PerturbationError> {
+        let d = self.cheb.d;
+        let nd = d + 1;
+        let h = self.h;
+        let slots: Vec<(Vec<f64>, Vec<Option<usize>>)> =
+            self.blocks.iter().map(|b| self.slots(b)).collect();
+        // exp(iμ_s x_j) per block, slot, node.
+        let phase: Vec<Vec<Vec<C>>> = slots
+            .iter()
+            .map(|(mu, _)| {
+                mu.iter()
+                    .map(|&m| {
+                        self.cheb
+                            .x
+                            .iter()
+                            .map(|&x| C::from_polar(1.0, m * x))
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        let zero_amp =
+            |bi: usize| vec![C::new(0.0, 0.0); self.blocks[bi].idx.len() * slots[bi].0.len() * nd];
+        let mut total: Vec<Vec<Amp>> = (0..self.panels)
+            .map(|_| (0..self.blocks.len()).map(zero_amp).collect())
+            .collect();
+        // Node values of the previous order's amplitudes, same layout.
+        let mut prev: Vec<Vec<Amp>> = total.clone();
+        // Running node values of the physical sum, [panel][block] n_b × nodes.
+        let mut node_total: Vec<Vec<DMatrix<f64>>> = (0..self.panels)
+            .map(|_| {
+                self.blocks
+                    .iter()
+                    .map(|b| DMatrix::zeros(b.idx.len(), nd))
+                    .collect()
+            })
+            .collect();
+        let span_tau = 2.0 * self.panels as f64;
+        let mut terms = Vec::new();
+        let mut interp_terms = Vec::new();
+        let mut k = 0usize;
+        loop {
+            let mut size: f64 = 0.0;
+            let mut interp: f64 = 0.0;
+            let mut cur: Vec<Vec<Amp>> = Vec::with_capacity(self.panels);
+            // Per block: end value and τ-rate of every mode, carried from panel to panel.
+            let mut carry: Vec<Vec<(f64, f64)>> = self
+                .blocks
+                .iter()
+                .map(|b| {
+                    (0..b.idx.len())
+                        .map(|l| {
+                            if k == 0 {
+                                (b.eta0[l], b.etad0[l])
+                            } else {
+                                (0.0, 0.0)
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            // Per block and mode: the largest forcing tail over the panels, and the direct
+            // truncation errors summed over them.
+            let mut ftail: Vec<Vec<f64>> =
+                self.blocks.iter().map(|b| vec![0.0; b.idx.len()]).collect();
+            let mut direct: Vec<Vec<f64>> = ftail.clone();
+            for p in 0..self.panels {
+                let mut cur_p = Vec::with_capacity(self.blocks.len());
+                for (bi, bl) in self.blocks.iter().enumerate() {
+                    let nb = bl.idx.len();
+                    let (mu, slot_of) = &slots[bi];
+                    let ns = mu.len();
+                    let mut amp = zero_amp(bi);
+                    for l in 0..nb {
+                        let w = bl.omega[l] * h;
+                        for s in 0..ns {
+                            // The forcing of (l, s) at the nodes, τ units (h² g).
+                            let vals: Vec<C> = if k == 0 {
+                                if s > 0 {
+                                    continue;
+                                }
+                                (0..nd)
+                                    .map(|j| C::new(h * h * self.sampled.g[p][bi][(l, j)], 0.0))
+                                    .collect()
+                            } else {
+                                let bm = &self.sampled.b[p][bi];
+                                let pv = &prev[p][bi];
+                                (0..nd)
+                                    .map(|j| {
+                                        let mut acc = C::new(0.0, 0.0);
+                                        for i in 0..nb {
+                                            acc += pv[(i * ns + s) * nd + j] * bm[j][(l, i)];
+                                        }
+                                        acc * (-h * h)
+                                    })
+                                    .collect()
+                            };
+                            if vals.iter().all(|v| *v == C::new(0.0, 0.0)) {
+                                continue;
+                            }
+                            let pc = self.cheb.coeffs(&vals);
+                            ftail[bi][l] = ftail[bi][l].max(tail(&pc));
+                            let dir =
+                                self.respond(&pc, &vals, w, mu[s], s, slot_of[l], &mut amp, l, ns);
+                            direct[bi][l] += dir;
+                        }
+                    }
+                    // Homogeneous parts: match value and rate at τ = −1.
+                    for l in 0..nb {
+                        let w = bl.omega[l] * h;
+                        let (y0, v0) = carry[bi][l];
+                        let (mut yp, mut vp) = (0.0, 0.0);
+                        for (s, &m) in mu.iter().enumerate() {
+                            let a = &amp[(l * ns + s) * nd..(l * ns + s + 1) * nd];
+                            let (av, ad) = ends(a, false);
+                            let e = C::from_polar(1.0, -m);
+                            yp += (av * e).re;
+                            vp += ((ad + C::new(0.0, m) * av) * e).re;
+                        }
+                        let yy = y0 - yp;
+                        let vv = v0 * h - vp;
+                        match slot_of[l] {
+                            Some(sl) => {
+                                let cst = C::new(yy, -vv / w) * C::from_polar(1.0, w);
+                                amp[(l * ns + sl) * nd] += cst;
+                            }
+                            None => {
+                                let vals: Vec<C> = self
+                                    .cheb
+                                    .x
+                                    .iter()
+                                    .map(|&x| {
+                                        let u = x + 1.0;
+                                        let sw = if w > 0.0 { (w * u).sin() / w } else { u };
+                                        C::new(yy * (w * u).cos() + vv * sw, 0.0)
+                                    })
+                                    .collect();
+                                let c = self.cheb.coeffs(&vals);
+                                for (kk, ck) in c.iter().enumerate() {
+                                    amp[(l * ns) * nd + kk] += ck;
+                                }
+                            }
+                        }
+                        // End value and rate, carried to the next panel.
+                        let (mut ye, mut ve) = (0.0, 0.0);
+                        for (s, &m) in mu.iter().enumerate() {
+                            let a = &amp[(l * ns + s) * nd..(l * ns + s + 1) * nd];
+                            let (av, ad) = ends(a, true);
+                            let e = C::from_polar(1.0, m);
+                            ye += (av * e).re;
+                            ve += ((ad + C::new(0.0, m) * av) * e).re;
+                        }
+                        carry[bi][l] = (ye, ve / h);
+                    }
+                    // Node values for the next order and the running physical sum.
+                    let mut vals = vec![C::new(0.0, 0.0); amp.len()];
+                    let mut eta = DMatrix::<f64>::zeros(nb, nd);
+                    for l in 0..nb {
+                        for s in 0..ns {
+                            let r = (l * ns + s) * nd;
+                            let v = self.cheb.values(&amp[r..r + nd]);
+                            for j in 0..nd {
+                                eta[(l, j)] += (v[j] * phase[bi][s][j]).re;
+                            }
+                            vals[r..r + nd].copy_from_slice(&v);
+                        }
+                    }
+                    let phys = &bl.phi * eta;
+                    size = size.max(phys.amax());
+                    node_total[p][bi] += phys;
+                    for (t, a) in total[p][bi].iter_mut().zip(&amp) {
+                        *t += a;
+                    }
+                    cur_p.push(vals);
+                }
+                cur.push(cur_p);
+            }
+            // The interpolation bound of this order, in q units.
+            for (bi, bl) in self.blocks.iter().enumerate() {
+                let nb = bl.idx.len();
+                let e: Vec<f64> = (0..nb)
+                    .map(|l| {
+                        let w = bl.omega[l] * h;
+                        let kappa = (span_tau / w).min(0.5 * span_tau * span_tau);
+                        ftail[bi][l] * kappa + direct[bi][l]
+                    })
+                    .collect();
+                for i in 0..nb {
+                    let b: f64 = (0..nb).map(|l| bl.phi[(i, l)].abs() * e[l]).sum();
+                    interp = interp.max(b);
+                }
+            }
+            prev = cur;
+            let scale = node_total
+                .iter()
+                .flat_map(|p| p.iter().map(|m| m.amax()))
+                .fold(0.0_f64, f64::max);
+            terms.push(size);
+            interp_terms.push(interp);
+            if refine && interp_terms.iter().sum::<f64>() > 0.5 * options.tol * scale {
+                return Ok(None);
+            }
+            if !size.is_finite() {
+                return Err(PerturbationError::NotConverged {
+                    order: k,
+                    term: size,
+                    scale,
+                    tol: options.tol,
+                    epsilon: self.sampled.epsilon,
+                    reason: "the term overflowed",
+                });
+            }
+            let done = match options.fixed_order {
+                Some(kf) => k >= kf,
+                None => k >= 1 && size <= options.tol * scale,
+            };
+            if done {
+                return Ok(Some(self.output(
+                    times,
+                    &total,
+                    &slots,
+                    terms,
+                    interp_terms,
+                    scale,
+                    k,
+                )));
+            }
+            let reason = if options.fixed_order.is_some() {
+                None
+            } else if k >= options.max_order {
+                Some("max_order reached")
+            } else if k >= 2 && size > 1e3 * scale {
+                Some("its terms grow beyond a thousand times the solution")
+            } else {
+                None
+            };
+            if let Some(reason) = reason {
+                return Err(PerturbationError::NotConverged {
+                    order: k,
+                    term: size,
+                    scale,
+                    tol: options.tol,
+                    epsilon: self.sampled.epsilon,
+                    reason,
+                });
+            }
+            k += 1;
+        }
+    }
+
+    /// Adds the particular response of mode `l` (`w = ω_l h`) to the forcing `P e^{iμτ}` (`pc`
+    /// its coefficients, `vals` its node values) of slot `s` into `amp`; returns what
+    /// truncating to degree `D` dropped (a bound on the error it makes in `η_l`).
+    #[allow(clippy::too_many_arguments)]
+    fn respond(
+        &self,
+        pc: &[C],
+        vals: &[C],
+        w: f64,
+        mu: f64,
+        s: usize,
+        own: Option<usize>,
+        amp: &mut [C],
+        l: usize,
+        ns: usize,
+    ) -> f64 {
+        let nd = self.cheb.d + 1;
+        let nu1 = mu - w;
+        let nu2 = mu + w;
+        let mut add = |slot: usize, c: &[C], factor: C| {
+            let r = (l * ns + slot) * nd;
+            for (a, ck) in amp[r..r + nd].iter_mut().zip(c) {
+                *a += ck * factor;
+            }
+        };
+        let one = C::new(1.0, 0.0);
+        if nu1.abs() >= THETA && nu2.abs() >= THETA {
+            let v = solve1(pc, nu1);
+            let q = solve1(&v, nu2);
+            add(s, &q, one);
+            return 0.0;
+        }
+        // Fold a slow exponential e^{iνx} into the polynomial.
+        let absorbed = |nu: f64| -> Vec<C> {
+            let v: Vec<C> = vals
+                .iter()
+                .zip(&self.cheb.x)
+                .map(|(v, &x)| v * C::from_polar(1.0, nu * x))
+                .collect();
+            self.cheb.coeffs(&v)
+        };
+        if let Some(sl) = own {
+            // Near resonance: e^{iwτ} ∫ e^{iν₁σ} P dσ / 2iw at the own frequency, and the
+            // ν₂ part by back-substitution.
+            let a = absorbed(nu1);
+            let j = integ(&a);
+            let inv = C::new(0.0, -0.5 / w); // 1/(2iw)
+            add(sl, &j[..nd], inv);
+            let u = solve1(pc, nu2);
+            add(s, &u, -inv);
+            let folded = if nu1 != 0.0 { 2.0 * tail(&a) } else { 0.0 };
+            return (j[nd].norm() + folded) * 0.5 / w;
+        }
+        // A slow mode forced slowly: y'' + w² y = G from rest, by Σ (−w²)^k I^{2k+2} G.
+        let g = absorbed(mu);
+        let mut term = integ(&integ(&g));
+        let mut y = term.clone();
+        for _ in 0..80 {
+            term = integ(&integ(&term));
+            for t in term.iter_mut() {
+                *t *= -w * w;
+            }
+            let tm = term.iter().map(|c| c.norm()).fold(0.0, f64::max);
+            if y.len() < term.len() {
+                y.resize(term.len(), C::new(0.0, 0.0));
+            }
+            for (a, b) in y.iter_mut().zip(&term) {
+                *a += b;
+            }
+            if tm <= 1e-18 * y.iter().map(|c| c.norm()).fold(0.0, f64::max) {
+                break;
+            }
+        }
+        let dropped: f64 = y[nd..].iter().map(|c| c.norm()).sum();
+        add(0, &y[..nd], one);
+        // The slot-0 value is the real part: Re(G-response) is the response to Re G.
+        dropped + if mu != 0.0 { 2.0 * tail(&g) } else { 0.0 }
+    }
+
+    /// `q` and `q̇` at the output times from the summed amplitudes.
+    #[allow(clippy::too_many_arguments)]
+    fn output(
+        &self,
+        times: &[f64],
+        total: &[Vec<Amp>],
+        slots: &[(Vec<f64>, Vec<Option<usize>>)],
+        terms: Vec<f64>,
+        interp_terms: Vec<f64>,
+        node_scale: f64,
+        order: usize,
+    ) -> PerturbationSolution<DVector<f64>> {
+        let d = self.cheb.d;
+        let nd = d + 1;
+        let h = self.h;
+        let t0 = times[0];
+        let n = self.n;
+        let mut q = vec![DVector::zeros(n); times.len()];
+        let mut qd = vec![DVector::zeros(n); times.len()];
+        // Output times per panel.
+        let mut by_panel: Vec<Vec<usize>> = vec![Vec::new(); self.panels];
+        for (i, &t) in times.iter().enumerate() {
+            let p = if h > 0.0 {
+                (((t - t0) / (2.0 * h)).floor().max(0.0) as usize).min(self.panels - 1)
+            } else {
+                0
+            };
+            by_panel[p].push(i);
+        }
+        for (p, idx) in by_panel.iter().enumerate() {
+            if idx.is_empty() {
+                continue;
+            }
+            let c = t0 + h * (2 * p + 1) as f64;
+            let tau: Vec<f64> = idx
+                .iter()
+                .map(|&i| {
+                    if h > 0.0 {
+                        ((times[i] - c) / h).clamp(-1.0, 1.0)
+                    } else {
+                        -1.0
+                    }
+                })
+                .collect();
+            // T_k(τ_i), (D+1) × n_t.
+            let mut tm = DMatrix::<f64>::zeros(nd, tau.len());
+            for (col, &x) in tau.iter().enumerate() {
+                tm[(0, col)] = 1.0;
+                if nd > 1 {
+                    tm[(1, col)] = x;
+                }
+                for kk in 2..nd {
+                    tm[(kk, col)] = 2.0 * x * tm[(kk - 1, col)] - tm[(kk - 2, col)];
+                }
+            }
+            for (bi, bl) in self.blocks.iter().enumerate() {
+                let nb = bl.idx.len();
+                let (mu, _) = &slots[bi];
+                let ns = mu.len();
+                let a = &total[p][bi];
+                // Physical amplitude coefficients and their τ-derivatives, as real rows:
+                // row ((i·S + s)·4 + {re, im, d re, d im}).
+                let mut rows = DMatrix::<f64>::zeros(nb * ns * 4, nd);
+                for s in 0..ns {
+                    for i in 0..nb {
+                        let mut cf = vec![C::new(0.0, 0.0); nd];
+                        for l in 0..nb {
+                            let f = bl.phi[(i, l)];
+                            if f == 0.0 {
+                                continue;
+                            }
+                            let r = (l * ns + s) * nd;
+                            for kk in 0..nd {
+                                cf[kk] += a[r + kk] * f;
+                            }
+                        }
+                        let dc = deriv(&cf);
+                        let base = (i * ns + s) * 4;
+                        for kk in 0..nd {
+                            rows[(base, kk)] = cf[kk].re;
+                            rows[(base + 1, kk)] = cf[kk].im;
+                            rows[(base + 2, kk)] = dc[kk].re;
+                            rows[(base + 3, kk)] = dc[kk].im;
+                        }
+                    }
+                }
+                let vals = rows * &tm;
+                for (col, &oi) in idx.iter().enumerate() {
+                    for (s, &m) in mu.iter().enumerate() {
+                        let e = C::from_polar(1.0, m * tau[col]);
+                        for i in 0..nb {
+                            let base = (i * ns + s) * 4;
+                            let av = C::new(vals[(base, col)], vals[(base + 1, col)]);
+                            let dv = C::new(vals[(base + 2, col)], vals[(base + 3, col)]);
+                            q[oi][bl.idx[i]] += (av * e).re;
+                            if h > 0.0 {
+                                qd[oi][bl.idx[i]] += ((dv + C::new(0.0, m) * av) * e).re / h;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let scale = q.iter().map(|v| v.amax()).fold(node_scale, f64::max);
+        let mut frequencies: Vec<f64> = self.blocks.iter().flat_map(|b| b.omega.clone()).collect();
+        frequencies.sort_by(f64::total_cmp);
+        PerturbationSolution {
+            times: times.to_vec(),
+            q,
+            qd,
+            epsilon: self.sampled.epsilon,
+            order,
+            truncation: terms[order],
+            interpolation: interp_terms.iter().sum(),
+            interpolation_terms: interp_terms,
+            terms,
+            scale,
+            frequencies,
+            grid_step: 2.0 * h,
+            grid_points: self.panels * nd,
+            grid_error: None,
+        }
+    }
+}
