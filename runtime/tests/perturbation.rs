@@ -794,3 +794,215 @@ fn a_model_not_in_linear_parametric_form_is_refused() {
         "{err}"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// The Chebyshev scheme: each order exact, panels independent of the highest frequency.
+
+#[test]
+fn constant_parametric_stiffness_each_order_is_the_exact_frequency_shift_term() {
+    // q̈ + ω² q = −κ q, q(0) = 1: q = cos(√(ω² + κ) t). Its expansion in κ gives each term
+    // exactly: p0 = cos ωt, p1 = −κ t sin ωt / 2ω, p2 = κ² (t sin ωt / ω − t² cos ωt) / 8ω².
+    // The scheme integrates these secular (polynomial × cosine) terms in closed form.
+    let (w, kappa) = (3.0_f64, 0.3_f64);
+    let times = linspace(0.0, 20.0, 81);
+    let exact = |k: usize, t: f64| {
+        let (s, c) = (w * t).sin_cos();
+        match k {
+            0 => c,
+            1 => -kappa * t * s / (2.0 * w),
+            2 => kappa * kappa * (t * s / w - t * t * c) / (8.0 * w * w),
+            _ => unreachable!(),
+        }
+    };
+    let at_order = |k: usize| {
+        solve_matrices(
+            &m1(1.0),
+            &m1(w * w),
+            &|_| m1(kappa),
+            &|_| v1(0.0),
+            &v1(1.0),
+            &v1(0.0),
+            &times,
+            &PerturbationOptions {
+                fixed_order: Some(k),
+                ..PerturbationOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let sols: Vec<_> = (0..=2).map(at_order).collect();
+    for k in 0..=2 {
+        let err = times
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                let term = sols[k].q[i][0] - if k > 0 { sols[k - 1].q[i][0] } else { 0.0 };
+                (term - exact(k, t)).abs()
+            })
+            .fold(0.0, f64::max);
+        let size = times.iter().map(|&t| exact(k, t).abs()).fold(0.0, f64::max);
+        println!("order {k}: max |term − exact| = {err:.2e} (term size {size:.2e})");
+        assert!(err < 1e-12 * size.max(1.0), "order {k}: {err:e}");
+    }
+    // The automatic series meets the exact solution to its tolerance.
+    let sol = solve_matrices(
+        &m1(1.0),
+        &m1(w * w),
+        &|_| m1(kappa),
+        &|_| v1(0.0),
+        &v1(1.0),
+        &v1(0.0),
+        &times,
+        &PerturbationOptions {
+            tol: 1e-10,
+            ..PerturbationOptions::default()
+        },
+    )
+    .unwrap();
+    let shifted = (w * w + kappa).sqrt();
+    let err = times
+        .iter()
+        .zip(&sol.q)
+        .map(|(&t, q)| (q[0] - (shifted * t).cos()).abs())
+        .fold(0.0, f64::max);
+    let err_v = times
+        .iter()
+        .zip(&sol.qd)
+        .map(|(&t, v)| (v[0] + shifted * (shifted * t).sin()).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "automatic: order {}, terms {:?}, error q {err:.2e}, q̇ {err_v:.2e}",
+        sol.order, sol.terms
+    );
+    assert!(err < 1e-9 && err_v < 1e-9 * shifted, "{err:e} {err_v:e}");
+}
+
+/// Three independent chains of 4 modes (500, 1000, 1500 rad/s and `top`), a slow forcing
+/// and a slow parametric stiffness; as a `Dynamics` model for Dop853.
+struct Chains {
+    m: SMatrix<f64, 12, 12>,
+    k0: SMatrix<f64, 12, 12>,
+    b: SMatrix<f64, 12, 12>,
+}
+
+impl Chains {
+    fn new(top: f64) -> Self {
+        let r = 4;
+        let mut m = SMatrix::<f64, 12, 12>::zeros();
+        let mut k0 = m;
+        let mut b = m;
+        for c in 0..3 {
+            for i in 0..r {
+                for j in 0..r {
+                    let (gi, gj) = (c * r + i, c * r + j);
+                    let near = if i == j {
+                        1.0
+                    } else {
+                        0.1 / (1.0 + (i + j) as f64)
+                    };
+                    m[(gi, gj)] = near * (1.0 + 0.1 * c as f64);
+                    let wi = if i + 1 == r {
+                        top
+                    } else {
+                        500.0 * (i + 1) as f64
+                    };
+                    k0[(gi, gj)] = if i == j { wi * wi } else { 0.0 };
+                    b[(gi, gj)] = 5e3 / (1.0 + (i as f64 - j as f64).abs());
+                }
+            }
+        }
+        Chains { m, k0, b }
+    }
+    fn kt(&self, t: f64) -> SMatrix<f64, 12, 12> {
+        self.b * (1.0 + (40.0 * t).sin())
+    }
+    fn f(t: f64) -> SVector<f64, 12> {
+        SVector::from_fn(|i, _| {
+            (1.0 + i as f64).recip() * (1.0 - (2.0 * std::f64::consts::PI * t / 0.1).cos())
+        })
+    }
+}
+
+impl Dynamics<12, 0> for Chains {
+    const COORDINATES: [&'static str; 12] = ["q"; 12];
+    const PRESCRIBED: [&'static str; 0] = [];
+    fn mass(&self, _t: f64, _q: &SVector<f64, 12>, _p: &Prescribed<0>) -> SMatrix<f64, 12, 12> {
+        self.m
+    }
+    fn rhs(
+        &self,
+        t: f64,
+        q: &SVector<f64, 12>,
+        _qd: &SVector<f64, 12>,
+        _p: &Prescribed<0>,
+    ) -> SVector<f64, 12> {
+        Self::f(t) - self.k0 * q - self.kt(t) * q
+    }
+    fn energy(
+        &self,
+        _t: f64,
+        q: &SVector<f64, 12>,
+        qd: &SVector<f64, 12>,
+        _p: &Prescribed<0>,
+    ) -> (f64, f64) {
+        (0.5 * qd.dot(&(self.m * qd)), 0.5 * q.dot(&(self.k0 * q)))
+    }
+}
+
+#[test]
+fn chains_match_dop853_and_their_panels_do_not_grow_with_the_highest_frequency() {
+    let times = linspace(0.0, 0.1, 51);
+    let to_d = |m: SMatrix<f64, 12, 12>| DMatrix::from_column_slice(12, 12, m.as_slice());
+    let mut panels = Vec::new();
+    for top in [2.0e3, 1.0e5] {
+        let sys = Chains::new(top);
+        let sol = solve_matrices(
+            &to_d(sys.m),
+            &to_d(sys.k0),
+            &|t| to_d(sys.kt(t)),
+            &|t| DVector::from_column_slice(Chains::f(t).as_slice()),
+            &DVector::zeros(12),
+            &DVector::zeros(12),
+            &times,
+            &PerturbationOptions {
+                tol: 1e-9,
+                ..PerturbationOptions::default()
+            },
+        )
+        .unwrap();
+        let z = SVector::<f64, 12>::zeros();
+        let still = |_t: f64| Prescribed::<0>::zero();
+        let reference = simulate(
+            &sys,
+            &still,
+            &z,
+            &z,
+            &times,
+            Method::Dop853,
+            flexdyn_runtime::ode::Tolerances::new(1e-13, 1e-20),
+        )
+        .unwrap();
+        let peak = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
+        let err = sol
+            .q
+            .iter()
+            .zip(&reference.q)
+            .map(|(a, b)| (0..12).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        println!(
+            "ω_max = {top:.0e}: {} panel nodes, order {}, ε = {:.3e}, error {:.2e} of the peak \
+             ({peak:.2e}), interpolation bound {:.2e}",
+            sol.grid_points,
+            sol.order,
+            sol.epsilon,
+            err / peak,
+            sol.interpolation / sol.scale
+        );
+        assert!(err < 1e-9 * peak, "ω_max {top}: {:e}", err / peak);
+        panels.push(sol.grid_points);
+    }
+    assert_eq!(
+        panels[0], panels[1],
+        "the panels should not depend on ω_max"
+    );
+}

@@ -700,11 +700,11 @@ impl Run<'_> {
                     let mut vals = vec![C::new(0.0, 0.0); amp.len()];
                     let mut eta = DMatrix::<f64>::zeros(nb, nd);
                     for l in 0..nb {
-                        for s in 0..ns {
+                        for (s, ph) in phase[bi].iter().enumerate() {
                             let r = (l * ns + s) * nd;
                             let v = self.cheb.values(&amp[r..r + nd]);
-                            for j in 0..nd {
-                                eta[(l, j)] += (v[j] * phase[bi][s][j]).re;
+                            for (j, e) in ph.iter().enumerate() {
+                                eta[(l, j)] += (v[j] * e).re;
                             }
                             vals[r..r + nd].copy_from_slice(&v);
                         }
