@@ -181,5 +181,74 @@ fn scaling(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, default_simulation, scaling);
+/// One generated `compliant_3rpr_r{r}` model (built with `FLEXDYN_BENCH_MODES`): RKF45 and
+/// the perturbation solver at the accuracy target of 1e-8 of the peak, side by side, each
+/// error checked against Dop853 at rtol 1e-13 before timing. Unused without bench models.
+#[allow(dead_code)]
+fn large_at<M: Dynamics<N, 9>, const N: usize>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    model: &M,
+    r: usize,
+    times: &[f64],
+) {
+    let cfg = common::config();
+    let drive = common::drive(&cfg);
+    let pr = |t: f64| common::prescribed(&drive, t);
+    let (reference, ref_evals) = run_ode(model, &pr, times, Method::Dop853, 1e-13);
+    let (q_rk, evals) = run_ode(model, &pr, times, Method::Rkf45, 1e-8);
+    let (q_rk7, evals7) = run_ode(model, &pr, times, Method::Rkf45, 1e-7);
+    let z = SVector::<f64, N>::zeros();
+    let sol = solve_dynamics(model, &pr, &z, &z, times, &PerturbationOptions::default())
+        .unwrap_or_else(|e| panic!("perturbation at r = {r}: {e}"));
+    println!(
+        "r = {r} (N = {N}): Dop853 1e-13 {ref_evals} evaluations; RKF45 1e-7 error {:.2e} \
+         ({evals7} evaluations), RKF45 1e-8 error {:.2e} ({evals} evaluations); perturbation \
+         tol 1e-8 error {:.2e}, order {}, {} panel nodes, ε = {:.3e}, terms {:?}, \
+         interpolation bound {:.2e} of the peak",
+        error(&q_rk7, &reference),
+        error(&q_rk, &reference),
+        error(&sol.q, &reference),
+        sol.order,
+        sol.grid_points,
+        sol.epsilon,
+        sol.terms,
+        sol.interpolation / sol.scale,
+    );
+    g.bench_with_input(BenchmarkId::new("Rkf45", r), &r, |b, _| {
+        b.iter(|| run_ode(model, &pr, times, Method::Rkf45, 1e-8).1)
+    });
+    g.bench_with_input(BenchmarkId::new("perturbation", r), &r, |b, _| {
+        b.iter(|| run_pert(model, &pr, times, 1e-8).1)
+    });
+}
+
+/// The generated 3-RPR models at every `FLEXDYN_BENCH_MODES` r (none without it), with 101
+/// output times over the default 1 ms.
+fn large_r(c: &mut Criterion) {
+    let cfg = common::config();
+    let n = 101;
+    let t_end = cfg.t_end();
+    let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
+    let params = cfg.model_params();
+    let mut g = c.benchmark_group("generated_r");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(2));
+    #[allow(unused_macros)] // without FLEXDYN_BENCH_MODES there is no model to call it on
+    macro_rules! at {
+        ($name:ident, $r:literal) => {{
+            use flexdyn::models::$name as m;
+            let shapes = common::basis(&cfg, $r);
+            let p = m::Params::from_lookup(|k| params.get(k).copied()).expect("parameters");
+            let i = m::Integrals::compute(&p, &shapes).expect("modal integrals");
+            let model = m::Model::new(p, i).expect("model");
+            large_at::<m::Model, { m::N }>(&mut g, &model, $r, &times);
+        }};
+    }
+    flexdyn::for_each_bench_model!(at);
+    let _ = (&params, &times); // used only by the models FLEXDYN_BENCH_MODES adds
+    g.finish();
+}
+
+criterion_group!(benches, default_simulation, scaling, large_r);
 criterion_main!(benches);

@@ -1,8 +1,8 @@
 //! The perturbation solver of section 4, run on a generated model.
 //!
 //! A thin adapter over `flexdyn_runtime::perturbation`: the series tolerance follows the
-//! configuration's `rtol`, and the solver's ε, orders and truncation estimate are kept for the
-//! `--json` summary and the report.
+//! configuration's `rtol`, and the solver's ε, orders, truncation estimate, size of every order
+//! and interpolation bound are kept for the `--json` summary and the report.
 
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::perturbation::{PerturbationOptions, solve_dynamics};
@@ -28,6 +28,8 @@ pub fn solve<const N: usize, const P: usize, M: Dynamics<N, P>>(
         epsilon: sol.epsilon,
         orders: sol.order,
         truncation: sol.truncation,
+        terms: sol.terms,
+        interpolation: sol.interpolation,
     };
     Ok((sol.q, info))
 }

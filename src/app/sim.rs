@@ -375,6 +375,10 @@ pub struct SeriesInfo {
     pub orders: usize,
     /// Size of the last correction (the truncation estimate), m.
     pub truncation: f64,
+    /// Size of every order's term, the estimate per order, m.
+    pub terms: Vec<f64>,
+    /// Bound on the error from interpolating the forcing and K(t), summed over the orders, m.
+    pub interpolation: f64,
 }
 
 /// A solved simulation.
@@ -462,6 +466,8 @@ impl Run {
                 "epsilon": s.epsilon,
                 "orders": s.orders,
                 "truncation_estimate_m": s.truncation,
+                "order_terms_m": s.terms,
+                "interpolation_estimate_m": s.interpolation,
             })
         });
         serde_json::json!({
