@@ -16,6 +16,18 @@ use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
 
+/// A number as a person reads it, in Rust's shortest round-trip digits: plain when moderate,
+/// scientific when huge or tiny, so that `1e-300` is not printed as three hundred digits
+/// (every CSV value and every number in an error goes through this).
+pub fn readable(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e7).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Where a failed write was going.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Target {

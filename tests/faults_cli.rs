@@ -362,8 +362,22 @@ fn no_nonsense_with_exit_zero() {
     // In range, but the stiffness overflows: an error naming it, not `inf` with exit 0.
     check(
         &["hinge", "--set", "R=1e-300"],
-        &["by Lobontiu's formula is not finite"],
+        &["by Lobontiu's formula is inf: the parameters overflow it"],
     );
+    // Valid but extreme values: what overflows or underflows is named, not printed as inf, 0
+    // or three hundred digits.
+    check(
+        &["modes", "--set", "rho=1e-300"],
+        &["the second-spectrum cut-off ω_c is not finite"],
+    );
+    check(
+        &["hinge", "--set", "E=1e-300"],
+        &["by Lobontiu's formula is 0: the parameters underflow it"],
+    );
+    let (code, out, err) = run_out(&["simulate", "--t-end", "1e-300", "--samples", "3"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.lines().all(|l| l.len() < 300), "{out}");
+    assert!(out.lines().nth(2).unwrap().starts_with("5e-301,"), "{out}");
     // rtol = 1 reported a 2.8e5 m deflection: out of the range the measurement supports.
     check(
         &["simulate", "--rtol", "1", "--samples", "11"],

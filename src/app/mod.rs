@@ -28,16 +28,7 @@ pub use config::{Config, ModelKind, SolverKind};
 
 use std::path::PathBuf;
 
-/// A number as a person reads it: plain when moderate, scientific when huge or tiny (so that
-/// `1e300` is not printed as three hundred digits).
-fn readable(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && !(1e-4..1e7).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
+use crate::output::readable;
 
 /// "write `G = …` under [link] (the dotted key `link.G`)", for each dotted key meant.
 fn top_level_hint(dotted: &[String]) -> String {

@@ -96,7 +96,7 @@ impl Table {
             for c in &self.columns {
                 field.clear();
                 // Shortest round-trip form; formatting into a String cannot fail.
-                let _ = write!(field, "{}", c[r]);
+                let _ = write!(field, "{}", crate::output::readable(c[r]));
                 w.write_field(&field).map_err(io)?;
             }
             w.write_record(None::<&[u8]>).map_err(io)?;

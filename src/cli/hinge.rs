@@ -82,7 +82,10 @@ enum CliError {
     #[error(transparent)]
     Range(#[from] flexdyn::app::AppError),
     /// A result that overflowed (extreme but valid parameters).
-    #[error("{quantity} is not finite ({value}): the parameters overflow it")]
+    #[error(
+        "{quantity} is {value}: the parameters {} it",
+        if *value == 0.0 { "underflow" } else { "overflow" }
+    )]
     #[diagnostic(help("t, R and b are lengths in metres and E a modulus in Pa"))]
     NotFinite { quantity: &'static str, value: f64 },
     /// H given without `--notch truncated`.
@@ -202,7 +205,8 @@ fn render(args: &Args) -> Result<String, CliError> {
         ("k_θ by the exact integrals", report.exact.k_theta),
         ("k_x by the exact integrals", report.exact.k_x),
     ] {
-        if !value.is_finite() {
+        // A stiffness of exactly 0 is an underflow: every term of the formulas is positive.
+        if !value.is_finite() || value == 0.0 {
             return Err(CliError::NotFinite { quantity, value });
         }
     }
@@ -446,7 +450,16 @@ mod tests {
         check(&["--set", "E=inf"], "the value of E is `inf`", "");
         check(&["--set", "b=NaN"], "not a finite number", "");
         // Valid ranges, but the stiffness overflows: an error, not `inf` with exit 0.
-        check(&["--set", "R=1e-300"], "is not finite", "");
+        check(
+            &["--set", "R=1e-300"],
+            "formula is inf: the parameters overflow",
+            "",
+        );
+        check(
+            &["--set", "E=1e-300"],
+            "formula is 0: the parameters underflow",
+            "",
+        );
         check(
             &["--set", "H=1e-3"],
             "only the truncated notch",

@@ -6,6 +6,7 @@
 
 use flexdyn::app::config;
 use flexdyn::input;
+use flexdyn::output::readable;
 use flexdyn_runtime::basis::{
     BasisError, FrequencyEquation, LinkProperties, PARAMETER_NAMES, Theory, euler_bernoulli_beta_l,
     timoshenko_p_roots,
@@ -85,7 +86,8 @@ pub enum ModesError {
     Range(#[from] flexdyn::app::AppError),
     /// A frequency that overflowed (an extreme parameter value).
     #[error(
-        "ω of mode {mode} is not finite ({value}): the parameters overflow (check L, E, I, A, rho)"
+        "{} is not finite ({value}): the parameters overflow (check L, E, I, A, rho)",
+        if *mode == 0 { "the second-spectrum cut-off ω_c".to_string() } else { format!("ω of mode {mode}") }
     )]
     NotFinite {
         /// The mode, from 1.
@@ -185,6 +187,12 @@ pub fn compute(args: &Args) -> Result<ModesReport, ModesError> {
                 .collect()
         }
     };
+    if theory == Theory::Timoshenko && !link.cutoff_omega().is_finite() {
+        return Err(ModesError::NotFinite {
+            mode: 0,
+            value: link.cutoff_omega(),
+        });
+    }
     let mut modes = Vec::new();
     for (i, &p) in p.iter().enumerate() {
         let omega = link.omega_from_p(p);
@@ -207,6 +215,15 @@ pub fn compute(args: &Args) -> Result<ModesReport, ModesError> {
     })
 }
 
+/// `v` with `digits` decimals when moderate, else in scientific form with as many.
+fn fixed(v: f64, digits: usize) -> String {
+    if v == 0.0 || (1e-3..1e9).contains(&v.abs()) {
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.digits$e}")
+    }
+}
+
 /// The human-readable table.
 pub fn render_text(args: &Args, report: &ModesReport) -> Result<String, ModesError> {
     let link = link_from_sets(&args.set)?;
@@ -221,19 +238,23 @@ pub fn render_text(args: &Args, report: &ModesReport) -> Result<String, ModesErr
             "clamped–clamped link ({equation})\n\
              L = {} m, E = {:e} Pa, A = {:e} m², I = {:e} m⁴, rho = {} kg/m³\n\
              p = (βL)² with cos βL cosh βL = 1; p² = ρAω²L⁴/(EI)\n\n",
-            link.length, link.youngs_modulus, link.area, link.second_moment, link.density,
+            readable(link.length),
+            link.youngs_modulus,
+            link.area,
+            link.second_moment,
+            readable(link.density),
         ),
         TheoryArg::Timoshenko => format!(
             "clamped–clamped link ({equation})\n\
              L = {} m, E = {:e} Pa, G = {:e} Pa, K = {}, A = {:e} m², I = {:e} m⁴, rho = {} kg/m³\n\
              p² = ρAω²L⁴/(EI); second-spectrum cut-off ω_c = {:.6e} rad/s\n\n",
-            link.length,
+            readable(link.length),
             link.youngs_modulus,
             link.shear_modulus,
-            link.shear_coefficient,
+            readable(link.shear_coefficient),
             link.area,
             link.second_moment,
-            link.density,
+            readable(link.density),
             link.cutoff_omega(),
         ),
     };
@@ -243,8 +264,11 @@ pub fn render_text(args: &Args, report: &ModesReport) -> Result<String, ModesErr
     ));
     for m in &report.modes {
         out.push_str(&format!(
-            "{:>4}  {:>16.10}  {:>18.6}  {:>16.6}\n",
-            m.j, m.p, m.omega_rad_s, m.freq_hz
+            "{:>4}  {:>16}  {:>18}  {:>16}\n",
+            m.j,
+            fixed(m.p, 10),
+            fixed(m.omega_rad_s, 6),
+            fixed(m.freq_hz, 6)
         ));
     }
     Ok(out)
