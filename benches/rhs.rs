@@ -14,7 +14,7 @@ use flexdyn_runtime::{Dynamics, Prescription};
 
 fn rhs(c: &mut Criterion) {
     let cfg = common::config();
-    let params = cfg.model_params();
+    let params = cfg.model_params().expect("model parameters");
     let shapes = common::basis(&cfg, 3);
     let model = common::generated(&cfg);
     let hand = common::Hand::<3, 9>::new(&params, &shapes);

@@ -128,7 +128,7 @@ fn default_simulation(c: &mut Criterion) {
         b.iter(|| run_ode(&model, &pr_all, &times, Method::Rkf45, 1e-8).1)
     });
     // The hand-written (3.17) under RKF45 at the default tolerance, for the solver overhead.
-    let params = cfg.model_params();
+    let params = cfg.model_params().expect("model parameters");
     let hand = common::Hand::<3, 9>::new(&params, &common::basis(&cfg, 3));
     g.bench_function("Rkf45_hand/1e-8", |b| {
         b.iter(|| run_ode(&hand, &pr, &times, Method::Rkf45, 1e-8).1)
@@ -141,7 +141,7 @@ fn scaling_at<const R: usize, const N: usize>(
     cfg: &flexdyn::app::Config,
     times: &[f64],
 ) {
-    let params = cfg.model_params();
+    let params = cfg.model_params().expect("model parameters");
     let shapes = common::basis(cfg, R);
     let hand = common::Hand::<R, N>::new(&params, &shapes);
     let d = common::derive(R);

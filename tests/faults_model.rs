@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use flexdyn::app::sim::{build_model, prescribed_at};
-use flexdyn::app::{AppError, Config, ModelKind};
+use flexdyn::app::{AppError, Config, ModelError, ModelKind};
 use flexdyn::models::compliant_3rpr as m;
 use flexdyn_runtime::DynamicsError;
 use flexdyn_runtime::nalgebra::{DMatrix, DVector, SVector};
@@ -20,7 +20,7 @@ fn defaults() -> Config {
 fn model_new_rejects_a_non_spd_constant_mass() {
     let cfg = defaults();
     let (_, shapes) = build_model::<{ m::N }, { m::P }, m::Model>(&cfg, &BTreeMap::new()).unwrap();
-    let mut params = cfg.model_params();
+    let mut params = cfg.model_params().unwrap();
     // A negative line density (config validation forbids a negative `link.rho`; here the
     // generated constructor is handed one directly).
     params.insert("rho1", -params["rho1"]);
@@ -37,11 +37,18 @@ fn model_new_rejects_a_non_spd_constant_mass() {
     // The same through the application layer: a typed AppError naming the model.
     let bad = BTreeMap::from([("rho1", -1.0), ("rhoI", -1.0)]);
     match build_model::<{ m::N }, { m::P }, m::Model>(&cfg, &bad) {
-        Err(AppError::Model { model, message }) => {
-            assert_eq!(model, "compliant_3rpr");
+        // The runtime's own error, kept typed through the application layer.
+        Err(
+            e @ AppError::Model {
+                model: ModelKind::Timoshenko,
+                error: ModelError::Dynamics(DynamicsError::ConstantMassNotPositiveDefinite),
+            },
+        ) => {
+            let text = e.to_string();
             assert!(
-                message.contains("not symmetric positive definite"),
-                "{message}"
+                text.starts_with("compliant_3rpr: ")
+                    && text.contains("not symmetric positive definite"),
+                "{text}"
             );
         }
         Err(other) => panic!("expected AppError::Model, got {other}"),
@@ -105,4 +112,37 @@ fn a_large_epsilon_series_does_not_converge_and_says_so() {
     assert!(text.contains("did not converge"), "{text}");
     assert!(text.contains("ε = 3.000e0"), "{text}");
     assert!(text.contains("use RKF45"), "{text}");
+}
+
+#[test]
+fn a_failed_solve_keeps_the_runtimes_error_and_its_time() {
+    // Tolerances far below f64 resolution: the step underflows at the start. The application
+    // wraps the runtime's OdeError whole, with its time and step, and the method it came from.
+    let mut cfg = defaults();
+    cfg.set_value("solver.rtol", 1e-30).unwrap();
+    cfg.set_value("solver.atol", 1e-300).unwrap();
+    cfg.set_value("solver.samples", 11.0).unwrap();
+    let settings = flexdyn::app::sim::Settings::from_config(&cfg);
+    match flexdyn::app::sim::simulate(&cfg, &settings) {
+        Err(
+            e @ AppError::Model {
+                model: ModelKind::Timoshenko,
+                error:
+                    ModelError::Ode {
+                        method: Method::Rkf45,
+                        error: OdeError::StepSizeUnderflow { t, h, h_min },
+                    },
+            },
+        ) => {
+            assert_eq!(t, 0.0);
+            assert!(h < h_min && h > 0.0, "h = {h:e}, h_min = {h_min:e}");
+            let text = e.to_string();
+            assert!(
+                text.starts_with("compliant_3rpr: RKF45: step size underflow at t = 0 s"),
+                "{text}"
+            );
+        }
+        Err(other) => panic!("expected a typed step size underflow, got {other:?}"),
+        Ok(_) => panic!("a solve at rtol 1e-30 succeeded"),
+    }
 }

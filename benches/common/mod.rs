@@ -17,20 +17,30 @@ use flexdyn_codegen::sym::Atom;
 use flexdyn_runtime::basis::Basis;
 use flexdyn_runtime::nalgebra::{Cholesky, Const, SMatrix, SVector};
 use flexdyn_runtime::quadrature::{Factor, modal_integral};
-use flexdyn_runtime::trajectory::{Drive, Paper54};
+use flexdyn_runtime::trajectory::{Drive, DrivePrescription, Paper54};
 use flexdyn_runtime::{Dynamics, DynamicsError, LinearParametric, Prescribed};
 
-/// The shipped model, whose `const modes` the benches vary (a generator option, [`at`]).
+/// The shipped model, whose `const modes = 3` the benches vary.
 pub const MODEL: &str = include_str!("../../models/compliant_3rpr.lag");
 
-/// The generator options for the 3-RPR model at `r` modes per link.
-pub fn at(r: usize) -> flexdyn_codegen::GenerateOptions {
-    flexdyn_codegen::GenerateOptions::default().with_const("modes", r as i64)
+/// The 3-RPR model text with `r` modes per link.
+pub fn model_text(r: usize) -> String {
+    let from = "const modes = 3";
+    assert!(
+        MODEL.contains(from),
+        "models/compliant_3rpr.lag lost `{from}`"
+    );
+    MODEL.replacen(from, &format!("const modes = {r}"), 1)
 }
 
 /// Derives the 3-RPR model at `r` modes per link.
 pub fn derive(r: usize) -> Derived {
-    match flexdyn_codegen::derive("compliant_3rpr.lag", MODEL, &at(r)) {
+    let text = model_text(r);
+    match flexdyn_codegen::derive(
+        "compliant_3rpr.lag",
+        &text,
+        &flexdyn_codegen::Options::default(),
+    ) {
         Ok(d) => d,
         Err(f) => panic!("derivation at r = {r} failed:\n{f}"),
     }
@@ -75,10 +85,12 @@ pub fn prescribed(drive: &Drive<Paper54>, t: f64) -> Prescribed<9> {
     p
 }
 
-/// The user path's prescription (`flexdyn::app::sim::DrivePrescription`) in the 3-RPR
-/// models' order: during a solve it computes only what the model reads.
-pub fn prescription(drive: &Drive<Paper54>) -> sim::DrivePrescription<'_, 9> {
-    sim::DrivePrescription::new::<9, compliant_3rpr::Model>(drive, ModelKind::Timoshenko)
+/// The user path's prescription (the runtime's `DrivePrescription`, mapped by the model's
+/// prescribed names) in the 3-RPR models' order: during a solve it computes only what the
+/// model reads.
+pub fn prescription(drive: &Drive<Paper54>) -> DrivePrescription<'_, Paper54, 9> {
+    drive
+        .prescription_named(&compliant_3rpr::PRESCRIBED)
         .expect("prescription")
 }
 
@@ -297,7 +309,7 @@ impl<const R: usize, const N: usize> LinearParametric<N, P9> for Hand<R, N> {
         }
         k
     }
-    fn excitation(&self, _t: f64, p: &Prescribed<P9>) -> SVector<f64, N> {
+    fn forcing(&self, _t: f64, p: &Prescribed<P9>) -> SVector<f64, N> {
         self.rhs_of(&SVector::zeros(), p)
     }
 }
@@ -384,7 +396,7 @@ pub fn check_hand_against_interp<const R: usize, const N: usize>(
     d: &Derived,
     shapes: &Basis,
 ) -> f64 {
-    let params = cfg.model_params();
+    let params = cfg.model_params().expect("model parameters");
     let table = integral_table(d, &params, shapes);
     let t = 4e-4;
     let p = prescribed(&drive(cfg), t);

@@ -17,7 +17,7 @@
 //!
 //! over the notch. The stiffnesses are their reciprocals, `k_θ` in N·m/rad and `k_x` in N/m.
 //!
-//! Formulas offered (paper Appendix A, with `ERRATA.md`'s corrections):
+//! Formulas offered (paper Appendix A, with the corrections of `docs/errata.md`):
 //!
 //! | method | `k_θ` | `k_x` | notch |
 //! | --- | --- | --- | --- |
@@ -32,7 +32,7 @@
 //! `|x| ≤ √(R² − ((t + 2R − H)/2)²)` and γ = `H/(2R)`. The paper's Table 2 gives H = 3 mm with
 //! R = 3 mm, t = 0.5 mm, which is less than `t + 2R` = 6.5 mm, so read literally it is a truncated
 //! notch with γ = 0.5 and a 4.873 mm long notch; flexdyn's default is the full notch (see
-//! `ERRATA.md`, Table 2).
+//! `docs/errata.md`, Table 2).
 //!
 //! **Errata applied.** (A.2) as printed, `(1/Eb)[2(2r+t)/√(t(4r+t))·(atan√(1+4r/t) − π/2)]`,
 //! is negative for every geometry; the bracket belongs before `− π/2`. (A.4) as printed,
@@ -176,7 +176,7 @@ impl CircularHinge {
         Ok(())
     }
 
-    /// Paros–Weisbord's β = t/(2R) (ERRATA A.4: not (t/2)R).
+    /// Paros–Weisbord's β = t/(2R) (docs/errata.md §A.4: not (t/2)R).
     pub fn beta(&self) -> f64 {
         self.t / (2.0 * self.radius)
     }
@@ -231,7 +231,7 @@ impl CircularHinge {
         }
     }
 
-    /// Lobontiu's closed forms (A.1) and (A.2) with ERRATA's corrected bracket:
+    /// Lobontiu's closed forms (A.1) and (A.2) with the bracket corrected (`docs/errata.md` §A.2):
     ///
     /// ```text
     /// 1/k_θ = 24R / (E b t³ (2R+t)(4R+t)³)

@@ -10,11 +10,11 @@
 //! P_i = A_i + (u_i + l1 + L + l2) · e_i,    e_i = (cos(α_i + β_i), sin(α_i + β_i)).
 //! ```
 //!
-//! This is the corrected form of the paper's (5.1) (`ERRATA.md` 5.1: the printed one sets a
+//! This is the corrected form of the paper's (5.1) (`docs/errata.md` §5.1: the printed one sets a
 //! length equal to a sum of squares and has a cosine where a sine belongs).
 //!
-//! **Geometry** ([`StageGeometry`], documented default from `DESIGN.md`; the paper omits the
-//! radii): `A_i = (C1, C2) + R_b (cos θ_i, sin θ_i)`, θ_i = 90°, 210°, 330°, R_b = 0.08 m;
+//! **Geometry** ([`StageGeometry`]; the paper omits the radii, so this is flexdyn's documented
+//! default, `docs/errata.md` §"Choices the paper leaves open"): `A_i = (C1, C2) + R_b (cos θ_i, sin θ_i)`, θ_i = 90°, 210°, 330°, R_b = 0.08 m;
 //! `P_i = (x_p, y_p) + r_p (cos(θ_i + θ_p), sin(θ_i + θ_p))` with `r_p = R_b − (l1 + L + l2)`,
 //! so that at the home pose `(C1, C2, 0)` every leg is at its rest length and `u_i = 0`.
 //!
@@ -28,7 +28,7 @@
 //!
 //! For θ = const these are the paper's (5.2), `u̇ = cos φ ẋ_p + sin φ ẏ_p`, and the corrected
 //! (5.3), `β̇ = (−sin φ ẋ_p + cos φ ẏ_p)/(u + l1 + L + l2)` — the printed (5.3) has a minus
-//! sign in the denominator and omits `l2` (ERRATA 5.3); see [`fixed_orientation_rates`].
+//! sign in the denominator and omits `l2` (docs/errata.md §5.3); see [`fixed_orientation_rates`].
 
 use nalgebra::Vector2;
 use std::f64::consts::PI;
@@ -146,9 +146,9 @@ impl PlatformMotion {
 
 /// The geometry of the 3-RPR stage. All lengths in metres, angles in radians.
 ///
-/// `Default` is `DESIGN.md`'s documented choice (the paper gives neither radius): base centre
-/// (C1, C2) = (0.039, 0.041) m, R_b = 0.08 m, θ_i = 90°, 210°, 330°, l1 = l2 = 6 mm (the hinge
-/// length), L = 0.05249 m (Table 1); the platform radius follows as
+/// `Default` is flexdyn's documented choice, since the paper gives neither radius
+/// (`docs/errata.md` §"Choices the paper leaves open"): base centre (C1, C2) = (0.039, 0.041) m,
+/// R_b = 0.08 m, θ_i = 90°, 210°, 330°, l1 = l2 = 6 mm (the hinge length), L = 0.05249 m (Table 1); the platform radius follows as
 /// `r_p = R_b − (l1 + L + l2)` = 0.01551 m.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StageGeometry {
@@ -453,7 +453,7 @@ impl InverseKinematics {
 /// `β̇ = (−sin φ ẋ_p + cos φ ẏ_p) / (u + l1 + L + l2)`, φ = α + β, returned as `(u̇, β̇)`.
 ///
 /// `leg_length` is the full `u + l1 + L + l2`; the printed (5.3) divides by
-/// `−(u + L + l1)`, which has the wrong sign and omits `l2` (ERRATA 5.3).
+/// `−(u + L + l1)`, which has the wrong sign and omits `l2` (docs/errata.md §5.3).
 pub fn fixed_orientation_rates(phi: f64, leg_length: f64, x_dot: f64, y_dot: f64) -> (f64, f64) {
     let (s, c) = phi.sin_cos();
     (c * x_dot + s * y_dot, (-s * x_dot + c * y_dot) / leg_length)

@@ -3,8 +3,9 @@
 //! A [`Trajectory`] gives the platform pose and its first two derivatives at any time. The
 //! paper's (5.4) is [`Paper54`]. A [`Drive`] joins a trajectory to the stage's inverse
 //! kinematics and yields, at time `t`, every chain's `u_i`, `β_i` with rates and
-//! accelerations; [`DriveState::prescribed`] lays them out in the order a model declares its
-//! prescribed coordinates, to build a [`Prescription`](crate::Prescription).
+//! accelerations. [`Drive::prescription_named`] maps a model's prescribed names (`u_1`,
+//! `beta_2`, `xp`, …) onto the drive's [`Channel`]s once, and gives the [`Prescription`] the
+//! solvers read; [`DriveState::prescribed`] lays one instant out in any order.
 //!
 //! ```
 //! use flexdyn_runtime::Prescription;
@@ -15,16 +16,20 @@
 //! let state = drive.at(0.5e-3)?; // half-way through the 1 ms move
 //! assert!(state.chains[0].beta_dot != 0.0);
 //! // The order a model declares its prescribed coordinates in, e.g. `u[i], beta[i]`:
-//! let prescription = drive.prescription([U(1), U(2), U(3), Beta(1), Beta(2), Beta(3)]);
+//! let prescription = drive.prescription([U(1), U(2), U(3), Beta(1), Beta(2), Beta(3)])?;
 //! let p = prescription.at(0.5e-3);
 //! assert_eq!(p.rate[3], state.chains[0].beta_dot);
+//! // The same by the names a generated model declares.
+//! let named = drive.prescription_named(&["u_1", "u_2", "u_3", "beta_1", "beta_2", "beta_3"])?;
+//! assert_eq!(named.at(0.5e-3), p);
 //! # Ok::<(), flexdyn_runtime::trajectory::DriveError>(())
 //! ```
 
-use crate::Prescribed;
 use crate::kinematics::{
     ChainState, InverseKinematics, KinematicsError, PlatformMotion, Pose, StageGeometry,
 };
+use crate::nalgebra::SVector;
+use crate::{Prescribed, PrescribedUse, Prescription};
 use std::f64::consts::PI;
 
 /// A platform trajectory: pose, rate and acceleration as functions of time (seconds).
@@ -173,15 +178,140 @@ impl Trajectory for Hold {
     }
 }
 
-/// Which prescribed quantity of which chain a slot of [`Prescribed`] holds.
+/// Which quantity of the drive a slot of [`Prescribed`] holds: a chain's `u_i` or `β_i`, or a
+/// platform coordinate.
 ///
-/// Chains are numbered 1 to 3 as in the paper (chain 1 at θ_1 = 90°).
+/// Chains are numbered 1 to 3 as in the paper (chain 1 at θ_1 = 90°). A model's prescribed
+/// names map onto channels with [`Channel::from_name`]: `u_1..u_3`, `beta_1..beta_3`, `xp`,
+/// `yp`, `thp`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Channel {
     /// The first hinge's extension `u_i` of chain `i`.
     U(usize),
     /// The leg rotation `β_i` of chain `i`.
     Beta(usize),
+    /// The platform's x, `xp`.
+    X,
+    /// The platform's y, `yp`.
+    Y,
+    /// The platform's orientation θ_p, `thp`.
+    Theta,
+}
+
+impl Channel {
+    /// The prescribed names [`from_name`](Self::from_name) knows, in words.
+    pub const KNOWN_NAMES: &'static str = "u_1..u_3, beta_1..beta_3, xp, yp, thp";
+
+    /// The channel a model's prescribed coordinate name reads, or `None` for a name the
+    /// drive has no source for.
+    pub fn from_name(name: &str) -> Option<Self> {
+        let chain = |rest: &str| rest.parse::<usize>().ok().filter(|c| (1..=3).contains(c));
+        if let Some(r) = name.strip_prefix("u_") {
+            return chain(r).map(Channel::U);
+        }
+        if let Some(r) = name.strip_prefix("beta_") {
+            return chain(r).map(Channel::Beta);
+        }
+        match name {
+            "xp" => Some(Channel::X),
+            "yp" => Some(Channel::Y),
+            "thp" => Some(Channel::Theta),
+            _ => None,
+        }
+    }
+
+    /// The position of this channel among the drive's nine, `u_1..u_3, β_1..β_3, x, y, θ`,
+    /// or the chain number when it is not 1 to 3.
+    fn index(self) -> Result<usize, usize> {
+        let chain = |c: usize| {
+            if (1..=3).contains(&c) {
+                Ok(c - 1)
+            } else {
+                Err(c)
+            }
+        };
+        match self {
+            Channel::U(c) => chain(c),
+            Channel::Beta(c) => chain(c).map(|k| 3 + k),
+            Channel::X => Ok(6),
+            Channel::Y => Ok(7),
+            Channel::Theta => Ok(8),
+        }
+    }
+}
+
+/// The drive's nine channels `u_1..u_3, β_1..β_3, x, y, θ` at one instant: values, rates and
+/// accelerations, in `Channel::index` order.
+#[inline(always)]
+fn channels(platform: &PlatformMotion, chains: &[ChainState; 3]) -> [[f64; 9]; 3] {
+    let (m, [c1, c2, c3]) = (platform, chains);
+    [
+        [
+            c1.u,
+            c2.u,
+            c3.u,
+            c1.beta,
+            c2.beta,
+            c3.beta,
+            m.pose.x,
+            m.pose.y,
+            m.pose.theta,
+        ],
+        [
+            c1.u_dot,
+            c2.u_dot,
+            c3.u_dot,
+            c1.beta_dot,
+            c2.beta_dot,
+            c3.beta_dot,
+            m.rate.x,
+            m.rate.y,
+            m.rate.theta,
+        ],
+        [
+            c1.u_ddot,
+            c2.u_ddot,
+            c3.u_ddot,
+            c1.beta_ddot,
+            c2.beta_ddot,
+            c3.beta_ddot,
+            m.accel.x,
+            m.accel.y,
+            m.accel.theta,
+        ],
+    ]
+}
+
+/// Slot `k` of the result reads channel `slots[k]` of `ch`.
+#[inline(always)]
+fn gather<const P: usize>(ch: &[[f64; 9]; 3], slots: &[usize; P]) -> Prescribed<P> {
+    let [value, rate, accel] = ch;
+    Prescribed {
+        value: SVector::from_fn(|k, _| value[slots[k]]),
+        rate: SVector::from_fn(|k, _| rate[slots[k]]),
+        accel: SVector::from_fn(|k, _| accel[slots[k]]),
+    }
+}
+
+/// NaN in every slot: what a [`Prescription`] gives where the drive fails.
+fn nan<const P: usize>() -> Prescribed<P> {
+    let nan = SVector::<f64, P>::from_element(f64::NAN);
+    Prescribed {
+        value: nan,
+        rate: nan,
+        accel: nan,
+    }
+}
+
+/// The channel index of every slot, or the first slot whose chain does not exist.
+fn slots<const P: usize>(order: &[Channel; P]) -> Result<[usize; P], DriveError> {
+    let mut out = [0; P];
+    for (slot, channel) in order.iter().enumerate() {
+        out[slot] = channel
+            .index()
+            .map_err(|chain| DriveError::NoSuchChain { slot, chain })?;
+    }
+    Ok(out)
 }
 
 /// Why a drive could not be evaluated.
@@ -208,6 +338,17 @@ pub enum DriveError {
     /// The geometry is invalid, or the start pose is singular, so α_i cannot be fixed.
     #[error("cannot set up the drive at the trajectory's start pose: {0}")]
     Start(#[source] KinematicsError),
+    /// A model's prescribed coordinate has a name the drive has no source for.
+    #[error(
+        "prescribed coordinate `{name}` has no source in the drive; known: {}",
+        Channel::KNOWN_NAMES
+    )]
+    UnknownName {
+        /// Position in the model's order, from 0.
+        slot: usize,
+        /// The name.
+        name: String,
+    },
     /// A [`Channel`] names a chain that does not exist.
     #[error("prescribed slot {slot} asks for chain {chain}; chains are numbered 1 to 3")]
     NoSuchChain {
@@ -237,22 +378,10 @@ impl DriveState {
         &self,
         order: &[Channel; P],
     ) -> Result<Prescribed<P>, DriveError> {
-        let mut p = Prescribed::<P>::zero();
-        for (slot, channel) in order.iter().enumerate() {
-            let (Channel::U(chain) | Channel::Beta(chain)) = *channel;
-            if !(1..=3).contains(&chain) {
-                return Err(DriveError::NoSuchChain { slot, chain });
-            }
-            let c = &self.chains[chain - 1];
-            let (v, r, a) = match channel {
-                Channel::U(_) => (c.u, c.u_dot, c.u_ddot),
-                Channel::Beta(_) => (c.beta, c.beta_dot, c.beta_ddot),
-            };
-            p.value[slot] = v;
-            p.rate[slot] = r;
-            p.accel[slot] = a;
-        }
-        Ok(p)
+        Ok(gather(
+            &channels(&self.platform, &self.chains),
+            &slots(order)?,
+        ))
     }
 }
 
@@ -320,24 +449,96 @@ impl<T: Trajectory> Drive<T> {
         self.at(t)?.prescribed(order)
     }
 
-    /// A [`Prescription`](crate::Prescription) for a solver, in the order `order`.
+    /// A [`Prescription`] for a solver, in the order `order`.
     ///
-    /// `Prescription::at` cannot return an error, so a time where the drive fails yields
-    /// NaN in every slot; the solvers report non-finite prescribed values as a typed error
-    /// at that time. Call [`Drive::prescribed_at`] first to check the order and the start.
+    /// # Errors
+    /// A chain other than 1 to 3.
     pub fn prescription<const P: usize>(
         &self,
         order: [Channel; P],
-    ) -> impl Fn(f64) -> Prescribed<P> + '_ {
-        move |t| {
-            self.prescribed_at(t, &order).unwrap_or_else(|_| {
-                let nan = crate::nalgebra::SVector::<f64, P>::from_element(f64::NAN);
-                Prescribed {
-                    value: nan,
-                    rate: nan,
-                    accel: nan,
-                }
-            })
+    ) -> Result<DrivePrescription<'_, T, P>, DriveError> {
+        let slots = slots(&order)?;
+        let beta = order.map(|c| matches!(c, Channel::Beta(_)));
+        Ok(DrivePrescription {
+            drive: self,
+            slots,
+            beta,
+        })
+    }
+
+    /// A [`Prescription`] for a model whose prescribed coordinates are called `names` (a
+    /// generated model's `PRESCRIBED`), each mapped by [`Channel::from_name`].
+    ///
+    /// # Errors
+    /// A name with no source in the drive.
+    pub fn prescription_named<const P: usize>(
+        &self,
+        names: &[&str; P],
+    ) -> Result<DrivePrescription<'_, T, P>, DriveError> {
+        let mut order = [Channel::X; P];
+        for (slot, name) in names.iter().enumerate() {
+            order[slot] = Channel::from_name(name).ok_or_else(|| DriveError::UnknownName {
+                slot,
+                name: name.to_string(),
+            })?;
         }
+        self.prescription(order)
+    }
+}
+
+/// A drive seen through a model's order of prescribed coordinates: the [`Prescription`] the
+/// solvers read, from [`Drive::prescription`] or [`Drive::prescription_named`].
+///
+/// [`Prescription::at`] gives every slot; [`Prescription::at_used`] (what the solvers call
+/// during a solve) skips the β_i angles (one `atan` each) when no slot the model reads needs
+/// them, and neither builds a [`DriveState`]. `Prescription::at` cannot return an error, so a
+/// time where the drive fails yields NaN in every slot; the solvers report non-finite
+/// prescribed values as a typed error at that time. [`try_at`](Self::try_at) says why.
+#[derive(Debug)]
+pub struct DrivePrescription<'a, T, const P: usize> {
+    drive: &'a Drive<T>,
+    /// The channel index (`Channel::index`) each slot reads.
+    slots: [usize; P],
+    /// Which slots are a β_i.
+    beta: [bool; P],
+}
+
+impl<T, const P: usize> Clone for DrivePrescription<'_, T, P> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T, const P: usize> Copy for DrivePrescription<'_, T, P> {}
+
+impl<T: Trajectory, const P: usize> DrivePrescription<'_, T, P> {
+    /// The prescribed motion at `t`, or why the drive fails there.
+    pub fn try_at(&self, t: f64) -> Result<Prescribed<P>, DriveError> {
+        let s = self.drive.at(t)?;
+        Ok(gather(&channels(&s.platform, &s.chains), &self.slots))
+    }
+
+    #[inline(always)]
+    fn eval(&self, t: f64, beta: bool) -> Prescribed<P> {
+        if !t.is_finite() {
+            return nan();
+        }
+        let platform = self.drive.trajectory.motion(t);
+        match self.drive.kinematics.solve_used(&platform, beta) {
+            Ok(chains) => gather(&channels(&platform, &chains), &self.slots),
+            Err(_) => nan(),
+        }
+    }
+}
+
+impl<T: Trajectory, const P: usize> Prescription<P> for DrivePrescription<'_, T, P> {
+    fn at(&self, t: f64) -> Prescribed<P> {
+        self.eval(t, true)
+    }
+
+    #[inline]
+    fn at_used(&self, t: f64, used: &PrescribedUse<P>) -> Prescribed<P> {
+        let beta = used.value.iter().zip(&self.beta).any(|(&u, &b)| u & b);
+        self.eval(t, beta)
     }
 }

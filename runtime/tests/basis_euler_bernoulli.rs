@@ -1,6 +1,6 @@
 //! The clamped–clamped Euler–Bernoulli basis against exact truths: tabulated roots, the
 //! asymptotic root formula, the textbook shape (where it is still accurate), the differential
-//! equation, the boundary conditions, orthogonality and ERRATA 3.23.
+//! equation, the boundary conditions, orthogonality and docs/errata.md §3.23.
 
 use flexdyn_runtime::ModeShapes;
 use flexdyn_runtime::basis::{
@@ -24,7 +24,7 @@ fn check_root(j: usize, expected: f64) {
 
 #[test]
 fn tabulated_roots() {
-    // ERRATA 3.23 and Thomson, App. D.
+    // docs/errata.md §3.23 and Thomson, App. D.
     check_root(1, 4.730040745);
     check_root(2, 7.853204624);
     check_root(3, 10.99560784);
@@ -145,7 +145,7 @@ fn orthogonality_and_errata_3_23() {
             assert!((link.rho_a() * off).abs() < 1e-12, "modes {j},{k}: {off}");
         }
     }
-    // The numbers quoted in ERRATA 3.23: q²L⁴/∫φ² = (β_jL)⁴.
+    // The numbers quoted in docs/errata.md §3.23: q²L⁴/∫φ² = (β_jL)⁴.
     for (j, v) in [(1, 500.5639), (2, 3803.537), (3, 14617.63)] {
         let q1 = modal_integral(&b, &[f(j, 0), f(j, 0)], 0, 0.0, len).unwrap();
         let q2 = modal_integral(&b, &[f(j, 2), f(j, 2)], 0, 0.0, len).unwrap();

@@ -113,12 +113,21 @@ fn check_first_three(g: f64) {
     let link = link_with_g(g);
     let exact = timoshenko_p_roots(&link, 3, FrequencyEquation::Full).unwrap();
     let fe = fe_extrapolated(&link, 16, 3);
-    for (j, d) in rel(&exact, &fe).iter().enumerate() {
+    // The paper's printed (3.15) is the truncated model's equation: the FE, which keeps the
+    // full theory, must tell the two apart by far more than its own error.
+    let printed = timoshenko_p_roots(&link, 3, FrequencyEquation::Truncated).unwrap();
+    let (full, trunc) = (rel(&exact, &fe), rel(&printed, &fe));
+    for (j, (d, t)) in full.iter().zip(&trunc).enumerate() {
+        println!(
+            "G = {g:e}, mode {}: FE vs full equation {d:+.1e}, FE vs printed (3.15) {t:+.2e}",
+            j + 1
+        );
         assert!(
             d.abs() < 1e-8,
             "G = {g}, mode {}: FE differs by {d:e}",
             j + 1
         );
+        assert!(t.abs() > 1e3 * d.abs(), "mode {}: {t:e} vs {d:e}", j + 1);
     }
 }
 

@@ -1,7 +1,7 @@
 //! The clamped–clamped Timoshenko basis against independent truths: the Euler–Bernoulli
-//! limit, the frequency equations as printed in ERRATA 3.15 and the paper (3.15), the
-//! boundary conditions, the differential equations (B.1), the Rayleigh quotient (5.5),
-//! weighted orthogonality (ERRATA 3.17) and ERRATA's table of truncation shifts.
+//! limit, the full frequency equation (`docs/errata.md` §3.15) and the paper's printed (3.15),
+//! the boundary conditions, the differential equations (B.1), the Rayleigh quotient (5.5),
+//! weighted orthogonality (§3.17) and the truncation shifts of §3.15.
 
 use flexdyn_runtime::ModeShapes;
 use flexdyn_runtime::basis::{
@@ -57,8 +57,8 @@ fn euler_bernoulli_limit() {
     }
 }
 
-/// ERRATA 3.15's full equation, in its real form continuous through the cut-off, written out
-/// independently of the crate.
+/// The full frequency equation of `docs/errata.md` §3.15, in its real form continuous through the
+/// cut-off, written out independently of the crate.
 fn errata_full(p: f64, r2: f64, b2: f64) -> f64 {
     let inner = ((r2 - b2).powi(2) + 4.0 / (p * p)).sqrt();
     let s1sq = -(r2 + b2) / 2.0 + inner / 2.0;
@@ -127,7 +127,7 @@ fn roots_are_roots_of_the_printed_equations() {
 
 #[test]
 fn truncation_shift_reproduces_the_errata_table() {
-    // ERRATA 3.15: (ω_truncated − ω_full)/ω_full in percent, modes 1–5.
+    // docs/errata.md §3.15: (ω_truncated − ω_full)/ω_full in percent, modes 1–5.
     let table = [
         (2.6e9, [-0.029, -0.117, -0.258, -0.43, -0.60]),
         (2.6e10, [-0.0056, -0.038, -0.125, -0.29, -0.54]),
@@ -265,7 +265,7 @@ fn weighted_orthogonality_errata_3_17() {
             }
         }
     }
-    // ERRATA 3.17: the individual ∫φ₁φ₃/√(∫φ₁²∫φ₃²) is not zero: 1.9e-3 at G = 2.6e9, 2.7e-3
+    // docs/errata.md §3.17: the individual ∫φ₁φ₃/√(∫φ₁²∫φ₃²) is not zero: 1.9e-3 at G = 2.6e9, 2.7e-3
     // at 2.6e10.
     for (g, expected) in [(2.6e9, 1.9e-3), (2.6e10, 2.7e-3)] {
         let b = basis(g, FrequencyEquation::Full, Normalisation::MaxPhi);

@@ -139,7 +139,7 @@ fn paros_weisbord_simplified_thin_limit() {
     assert!(previous < 1e-6);
 }
 
-/// Table 2: every formula, full and truncated notch, printed; the ERRATA's figures for the
+/// Table 2: every formula, full and truncated notch, printed; the figures of `docs/errata.md` §Table 2 for the
 /// truncated notch (k_θ up about 0.2 %, k_x up about 5 %, notch 4.873 mm, γ = 0.5) checked.
 #[test]
 fn table_2_values() {

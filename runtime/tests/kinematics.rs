@@ -195,6 +195,7 @@ fn paper_5_2_and_5_3() {
     let g = StageGeometry::default();
     let traj = Paper54::default();
     let ik = InverseKinematics::new(g, traj.start()).unwrap();
+    let mut worst_ratio = [f64::INFINITY, f64::NEG_INFINITY];
     for k in 1..10 {
         let t = traj.t_f * k as f64 / 10.0;
         let m = traj.motion(t);
@@ -230,9 +231,19 @@ fn paper_5_2_and_5_3() {
                 printed * fd < 0.0,
                 "printed (5.3) should have the wrong sign"
             );
+            // And the wrong size: it lacks l2, so it is −(u + l1 + L + l2)/(u + l1 + L)
+            // times the true rate (−1.103 at the default geometry).
+            let ratio = printed / fd;
+            let expected = -c.leg_length / (c.u + g.link_length + g.l1);
+            assert!((ratio - expected).abs() < 1e-6, "{ratio} vs {expected}");
+            worst_ratio = [worst_ratio[0].min(ratio), worst_ratio[1].max(ratio)];
             assert!(beta_dot * fd > 0.0 && ((beta_dot - fd) / fd).abs() < 1e-6);
         }
     }
+    println!(
+        "printed (5.3) / finite-difference β̇ over trajectory (5.4): {:.4} to {:.4}",
+        worst_ratio[0], worst_ratio[1]
+    );
 }
 
 #[test]

@@ -174,7 +174,7 @@ fn drive_and_prescribed_order() {
     }
     // Interleaved order, and the same through a Prescription.
     let order2 = [Beta(2), U(2)];
-    let q = drive.prescription(order2).at(t);
+    let q = drive.prescription(order2).unwrap().at(t);
     assert_eq!(q.value[0], s.chains[1].beta);
     assert_eq!(q.accel[1], s.chains[1].u_ddot);
     // After t_f every chain holds its final state at rest.
@@ -215,6 +215,80 @@ fn drive_errors_are_typed() {
         }))
     ));
     // A failing time gives NaN through a Prescription, which solvers reject as non-finite.
-    let p = drive.prescription([Channel::U(1)]).at(f64::INFINITY);
+    let pr = drive.prescription([Channel::U(1)]).unwrap();
+    let p = pr.at(f64::INFINITY);
     assert!(p.value[0].is_nan() && p.rate[0].is_nan() && p.accel[0].is_nan());
+    assert!(matches!(
+        pr.try_at(f64::INFINITY),
+        Err(DriveError::NonFiniteTime { .. })
+    ));
+    assert!(matches!(
+        drive.prescription([Channel::Beta(4)]),
+        Err(DriveError::NoSuchChain { slot: 0, chain: 4 })
+    ));
+    // A name the drive has no source for is named, with the names it knows.
+    let e = drive.prescription_named(&["u_1", "zp"]).unwrap_err();
+    assert!(matches!(&e, DriveError::UnknownName { slot: 1, name } if name == "zp"));
+    assert!(e.to_string().contains("xp, yp, thp"), "{e}");
+}
+
+#[test]
+fn prescribed_names_map_to_channels() {
+    use Channel::{Beta, Theta, U, X, Y};
+    for (name, c) in [
+        ("u_1", Some(U(1))),
+        ("u_3", Some(U(3))),
+        ("beta_2", Some(Beta(2))),
+        ("xp", Some(X)),
+        ("yp", Some(Y)),
+        ("thp", Some(Theta)),
+        ("u_4", None),
+        ("u_0", None),
+        ("beta", None),
+        ("zp", None),
+    ] {
+        assert_eq!(Channel::from_name(name), c, "{name}");
+    }
+    // By name, every slot reads the drive's own state at that time, platform included.
+    let drive = Drive::new(Paper54::default(), StageGeometry::default()).unwrap();
+    let names = [
+        "thp", "beta_3", "u_2", "xp", "yp", "u_1", "beta_1", "u_3", "beta_2",
+    ];
+    let pr = drive.prescription_named(&names).unwrap();
+    let t = 0.61e-3;
+    let s = drive.at(t).unwrap();
+    let (m, c) = (&s.platform, &s.chains);
+    let expect = [
+        (m.pose.theta, m.rate.theta, m.accel.theta),
+        (c[2].beta, c[2].beta_dot, c[2].beta_ddot),
+        (c[1].u, c[1].u_dot, c[1].u_ddot),
+        (m.pose.x, m.rate.x, m.accel.x),
+        (m.pose.y, m.rate.y, m.accel.y),
+        (c[0].u, c[0].u_dot, c[0].u_ddot),
+        (c[0].beta, c[0].beta_dot, c[0].beta_ddot),
+        (c[2].u, c[2].u_dot, c[2].u_ddot),
+        (c[1].beta, c[1].beta_dot, c[1].beta_ddot),
+    ];
+    let p = pr.at(t);
+    assert_eq!(pr.try_at(t).unwrap(), p);
+    for (k, &(v, r, a)) in expect.iter().enumerate() {
+        assert_eq!((p.value[k], p.rate[k], p.accel[k]), (v, r, a), "slot {k}");
+    }
+    // A model that reads no β value gets NaN there and everything else unchanged; one that
+    // reads a β value gets it.
+    let mut used = flexdyn_runtime::PrescribedUse::<9>::ALL;
+    for k in [1, 6, 8] {
+        used.value[k] = false;
+    }
+    let q = pr.at_used(t, &used);
+    for k in 0..9 {
+        if [1, 6, 8].contains(&k) {
+            assert!(q.value[k].is_nan(), "slot {k}");
+        } else {
+            assert_eq!(q.value[k], p.value[k], "slot {k}");
+        }
+        assert_eq!((q.rate[k], q.accel[k]), (p.rate[k], p.accel[k]), "slot {k}");
+    }
+    used.value[6] = true;
+    assert_eq!(pr.at_used(t, &used), p);
 }

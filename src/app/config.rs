@@ -11,12 +11,14 @@
 //!
 //! The model's parameters follow from the physical values ([`Config::model_params`]):
 //! ρ1 = ρA, ρI = ρI, EI = E·I, KAG = K·A·G with A = b·h and I = b·h³/12 of the link's
-//! rectangular section; the hinge stiffnesses from Lobontiu's formulas (A.1, and A.2 as
-//! corrected in ERRATA) unless set explicitly.
+//! rectangular section; the hinge stiffnesses from Lobontiu's formulas (A.1, and A.2 with its
+//! bracket corrected, `docs/errata.md`), computed by the runtime, unless set explicitly.
 
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::Path;
+
+use flexdyn_runtime::hinge::CircularHinge;
 
 use super::AppError;
 use crate::input;
@@ -28,7 +30,7 @@ pub enum ModelKind {
     Timoshenko,
     /// The Euler–Bernoulli equations (3.20) with Euler–Bernoulli modes.
     EulerBernoulli,
-    /// (3.17) plus the rotary-inertia terms the paper omits (ERRATA 3.7 item 5).
+    /// (3.17) plus the rotary-inertia terms the paper omits (docs/errata.md §3.7 item 5).
     Full,
 }
 
@@ -604,33 +606,39 @@ impl Config {
         self.get("link.b") * self.get("link.h").powi(3) / 12.0
     }
 
-    /// The hinge stiffnesses `(kx, kth1, kth2)`: given values, else Lobontiu's formulas.
-    pub fn hinge_stiffness(&self) -> (f64, f64, f64) {
-        let (e, b, t, r) = (
-            self.get("link.E"),
-            self.get("hinge.b"),
-            self.get("hinge.t"),
-            self.get("hinge.R"),
-        );
-        let kth = 1.0 / lobontiu_rotational_compliance(e, b, t, r);
-        let kx = 1.0 / lobontiu_axial_compliance(e, b, t, r);
-        (
-            self.get_opt("hinge.kx").unwrap_or(kx),
-            self.get_opt("hinge.kth1").unwrap_or(kth),
-            self.get_opt("hinge.kth2").unwrap_or(kth),
-        )
+    /// The hinge stiffnesses `(kx, kth1, kth2)`: given values, else Lobontiu's closed forms
+    /// (A.1, and A.2 corrected; the runtime's [`CircularHinge::lobontiu`]).
+    ///
+    /// # Errors
+    /// A hinge geometry the formulas reject (not reachable through a validated configuration).
+    pub fn hinge_stiffness(&self) -> Result<(f64, f64, f64), AppError> {
+        let hinge = CircularHinge {
+            t: self.get("hinge.t"),
+            radius: self.get("hinge.R"),
+            width: self.get("hinge.b"),
+            modulus: self.get("link.E"),
+        };
+        let k = hinge.lobontiu().map_err(AppError::in_model(self.model))?;
+        Ok((
+            self.get_opt("hinge.kx").unwrap_or(k.k_x),
+            self.get_opt("hinge.kth1").unwrap_or(k.k_theta),
+            self.get_opt("hinge.kth2").unwrap_or(k.k_theta),
+        ))
     }
 
     /// The model parameters by name: ρ0, ρ1 = ρA, ρI, EI, KAG, L, Lf, mp, Ip, kx, kth1, kth2.
     /// A model takes the names it declares from this superset.
-    pub fn model_params(&self) -> BTreeMap<&'static str, f64> {
+    ///
+    /// # Errors
+    /// See [`hinge_stiffness`](Self::hinge_stiffness).
+    pub fn model_params(&self) -> Result<BTreeMap<&'static str, f64>, AppError> {
         let (a, i) = (self.area(), self.second_moment());
         let rho = self.get("link.rho");
-        let (kx, kth1, kth2) = self.hinge_stiffness();
+        let (kx, kth1, kth2) = self.hinge_stiffness()?;
         let rho0 = self
             .get_opt("hinge.rho0")
             .unwrap_or_else(|| rho * self.get("hinge.b") * self.get("hinge.H"));
-        BTreeMap::from([
+        Ok(BTreeMap::from([
             ("rho0", rho0),
             ("rho1", rho * a),
             ("rhoI", rho * i),
@@ -643,7 +651,7 @@ impl Config {
             ("kx", kx),
             ("kth1", kth1),
             ("kth2", kth2),
-        ])
+        ]))
     }
 
     /// Every key and its current value, sorted, for summaries.
@@ -652,25 +660,10 @@ impl Config {
     }
 }
 
-/// Lobontiu's rotational compliance of a circular notch hinge (A.1), in rad/(N m).
-pub fn lobontiu_rotational_compliance(e: f64, b: f64, t: f64, r: f64) -> f64 {
-    let s = (t * (4.0 * r + t)).sqrt();
-    let bracket = t * (4.0 * r + t) * (6.0 * r * r + 4.0 * r * t + t * t)
-        + 6.0 * r * (2.0 * r + t).powi(2) * s * (1.0 + 4.0 * r / t).sqrt().atan();
-    24.0 * r / (e * b * t.powi(3) * (2.0 * r + t) * (4.0 * r + t).powi(3)) * bracket
-}
-
-/// Lobontiu's axial compliance (A.2) with the bracket as corrected in ERRATA, in m/N.
-pub fn lobontiu_axial_compliance(e: f64, b: f64, t: f64, r: f64) -> f64 {
-    let s = (t * (4.0 * r + t)).sqrt();
-    (2.0 * (2.0 * r + t) / s * (1.0 + 4.0 * r / t).sqrt().atan() - std::f64::consts::FRAC_PI_2)
-        / (e * b)
-}
-
 fn parse_toml(text: &str, origin: &str) -> Result<toml::Table, AppError> {
-    text.parse::<toml::Table>().map_err(|e| AppError::Toml {
+    text.parse::<toml::Table>().map_err(|error| AppError::Toml {
         origin: origin.to_string(),
-        message: e.to_string(),
+        error,
     })
 }
 
@@ -854,20 +847,20 @@ mod tests {
         assert_eq!(c.get("hinge.Lf"), 0.006);
         assert_eq!(c.t_end(), 1e-3);
         assert_eq!(c.samples(), 1001);
-        let p = c.model_params();
+        let p = c.model_params().unwrap();
         assert!((p["rho1"] - 2770.0 * 1.8e-5).abs() < 1e-12);
         assert!((p["EI"] - 7.1e10 * 1.35e-11).abs() < 1e-9);
         assert!((p["KAG"] - 0.83 * 1.8e-5 * 2.6e9).abs() < 1e-6);
         for m in ModelKind::ALL {
             let d = Config::defaults(m).unwrap();
             assert_eq!(d.model, m);
-            assert_eq!(d.model_params(), p, "{m}: same physical defaults");
+            assert_eq!(d.model_params().unwrap(), p, "{m}: same physical defaults");
         }
     }
 
     #[test]
     fn the_values_quoted_in_the_toml_comments_are_the_computed_ones() {
-        let p = base().model_params();
+        let p = base().model_params().unwrap();
         for (name, quoted) in [
             ("kx", 3.8234e7),
             ("kth1", 1.5713),
@@ -881,40 +874,6 @@ mod tests {
                 p[name]
             );
         }
-    }
-
-    #[test]
-    fn lobontiu_thin_limit_matches_paros_weisbord() {
-        // ERRATA A.1: the thin-hinge limit of A.1 is 9πR^{1/2} / (2 E b t^{5/2}).
-        let (e, b, r): (f64, f64, f64) = (7.1e10, 3e-3, 3e-3);
-        let t: f64 = 1e-7;
-        let thin = 9.0 * std::f64::consts::PI * r.sqrt() / (2.0 * e * b * t.powf(2.5));
-        let rel = (lobontiu_rotational_compliance(e, b, t, r) / thin - 1.0).abs();
-        assert!(rel < 1e-3, "{rel}");
-        // A.2 corrected is positive for every geometry.
-        for t in [1e-5, 5e-4, 3e-3] {
-            assert!(lobontiu_axial_compliance(e, b, t, r) > 0.0);
-        }
-    }
-
-    #[test]
-    fn lobontiu_matches_the_exact_notch_integrals() {
-        // 1/kθ = 12/(Eb) ∫ dx / h³ and 1/kx = 1/(Eb) ∫ dx / h with
-        // h = t + 2R − 2√(R² − x²) over [−R, R] (ERRATA A.1, A.2), by a fine midpoint rule.
-        let (e, b, t, r) = (7.1e10, 3e-3, 5e-4, 3e-3);
-        let n = 200_000;
-        let (mut i3, mut i1) = (0.0, 0.0);
-        for k in 0..n {
-            let x = -r + (k as f64 + 0.5) * 2.0 * r / n as f64;
-            let h = t + 2.0 * r - 2.0 * (r * r - x * x).sqrt();
-            i3 += 1.0 / h.powi(3);
-            i1 += 1.0 / h;
-        }
-        let dx = 2.0 * r / n as f64;
-        let ct = 12.0 / (e * b) * i3 * dx;
-        let cx = i1 * dx / (e * b);
-        assert!((lobontiu_rotational_compliance(e, b, t, r) / ct - 1.0).abs() < 1e-6);
-        assert!((lobontiu_axial_compliance(e, b, t, r) / cx - 1.0).abs() < 1e-6);
     }
 
     #[test]

@@ -7,19 +7,19 @@
 //! | [`table`] | column tables and their CSV text |
 //! | [`plot`] | SVG line plots (plotters, no system fonts needed) |
 //! | [`report`] | the HTML report `index.html` |
-//! | [`sim`] | a configuration → generated model, prescribed motion, solved time series |
-//! | [`series`] | the perturbation solver on a generated model |
+//! | [`sim`] | a configuration → generated model, prescribed motion, solved time series (RKF45, Dopri5, Dop853, perturbation) |
 //! | [`sweep`] | parameter sweeps in parallel, with a progress bar |
 //! | [`reproduce`] | Figures 4–10: data, plots, report |
 //!
 //! Everything here returns [`AppError`]; nothing that user input reaches panics. Files are
-//! written whole or not at all by [`crate::output::write_atomic`].
+//! written whole or not at all by [`crate::output::write_atomic`]. A failure of the numerics
+//! is the runtime's own typed error (with its time, step or component), wrapped in a
+//! [`ModelError`] that says which stage it came from.
 
 pub mod config;
 pub mod plot;
 pub mod report;
 pub mod reproduce;
-pub mod series;
 pub mod sim;
 pub mod sweep;
 pub mod table;
@@ -29,6 +29,13 @@ pub use config::{Config, ModelKind, SolverKind};
 use std::path::PathBuf;
 
 use crate::output::readable;
+use flexdyn_runtime::basis::BasisError;
+use flexdyn_runtime::hinge::HingeError;
+use flexdyn_runtime::ode::{Method, OdeError};
+use flexdyn_runtime::perturbation::PerturbationError;
+use flexdyn_runtime::quadrature::QuadratureError;
+use flexdyn_runtime::trajectory::DriveError;
+use flexdyn_runtime::{DynamicsError, ParamError};
 
 /// "write `G = …` under [link] (the dotted key `link.G`)", for each dotted key meant.
 fn top_level_hint(dotted: &[String]) -> String {
@@ -127,12 +134,12 @@ pub enum AppError {
         keys: Vec<String>,
     },
     /// A configuration file that is not valid TOML.
-    #[error("{origin}: not valid TOML: {message}")]
+    #[error("{origin}: not valid TOML: {error}")]
     Toml {
         /// The file (or other source) the text came from.
         origin: String,
-        /// The parser's message.
-        message: String,
+        /// The parser's error, with its line and column.
+        error: toml::de::Error,
     },
     /// Reading or writing a file failed. The cause is part of the message and deliberately
     /// not a `source`: a report that also printed the source chain would say it twice.
@@ -147,20 +154,101 @@ pub enum AppError {
     /// so no partial file is left).
     #[error(transparent)]
     Write(#[from] crate::output::WriteError),
+    /// A CSV table that cannot be read.
+    #[error("not a CSV table: {error}")]
+    Csv {
+        /// The reader's error, with its position.
+        error: csv::Error,
+    },
     /// Drawing a plot failed.
-    #[error("plot `{name}`: {message}")]
+    #[error("plot `{name}`: {error}")]
     Plot {
         /// The plot's file name.
         name: String,
         /// What went wrong.
-        message: String,
+        error: PlotError,
     },
-    /// Building or solving a model failed.
-    #[error("{model}: {message}")]
+    /// Building or solving a model failed. As for [`AppError::Io`], the cause is part of the
+    /// message and not a `source`, so a report says it once; match on `error` for the
+    /// runtime's typed error.
+    #[error("{model}: {error}")]
     Model {
-        /// The model's name.
-        model: String,
+        /// The model.
+        model: ModelKind,
         /// What went wrong, with where (time, mode, coordinate) when known.
-        message: String,
+        error: ModelError,
     },
+}
+
+impl AppError {
+    /// Wraps an error of building or solving `model`: `.map_err(AppError::in_model(kind))`.
+    pub fn in_model<E: Into<ModelError>>(model: ModelKind) -> impl Fn(E) -> AppError + Copy {
+        move |e| AppError::Model {
+            model,
+            error: e.into(),
+        }
+    }
+}
+
+/// Why building or solving a model failed: the runtime's typed error, kept whole (its time,
+/// step, mode or component), and the stage it failed in. Each message includes its cause.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// The parameter values do not fit the model's parameters.
+    #[error(transparent)]
+    Params(#[from] ParamError),
+    /// The link's mode shapes could not be computed.
+    #[error("mode shapes: {0}")]
+    Basis(#[from] BasisError),
+    /// The modal integrals could not be computed.
+    #[error("modal integrals: {0}")]
+    Integrals(#[from] QuadratureError),
+    /// The hinge stiffnesses could not be computed.
+    #[error("hinge stiffness: {0}")]
+    Hinge(#[from] HingeError),
+    /// The model's constant parts are unusable (a mass matrix that is not positive definite).
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    /// The prescribed motion (trajectory through the inverse kinematics) failed.
+    #[error("prescribed motion: {0}")]
+    Drive(#[from] DriveError),
+    /// A time-stepping solver failed.
+    #[error("{method}: {error}")]
+    Ode {
+        /// The method.
+        method: Method,
+        /// Why, and at which time.
+        #[source]
+        error: OdeError,
+    },
+    /// The perturbation solver refused the model or failed.
+    #[error("perturbation: {0}")]
+    Perturbation(#[from] PerturbationError),
+    /// A coordinate the application reads is not one of the model's.
+    #[error("no coordinate `{name}`")]
+    NoCoordinate {
+        /// The coordinate's name.
+        name: String,
+    },
+}
+
+/// Why a plot could not be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// A series with different numbers of x and y values.
+    #[error("series `{label}` has {x} x and {y} y values")]
+    Lengths {
+        /// The series' label.
+        label: String,
+        /// Number of x values.
+        x: usize,
+        /// Number of y values.
+        y: usize,
+    },
+    /// Nothing finite to plot.
+    #[error("no finite data to plot")]
+    NoData,
+    /// The drawing backend failed.
+    #[error("drawing failed: {0}")]
+    Draw(#[from] plotters::drawing::DrawingAreaErrorKind<std::io::Error>),
 }

@@ -4,12 +4,17 @@
 //! fresh machine builds it). Its SVG backend writes text as `<text>` elements that the browser
 //! lays out, so titles, axis labels and legends render; plotters only estimates their size for
 //! the layout. Plots are drawn into a string and written with [`crate::output::write_atomic`].
+//!
+//! The legend is drawn in a band of its own below the chart, never inside the plot area, so
+//! it cannot cover a curve whatever the data (a legend in a corner covered Figure 6's mode-1
+//! peak).
 
 use std::path::Path;
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::AppError;
+use super::{AppError, PlotError};
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,7 +72,89 @@ pub struct Plot {
 }
 
 const WIDTH: u32 = 800;
+/// Height of the chart (title, axes, plot area); the legend band is added below it.
 const HEIGHT: u32 = 520;
+/// Left edge of the plot area (the chart's margin plus its y-label area): the legend starts
+/// there, under the data it explains.
+const LEGEND_LEFT: i32 = 16 + 84;
+/// Height of one legend row, px.
+const LEGEND_ROW: u32 = 24;
+/// Legend text size, px.
+const LEGEND_FONT: u32 = 14;
+/// Width of a legend entry's mark sample, and the gaps after the sample and after the text.
+const LEGEND_SAMPLE: i32 = 22;
+const LEGEND_GAP: i32 = 8;
+const LEGEND_SPACING: i32 = 24;
+
+/// A generous estimate of the width of `text` at [`LEGEND_FONT`] in a sans-serif face (the
+/// browser lays the text out; plotters has no fonts to measure it with).
+fn text_width(text: &str) -> i32 {
+    (text.chars().count() as f64 * 0.55 * LEGEND_FONT as f64).ceil() as i32
+}
+
+/// The legend entries laid out as a grid of equal columns, as many as fit the width: per row,
+/// indices into `series`, each with its x offset from [`LEGEND_LEFT`].
+fn legend_rows(series: &[Series]) -> Vec<Vec<(usize, i32)>> {
+    let room = WIDTH as i32 - LEGEND_LEFT - 16;
+    let widest = series
+        .iter()
+        .map(|s| LEGEND_SAMPLE + LEGEND_GAP + text_width(&s.label))
+        .max()
+        .unwrap_or(0);
+    let column = widest + LEGEND_SPACING;
+    let columns = ((room + LEGEND_SPACING) / column).clamp(1, series.len().max(1) as i32) as usize;
+    (0..series.len())
+        .collect::<Vec<_>>()
+        .chunks(columns)
+        .map(|row| {
+            row.iter()
+                .enumerate()
+                .map(|(c, &i)| (i, c as i32 * column))
+                .collect()
+        })
+        .collect()
+}
+
+/// Height of the legend band for `rows` rows (a little air above and below).
+fn legend_height(rows: u32) -> u32 {
+    if rows == 0 { 0 } else { rows * LEGEND_ROW + 12 }
+}
+
+/// Draws the legend into its band: per series a sample of its own mark (a line, two dashes,
+/// or a dot) in its colour, then its label.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    series: &[Series],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let font = ("sans-serif", LEGEND_FONT).into_font().color(&BLACK);
+    let style = font.pos(Pos::new(HPos::Left, VPos::Center));
+    for (r, row) in legend_rows(series).iter().enumerate() {
+        let y = 6 + (r as u32 * LEGEND_ROW + LEGEND_ROW / 2) as i32;
+        for &(i, dx) in row {
+            let (s, c) = (&series[i], color(i));
+            let x = LEGEND_LEFT + dx;
+            let line = |a: i32, b: i32| PathElement::new(vec![(a, y), (b, y)], c.stroke_width(2));
+            match s.mark {
+                Mark::Line => area.draw(&line(x, x + LEGEND_SAMPLE))?,
+                Mark::Dashed => {
+                    area.draw(&line(x, x + 8))?;
+                    area.draw(&line(x + 13, x + LEGEND_SAMPLE))?;
+                }
+                Mark::Points => area.draw(&Circle::new(
+                    (x + LEGEND_SAMPLE / 2, y),
+                    3,
+                    c.stroke_width(1),
+                ))?,
+            }
+            area.draw(&Text::new(
+                s.label.clone(),
+                (x + LEGEND_SAMPLE + LEGEND_GAP, y),
+                style.clone(),
+            ))?;
+        }
+    }
+    Ok(())
+}
 
 fn color(i: usize) -> RGBColor {
     const C: [RGBColor; 6] = [
@@ -120,38 +207,41 @@ fn bounds(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 impl Plot {
     /// Renders the plot as SVG text.
     pub fn to_svg(&self, name: &str) -> Result<String, AppError> {
-        let perr = |e: String| AppError::Plot {
+        let perr = |e: PlotError| AppError::Plot {
             name: name.to_string(),
-            message: e,
+            error: e,
         };
         for s in &self.series {
             if s.x.len() != s.y.len() {
-                return Err(perr(format!(
-                    "series `{}` has {} x and {} y values",
-                    s.label,
-                    s.x.len(),
-                    s.y.len()
-                )));
+                return Err(perr(PlotError::Lengths {
+                    label: s.label.clone(),
+                    x: s.x.len(),
+                    y: s.y.len(),
+                }));
             }
         }
         let (x0, x1) = bounds(self.series.iter().flat_map(|s| s.x.iter().copied()))
-            .ok_or_else(|| perr("no finite data to plot".into()))?;
+            .ok_or_else(|| perr(PlotError::NoData))?;
         let (y0, y1) = bounds(self.series.iter().flat_map(|s| s.y.iter().copied()))
-            .ok_or_else(|| perr("no finite data to plot".into()))?;
+            .ok_or_else(|| perr(PlotError::NoData))?;
         let pad = 0.05 * (y1 - y0);
         let (y0, y1) = (y0 - pad, y1 + pad);
 
         let mut svg = String::new();
         {
-            let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
-            root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
-            let mut chart = ChartBuilder::on(&root)
+            let rows = legend_rows(&self.series).len() as u32;
+            let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT + legend_height(rows)))
+                .into_drawing_area();
+            root.fill(&WHITE).map_err(|e| perr(e.into()))?;
+            // The legend gets a band of its own under the chart, so it never covers data.
+            let (chart_area, legend_area) = root.split_vertically(HEIGHT);
+            let mut chart = ChartBuilder::on(&chart_area)
                 .caption(&self.title, ("sans-serif", 22))
                 .margin(16)
                 .x_label_area_size(48)
                 .y_label_area_size(84)
                 .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(|e| perr(e.to_string()))?;
+                .map_err(|e| perr(e.into()))?;
             chart
                 .configure_mesh()
                 .x_desc(&self.x_label)
@@ -162,7 +252,7 @@ impl Plot {
                 .axis_desc_style(("sans-serif", 16))
                 .light_line_style(RGBColor(235, 235, 235))
                 .draw()
-                .map_err(|e| perr(e.to_string()))?;
+                .map_err(|e| perr(e.into()))?;
             for (i, s) in self.series.iter().enumerate() {
                 let c = color(i);
                 let pts: Vec<(f64, f64)> =
@@ -171,13 +261,18 @@ impl Plot {
                         .map(|(&a, &b)| (a, b))
                         .filter(|(a, b)| a.is_finite() && b.is_finite())
                         .collect();
-                let anno = match s.mark {
-                    Mark::Line => chart
-                        .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                        .map_err(|e| perr(e.to_string()))?,
-                    Mark::Dashed => chart
-                        .draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2)))
-                        .map_err(|e| perr(e.to_string()))?,
+                // Only the curves go inside the plot area; the legend is drawn below it.
+                match s.mark {
+                    Mark::Line => {
+                        chart
+                            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                            .map_err(|e| perr(e.into()))?;
+                    }
+                    Mark::Dashed => {
+                        chart
+                            .draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2)))
+                            .map_err(|e| perr(e.into()))?;
+                    }
                     Mark::Points => {
                         let step = (pts.len() / 60).max(1);
                         chart
@@ -186,32 +281,12 @@ impl Plot {
                                     .step_by(step)
                                     .map(|p| Circle::new(p, 3, c.stroke_width(1))),
                             )
-                            .map_err(|e| perr(e.to_string()))?
+                            .map_err(|e| perr(e.into()))?;
                     }
-                };
-                let mark = s.mark;
-                anno.label(s.label.clone()).legend(move |(x, y)| {
-                    // A legend sample of the series' own mark: a line, two dashes, or a dot.
-                    let (r, a, b) = match mark {
-                        Mark::Line => (0, (x, x + 10), (x + 10, x + 20)),
-                        Mark::Dashed => (0, (x, x + 8), (x + 12, x + 20)),
-                        Mark::Points => (3, (x + 10, x + 10), (x + 10, x + 10)),
-                    };
-                    EmptyElement::at((0, 0))
-                        + Circle::new((x + 10, y), r, c.stroke_width(1))
-                        + PathElement::new(vec![(a.0, y), (a.1, y)], c.stroke_width(2))
-                        + PathElement::new(vec![(b.0, y), (b.1, y)], c.stroke_width(2))
-                });
+                }
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 14))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(|e| perr(e.to_string()))?;
-            root.present().map_err(|e| perr(e.to_string()))?;
+            draw_legend(&legend_area, &self.series).map_err(|e| perr(e.into()))?;
+            root.present().map_err(|e| perr(e.into()))?;
         }
         Ok(svg)
     }
@@ -263,6 +338,85 @@ mod tests {
         );
         assert!(svg.contains("<polyline"), "the line series is drawn");
         assert!(svg.contains("<circle"), "the point series is drawn");
+    }
+
+    /// The `y` of the `<text>` element whose content is `label`.
+    fn text_y(svg: &str, label: &str) -> f64 {
+        // plotters writes the text on a line of its own inside the element.
+        let end = svg
+            .find(&format!(">\n{label}\n</text>"))
+            .unwrap_or_else(|| panic!("no text `{label}`"));
+        let tag = &svg[svg[..end].rfind("<text").unwrap()..end];
+        let y = tag
+            .split(" y=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap();
+        y.parse().unwrap()
+    }
+
+    #[test]
+    fn the_legend_is_below_the_plot_area_and_covers_no_data() {
+        // Curves that fill the whole plot area, corners included, and enough long labels to
+        // need more than one legend row.
+        let x: Vec<f64> = (0..200).map(|k| k as f64).collect();
+        let series: Vec<Series> = (0..5)
+            .map(|j| {
+                let y = x
+                    .iter()
+                    .map(|v| ((v + 40.0 * j as f64) * 0.05).sin())
+                    .collect();
+                Series::line(format!("a long legend label for curve {j}"), x.clone(), y)
+            })
+            .collect();
+        let rows = legend_rows(&series).len();
+        assert!(rows >= 2, "{rows} rows");
+        let plot = Plot {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series,
+        };
+        let svg = plot.to_svg("t.svg").unwrap();
+        let height = (HEIGHT + legend_height(rows as u32)) as f64;
+        assert!(
+            svg.contains(&format!("height=\"{height}\"")),
+            "{}",
+            &svg[..200]
+        );
+        // Every curve point lies above the chart's bottom edge ...
+        let (mut lowest, mut curves) = (0.0_f64, 0);
+        for poly in svg.split("<polyline").skip(1) {
+            let pts = poly
+                .split("points=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap();
+            let pts: Vec<&str> = pts.split_whitespace().collect();
+            // The curves have 200 points; two-point lines are the legend's mark samples.
+            if pts.len() <= 2 {
+                continue;
+            }
+            curves += 1;
+            for p in pts {
+                let y: f64 = p.split(',').nth(1).unwrap().parse().unwrap();
+                lowest = lowest.max(y);
+            }
+        }
+        assert_eq!(curves, 5);
+        assert!(
+            lowest > 0.0 && lowest < HEIGHT as f64,
+            "lowest curve point {lowest}"
+        );
+        // ... and every legend entry below it, inside the picture.
+        for j in 0..5 {
+            let y = text_y(&svg, &format!("a long legend label for curve {j}"));
+            assert!(y > HEIGHT as f64 && y < height, "label {j} at y = {y}");
+        }
     }
 
     #[test]

@@ -14,7 +14,7 @@ use super::report::{FigureReport, Verdict};
 use super::sim::{self, Run, Settings, max_abs};
 use super::sweep::{linspace, progress, with_value};
 use super::table::Table;
-use super::{AppError, report};
+use super::{AppError, ModelError, report};
 
 /// Sizes of the reproduction: the number of samples and sweep points.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,15 +106,13 @@ fn trend(y: &[f64]) -> &'static str {
     }
 }
 
-/// What every figure of a reproduction shares: the base configuration, the plan of runs and
-/// the progress bar.
-struct Figures<'a> {
+struct Ctx<'a> {
     base: &'a Config,
     plan: Plan,
     bar: &'a ProgressBar,
 }
 
-impl Figures<'_> {
+impl Ctx<'_> {
     fn settings(&self, cfg: &Config, solver: SolverKind, samples: usize) -> Settings {
         Settings {
             solver,
@@ -136,7 +134,7 @@ impl Figures<'_> {
     }
 }
 
-fn fig4(cx: &Figures) -> Result<Figure, AppError> {
+fn fig4(cx: &Ctx) -> Result<Figure, AppError> {
     let lengths = linspace(0.03, 0.09, cx.plan.frequency_points);
     let kinds = [ModelKind::Timoshenko, ModelKind::EulerBernoulli];
     let rows: Vec<Vec<f64>> = kinds
@@ -235,7 +233,7 @@ fn fig4(cx: &Figures) -> Result<Figure, AppError> {
         report: FigureReport {
             id: "fig4".into(),
             title: "Natural frequency versus link length".into(),
-            caption: "First three clamped–clamped natural frequencies of a link, full Timoshenko frequency equation (ERRATA 3.15) and Euler–Bernoulli, as the link length varies (section 6 mm × 3 mm).".into(),
+            caption: "First three clamped–clamped natural frequencies of a link, full Timoshenko frequency equation (docs/errata.md §3.15) and Euler–Bernoulli, as the link length varies (section 6 mm × 3 mm).".into(),
             claim: "The frequency falls with the link length; the trend is similar to the previous study [20].".into(),
             measured,
             verdict: if all_down { Verdict::Confirmed } else { Verdict::NotConfirmed },
@@ -264,8 +262,10 @@ fn modes_figure(run: &Run, at_l5: bool, rtol: f64) -> Result<Figure, AppError> {
         let c = run
             .contribution(1, j, at_l5)
             .ok_or_else(|| AppError::Model {
-                model: run.model.name().into(),
-                message: format!("no coordinate delta_1_{j}"),
+                model: run.model,
+                error: ModelError::NoCoordinate {
+                    name: format!("delta_1_{j}"),
+                },
             })?;
         peaks.push(max_abs(&c));
         table.push(format!("mode{j}_{xname}_m"), c.clone())?;
@@ -336,7 +336,7 @@ fn modes_figure(run: &Run, at_l5: bool, rtol: f64) -> Result<Figure, AppError> {
     })
 }
 
-fn fig6(cx: &Figures, rk: &Run, pt: &Run) -> Result<Figure, AppError> {
+fn fig6(cx: &Ctx, rk: &Run, pt: &Run) -> Result<Figure, AppError> {
     let t = rk.times.clone();
     let mut table = Table::new().with("t_s", t.clone())?;
     let mut series = Vec::new();
@@ -345,8 +345,8 @@ fn fig6(cx: &Figures, rk: &Run, pt: &Run) -> Result<Figure, AppError> {
     for j in 1..=2 {
         let name = format!("delta_1_{j}");
         let missing = || AppError::Model {
-            model: rk.model.name().into(),
-            message: format!("no coordinate {name}"),
+            model: rk.model,
+            error: ModelError::NoCoordinate { name: name.clone() },
         };
         let a = rk.coordinate(&name).ok_or_else(missing)?;
         let b = pt.coordinate(&name).ok_or_else(missing)?;
@@ -404,7 +404,7 @@ fn max_w1(run: &Run) -> f64 {
     run.max_w_mid()[0]
 }
 
-fn fig8(cx: &Figures) -> Result<Figure, AppError> {
+fn fig8(cx: &Ctx) -> Result<Figure, AppError> {
     let lengths = linspace(0.03, 0.08, cx.plan.sweep_points);
     let h = cx.base.get("link.h");
     let peaks: Vec<f64> = lengths
@@ -464,7 +464,7 @@ fn rises(y: &[f64]) -> Vec<usize> {
 /// The aluminium shear modulus the report compares with Table 1's printed value, Pa.
 const G_ALUMINIUM: f64 = 2.67e10;
 
-fn fig9(cx: &Figures) -> Result<Figure, AppError> {
+fn fig9(cx: &Ctx) -> Result<Figure, AppError> {
     let heights = linspace(0.006, 0.0005, cx.plan.sweep_points);
     // TBT at the configured G, EBBT (independent of G), TBT at aluminium's G.
     let jobs: Vec<(usize, f64)> = (0..3)
@@ -622,7 +622,7 @@ fn fig9(cx: &Figures) -> Result<Figure, AppError> {
     })
 }
 
-fn fig10(cx: &Figures) -> Result<Figure, AppError> {
+fn fig10(cx: &Ctx) -> Result<Figure, AppError> {
     let lfs = linspace(0.002, 0.012, cx.plan.sweep_points);
     let base_lf = cx.base.get("hinge.Lf");
     // (a) Lf everywhere: model parameter and geometry (longer legs, same platform).
@@ -650,17 +650,15 @@ fn fig10(cx: &Figures) -> Result<Figure, AppError> {
     let stiff: Vec<(f64, f64)> = lfs
         .iter()
         .map(|&lf| {
-            with_value(cx.base, "hinge.Lf", lf).map(|c| {
-                let (kx, kth, _) = c.hinge_stiffness();
-                (kx, kth)
-            })
+            let (kx, kth, _) = with_value(cx.base, "hinge.Lf", lf)?.hinge_stiffness()?;
+            Ok((kx, kth))
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_, AppError>>()?;
     let kx: Vec<f64> = stiff.iter().map(|s| s.0).collect();
     let kth: Vec<f64> = stiff.iter().map(|s| s.1).collect();
     // Does the hinge stiffness enter the link equations? Scale it by 10 and compare.
     let settings = cx.settings(cx.base, SolverKind::Rkf45, cx.plan.samples);
-    let (kx0, kt0, kt20) = cx.base.hinge_stiffness();
+    let (kx0, kt0, kt20) = cx.base.hinge_stiffness()?;
     let stiff_run = sim::simulate_with_overrides(
         cx.base,
         &settings,
@@ -762,7 +760,7 @@ fn fig10(cx: &Figures) -> Result<Figure, AppError> {
 pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figure>, AppError> {
     let mut base = base.clone();
     base.model = ModelKind::Timoshenko;
-    let cx = Figures {
+    let cx = Ctx {
         base: &base,
         plan,
         bar,
@@ -822,7 +820,7 @@ pub fn reproduce(base: &Config, dir: &Path, plan: Plan) -> Result<Vec<FigureRepo
             if (g - 2.6e9).abs() < 1.0 { ", as Table 1 prints it" } else { "" }
         ),
         format!(
-            "Tolerances rtol = {:e}, atol = {:e} m; {} samples per time series; geometry per DESIGN.md (R_b = {} m, base joints at 90°, 210°, 330°), trajectory (5.4) with x_f = {} m over t_f = {} s.",
+            "Tolerances rtol = {:e}, atol = {:e} m; {} samples per time series; geometry as documented in docs/errata.md (R_b = {} m, base joints at 90°, 210°, 330°), trajectory (5.4) with x_f = {} m over t_f = {} s.",
             base.get("solver.rtol"), base.get("solver.atol"), plan.samples, base.get("geometry.Rb"), base.get("trajectory.xf"), base.get("trajectory.tf")
         ),
         "Every number below is computed from the CSV beside its figure when this report was written.".into(),

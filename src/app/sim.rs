@@ -3,8 +3,14 @@
 //! series of the modal coordinates and of the deflections `W_i(L/2, t)`, `W_i(L/5, t)`.
 //!
 //! The prescribed coordinates are mapped *by name* from the model's `PRESCRIBED` list
-//! (`u_i`, `beta_i`, `xp`, `yp`, `thp`), and the modal coordinates are read by name from
+//! (`u_i`, `beta_i`, `xp`, `yp`, `thp`) by the runtime's
+//! [`Drive::prescription_named`], and the modal coordinates are read by name from
 //! `COORDINATES` (`delta_i_j`), so a model may declare them in any order.
+//!
+//! The solvers are the runtime's: RKF45, Dopri5 and Dop853 through
+//! [`flexdyn_runtime::ode::simulate`], and the perturbation series of section 4 through
+//! [`flexdyn_runtime::perturbation::solve_dynamics`], whose tolerance follows the
+//! configuration's `rtol`. Every failure is the runtime's typed error inside a [`ModelError`].
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -13,12 +19,13 @@ use flexdyn_runtime::basis::{Basis, LinkProperties, Normalisation, Theory};
 use flexdyn_runtime::kinematics::StageGeometry;
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Stats, Tolerances};
-use flexdyn_runtime::trajectory::{Drive, DriveState, Paper54, Trajectory};
-use flexdyn_runtime::{Dynamics, ModeShapes, Prescribed, PrescribedUse, Prescription};
+use flexdyn_runtime::perturbation::{PerturbationOptions, solve_dynamics};
+use flexdyn_runtime::trajectory::{Drive, Paper54};
+use flexdyn_runtime::{Dynamics, ModeShapes, Prescribed, Prescription};
 
-use super::AppError;
 use super::config::{Config, ModelKind, SolverKind};
 use super::table::Table;
+use super::{AppError, ModelError};
 
 /// A generated model that the application can build from a configuration.
 pub trait Generated<const N: usize, const P: usize>: Dynamics<N, P> + Sync + Sized {
@@ -39,15 +46,10 @@ macro_rules! generated {
                 shapes: &Basis,
             ) -> Result<Self, AppError> {
                 use crate::models::$m as m;
-                let err = |e: String| AppError::Model {
-                    model: stringify!($m).into(),
-                    message: e,
-                };
                 let p = m::Params::from_lookup(|n| params.get(n).copied())
-                    .map_err(|e| err(e.to_string()))?;
-                let i = m::Integrals::compute(&p, shapes)
-                    .map_err(|e| err(format!("modal integrals: {e}")))?;
-                m::Model::new(p, i).map_err(|e| err(e.to_string()))
+                    .map_err(AppError::in_model($kind))?;
+                let i = m::Integrals::compute(&p, shapes).map_err(AppError::in_model($kind))?;
+                m::Model::new(p, i).map_err(AppError::in_model($kind))
             }
         }
     };
@@ -99,12 +101,8 @@ pub fn basis(cfg: &Config, kind: ModelKind, modes: usize) -> Result<Basis, AppEr
     } else {
         Theory::Timoshenko
     };
-    Basis::new(&link_properties(cfg), theory, modes, Normalisation::MaxPhi).map_err(|e| {
-        AppError::Model {
-            model: kind.name().into(),
-            message: format!("mode shapes: {e}"),
-        }
-    })
+    Basis::new(&link_properties(cfg), theory, modes, Normalisation::MaxPhi)
+        .map_err(AppError::in_model(kind))
 }
 
 /// The stage geometry and trajectory of a configuration, joined as a drive.
@@ -127,200 +125,20 @@ pub fn drive(cfg: &Config) -> Result<Drive<Paper54>, AppError> {
         t_f: cfg.get("trajectory.tf"),
         theta_p: cfg.get("trajectory.thp"),
     };
-    Drive::new(traj, geometry).map_err(|e| AppError::Model {
-        model: cfg.model.name().into(),
-        message: format!("prescribed motion: {e}"),
-    })
+    Drive::new(traj, geometry).map_err(AppError::in_model(cfg.model))
 }
 
-/// Which slot of the drive a prescribed name reads.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Source {
-    U(usize),
-    Beta(usize),
-    X,
-    Y,
-    Theta,
-}
-
-fn source_of(name: &str) -> Option<Source> {
-    let chain = |rest: &str| rest.parse::<usize>().ok().filter(|c| (1..=3).contains(c));
-    if let Some(r) = name.strip_prefix("u_") {
-        return chain(r).map(Source::U);
-    }
-    if let Some(r) = name.strip_prefix("beta_") {
-        return chain(r).map(Source::Beta);
-    }
-    match name {
-        "xp" => Some(Source::X),
-        "yp" => Some(Source::Y),
-        "thp" => Some(Source::Theta),
-        _ => None,
-    }
-}
-
-/// Maps the model's prescribed names to drive slots, or says which name is not known.
-fn sources<const P: usize>(names: &[&str; P], model: ModelKind) -> Result<[Source; P], AppError> {
-    let mut out = [Source::X; P];
-    for (slot, name) in names.iter().enumerate() {
-        out[slot] = source_of(name).ok_or_else(|| AppError::Model {
-            model: model.name().into(),
-            message: format!(
-                "prescribed coordinate `{name}` has no source in the drive; known: u_1..u_3, \
-                 beta_1..beta_3, xp, yp, thp"
-            ),
-        })?;
-    }
-    Ok(out)
-}
-
-fn fill<const P: usize>(s: &DriveState, src: &[Source; P]) -> Prescribed<P> {
-    let (m, chains) = (&s.platform, &s.chains);
-    let mut p = Prescribed::<P>::zero();
-    for (k, source) in src.iter().enumerate() {
-        let (v, r, a) = match *source {
-            Source::U(i) => {
-                let c = &chains[i - 1];
-                (c.u, c.u_dot, c.u_ddot)
-            }
-            Source::Beta(i) => {
-                let c = &chains[i - 1];
-                (c.beta, c.beta_dot, c.beta_ddot)
-            }
-            Source::X => (m.pose.x, m.rate.x, m.accel.x),
-            Source::Y => (m.pose.y, m.rate.y, m.accel.y),
-            Source::Theta => (m.pose.theta, m.rate.theta, m.accel.theta),
-        };
-        p.value[k] = v;
-        p.rate[k] = r;
-        p.accel[k] = a;
-    }
-    p
-}
-
-/// The prescribed motion of a model at time `t`, mapped by name.
+/// The prescribed motion of a model at time `t`, mapped by name (the solvers' mapping,
+/// checked: a failure says why instead of giving NaN).
 pub fn prescribed_at<const N: usize, const P: usize, M: Dynamics<N, P>>(
     drive: &Drive<Paper54>,
     model: ModelKind,
     t: f64,
 ) -> Result<Prescribed<P>, AppError> {
-    let src = sources(&M::PRESCRIBED, model)?;
-    let s = drive.at(t).map_err(|e| AppError::Model {
-        model: model.name().into(),
-        message: format!("prescribed motion: {e}"),
-    })?;
-    Ok(fill(&s, &src))
-}
-
-/// A drive seen through a model's prescribed names: the [`Prescription`] the solvers read.
-///
-/// [`Prescription::at`] gives every slot; [`Prescription::at_used`] (what the solvers call
-/// during a solve) skips the β_i angles (one `atan` each) when no slot the model reads needs
-/// them. A time where the drive fails gives NaN in every slot, which the solvers report as a
-/// typed error at that time.
-#[derive(Clone, Copy, Debug)]
-pub struct DrivePrescription<'a, const P: usize> {
-    drive: &'a Drive<Paper54>,
-    /// Where each slot reads in the drive's channels `u_1..u_3, β_1..β_3, x, y, θ`.
-    flat: [usize; P],
-    /// Which slots are a β_i.
-    beta: [bool; P],
-}
-
-impl<'a, const P: usize> DrivePrescription<'a, P> {
-    /// Maps the model `M`'s prescribed names onto `drive`.
-    ///
-    /// # Errors
-    /// A prescribed name with no source in the drive.
-    pub fn new<const N: usize, M: Dynamics<N, P>>(
-        drive: &'a Drive<Paper54>,
-        model: ModelKind,
-    ) -> Result<Self, AppError> {
-        let src = sources(&M::PRESCRIBED, model)?;
-        let flat = src.map(|s| match s {
-            Source::U(i) => i - 1,
-            Source::Beta(i) => 2 + i,
-            Source::X => 6,
-            Source::Y => 7,
-            Source::Theta => 8,
-        });
-        let beta = src.map(|s| matches!(s, Source::Beta(_)));
-        Ok(Self { drive, flat, beta })
-    }
-
-    /// [`Drive::at_used`] without building the `DriveState` (what the solve reads is copied
-    /// straight from the chains).
-    #[inline(always)]
-    fn eval(&self, t: f64, beta: bool) -> Prescribed<P> {
-        let platform = self.drive.trajectory().motion(t);
-        let chains = t
-            .is_finite()
-            .then(|| self.drive.kinematics().solve_used(&platform, beta).ok())
-            .flatten();
-        match chains {
-            Some([c1, c2, c3]) => {
-                let (m, flat) = (&platform, &self.flat);
-                let value = [
-                    c1.u,
-                    c2.u,
-                    c3.u,
-                    c1.beta,
-                    c2.beta,
-                    c3.beta,
-                    m.pose.x,
-                    m.pose.y,
-                    m.pose.theta,
-                ];
-                let rate = [
-                    c1.u_dot,
-                    c2.u_dot,
-                    c3.u_dot,
-                    c1.beta_dot,
-                    c2.beta_dot,
-                    c3.beta_dot,
-                    m.rate.x,
-                    m.rate.y,
-                    m.rate.theta,
-                ];
-                let accel = [
-                    c1.u_ddot,
-                    c2.u_ddot,
-                    c3.u_ddot,
-                    c1.beta_ddot,
-                    c2.beta_ddot,
-                    c3.beta_ddot,
-                    m.accel.x,
-                    m.accel.y,
-                    m.accel.theta,
-                ];
-                Prescribed {
-                    value: SVector::from_fn(|k, _| value[flat[k]]),
-                    rate: SVector::from_fn(|k, _| rate[flat[k]]),
-                    accel: SVector::from_fn(|k, _| accel[flat[k]]),
-                }
-            }
-            None => {
-                let nan = SVector::<f64, P>::from_element(f64::NAN);
-                Prescribed {
-                    value: nan,
-                    rate: nan,
-                    accel: nan,
-                }
-            }
-        }
-    }
-}
-
-impl<const P: usize> Prescription<P> for DrivePrescription<'_, P> {
-    fn at(&self, t: f64) -> Prescribed<P> {
-        self.eval(t, true)
-    }
-
-    #[inline]
-    fn at_used(&self, t: f64, used: &PrescribedUse<P>) -> Prescribed<P> {
-        let beta = used.value.iter().zip(&self.beta).any(|(&u, &b)| u & b);
-        self.eval(t, beta)
-    }
+    drive
+        .prescription_named(&M::PRESCRIBED)
+        .and_then(|p| p.try_at(t))
+        .map_err(AppError::in_model(model))
 }
 
 /// `(chain, mode)` of a coordinate name `delta_i_j`, both from 1.
@@ -503,7 +321,7 @@ pub fn build_model<const N: usize, const P: usize, M: Generated<N, P>>(
         .max()
         .unwrap_or(1);
     let shapes = basis(cfg, M::KIND, modes)?;
-    let mut params = cfg.model_params();
+    let mut params = cfg.model_params()?;
     for (k, v) in overrides {
         params.insert(k, *v);
     }
@@ -518,20 +336,18 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
     overrides: &BTreeMap<&'static str, f64>,
 ) -> Result<Run, AppError> {
     let kind = M::KIND;
-    let merr = |message: String| AppError::Model {
-        model: kind.name().into(),
-        message,
-    };
+    let drive_err = AppError::in_model::<flexdyn_runtime::trajectory::DriveError>(kind);
+    let err = AppError::in_model::<ModelError>(kind);
     let (model, shapes) = build_model::<N, P, M>(cfg, overrides)?;
     let drive = drive(cfg)?;
-    let prescription = DrivePrescription::new::<N, M>(&drive, kind)?;
+    let prescription = drive
+        .prescription_named(&M::PRESCRIBED)
+        .map_err(drive_err)?;
     let times = settings.times();
-    // Check the drive over the whole interval before solving, so that a kinematic failure is
-    // reported with its time rather than as a non-finite value inside the solver.
-    for &t in [0.0, settings.t_end].iter() {
-        drive
-            .at(t)
-            .map_err(|e| merr(format!("prescribed motion: {e}")))?;
+    // Check the drive at both ends before solving, so that a kinematic failure is reported
+    // with its time rather than as a non-finite value inside the solver.
+    for t in [0.0, settings.t_end] {
+        prescription.try_at(t).map_err(drive_err)?;
     }
     let q0 = SVector::<f64, N>::zeros();
     let started = Instant::now();
@@ -551,13 +367,11 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
                 method,
                 Tolerances::new(settings.rtol, settings.atol),
             )
-            .map_err(|e| merr(format!("{method}: {e}")))?;
+            .map_err(|error| err(ModelError::Ode { method, error }))?;
             (sol.q, Some(sol.stats), None)
         }
         SolverKind::Perturbation => {
-            let (qs, info) =
-                super::series::solve::<N, P, M>(&model, &|t| prescription.at(t), &times, settings)
-                    .map_err(merr)?;
+            let (qs, info) = perturbation(&model, &prescription, &times, settings).map_err(err)?;
             (qs, None, Some(info))
         }
     };
@@ -608,6 +422,31 @@ pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
     })
 }
 
+/// Solves `model` by the perturbation series of section 4 at `times`, from rest: the series
+/// tolerance follows `rtol`, and ε, the orders summed, the truncation estimate, the size of
+/// every order and the interpolation bound are kept for the `--json` summary and the report.
+fn perturbation<const N: usize, const P: usize, M: Dynamics<N, P>>(
+    model: &M,
+    prescription: &impl Prescription<P>,
+    times: &[f64],
+    settings: &Settings,
+) -> Result<(Vec<SVector<f64, N>>, SeriesInfo), ModelError> {
+    let options = PerturbationOptions {
+        tol: settings.rtol.max(1e-14),
+        ..PerturbationOptions::default()
+    };
+    let zero = SVector::<f64, N>::zeros();
+    let sol = solve_dynamics(model, prescription, &zero, &zero, times, &options)?;
+    let info = SeriesInfo {
+        epsilon: sol.epsilon,
+        orders: sol.order,
+        truncation: sol.truncation,
+        terms: sol.terms,
+        interpolation: sol.interpolation,
+    };
+    Ok((sol.q, info))
+}
+
 /// Simulates a configuration with its model and the given settings.
 pub fn simulate(cfg: &Config, settings: &Settings) -> Result<Run, AppError> {
     simulate_with_overrides(cfg, settings, &BTreeMap::new())
@@ -633,20 +472,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn names_map_to_sources() {
-        for (name, s) in [
-            ("u_1", Some(Source::U(1))),
-            ("u_3", Some(Source::U(3))),
-            ("beta_2", Some(Source::Beta(2))),
-            ("xp", Some(Source::X)),
-            ("yp", Some(Source::Y)),
-            ("thp", Some(Source::Theta)),
-            ("u_4", None),
-            ("beta", None),
-            ("zp", None),
-        ] {
-            assert_eq!(source_of(name), s, "{name}");
-        }
+    fn coordinate_names_give_chain_and_mode() {
         assert_eq!(chain_mode("delta_2_3"), Some((2, 3)));
         assert_eq!(chain_mode("delta_2"), None);
         assert_eq!(chain_mode("gamma_1_1"), None);

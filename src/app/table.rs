@@ -114,26 +114,21 @@ impl Table {
     /// Reads a CSV written by [`Table::write_csv`] (used by tests and by re-plotting).
     pub fn from_csv(text: &str) -> Result<Self, AppError> {
         let mut r = csv::Reader::from_reader(text.as_bytes());
-        let bad = |e: String| AppError::BadValue {
-            key: "csv".into(),
-            value: e,
-            expected: "a CSV of numbers with a header line".into(),
-        };
         let names: Vec<String> = r
             .headers()
-            .map_err(|e| bad(e.to_string()))?
+            .map_err(|error| AppError::Csv { error })?
             .iter()
             .map(str::to_string)
             .collect();
         let mut columns = vec![Vec::new(); names.len()];
         for rec in r.records() {
-            let rec = rec.map_err(|e| bad(e.to_string()))?;
-            for (c, field) in columns.iter_mut().zip(rec.iter()) {
-                c.push(
-                    field
-                        .parse::<f64>()
-                        .map_err(|e| bad(format!("{field}: {e}")))?,
-                );
+            let rec = rec.map_err(|error| AppError::Csv { error })?;
+            for ((c, field), name) in columns.iter_mut().zip(rec.iter()).zip(&names) {
+                c.push(field.parse::<f64>().map_err(|_| AppError::BadValue {
+                    key: name.clone(),
+                    value: field.to_string(),
+                    expected: "a number".into(),
+                })?);
             }
         }
         Ok(Self { names, columns })
@@ -165,5 +160,16 @@ mod tests {
         let e = t.push("b", vec![1.0]).unwrap_err();
         assert!(e.to_string().contains("`b`"), "{e}");
         assert_eq!(t.names().len(), 1);
+    }
+
+    #[test]
+    fn unreadable_csv_is_a_typed_error_that_names_the_column() {
+        let e = Table::from_csv("t,w\n0,1\n1,abc\n").unwrap_err();
+        assert!(
+            matches!(&e, AppError::BadValue { key, value, .. } if key == "w" && value == "abc"),
+            "{e}"
+        );
+        let e = Table::from_csv("t,w\n0,1\n1\n").unwrap_err();
+        assert!(matches!(e, AppError::Csv { .. }), "{e}");
     }
 }

@@ -105,12 +105,9 @@ pub struct GeneratorArgs {
 
 impl GeneratorArgs {
     /// The generator's options.
-    pub fn options(&self) -> flexdyn_codegen::GenerateOptions {
-        flexdyn_codegen::GenerateOptions {
-            limits: flexdyn_codegen::Options {
-                max_terms: self.max_terms,
-            },
-            ..Default::default()
+    pub fn options(&self) -> flexdyn_codegen::Options {
+        flexdyn_codegen::Options {
+            max_terms: self.max_terms,
         }
     }
 }

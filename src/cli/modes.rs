@@ -1,7 +1,7 @@
 //! `flexdyn modes`: natural frequencies of a clamped–clamped link.
 //!
 //! Prints, for the paper's Table 1 link unless overridden with `--set`, each mode's frequency
-//! parameter `p_j` (`p² = ρAω²L⁴/(EI)`, ERRATA 3.14; `p = (β_jL)²` for Euler–Bernoulli),
+//! parameter `p_j` (`p² = ρAω²L⁴/(EI)`, docs/errata.md §3.14; `p = (β_jL)²` for Euler–Bernoulli),
 //! `ω_j` in rad/s and `f_j = ω_j/2π` in Hz. See `docs/cli/modes.md`.
 
 use flexdyn::app::config;

@@ -619,7 +619,7 @@ impl<'a> Pass<'a> {
                             self.check_unit(u);
                         }
                         if let Some(a) = d.args.first() {
-                            self.diags.push(msg::args_not_allowed(&d.name, a, what));
+                            self.diags.push(msg::args_not_allowed(d, a, what));
                         }
                     }
                 }
@@ -644,10 +644,7 @@ impl<'a> Pass<'a> {
                         }
                         let ok = d.args.len() == 1 && d.args[0].name == var.name;
                         if !ok {
-                            let indices: Vec<String> =
-                                d.indices.iter().map(|i| i.name.clone()).collect();
-                            self.diags
-                                .push(msg::basis_decl_args(&d.name, d.span, &indices, var));
+                            self.diags.push(msg::basis_decl_args(d, var));
                         }
                     }
                 }
@@ -1019,10 +1016,10 @@ impl<'a> Pass<'a> {
                             self.diags.push(msg::index_range_mismatch(
                                 ix.span,
                                 &iname.name,
-                                (r.lo, r.hi),
+                                r,
                                 &sym,
                                 k,
-                                (d.lo, d.hi),
+                                d,
                             ));
                         }
                         bound.push((iname.name.clone(), r));
@@ -1059,7 +1056,7 @@ impl<'a> Pass<'a> {
             (Some(v), Some(d)) => {
                 if v < d.lo || v > d.hi {
                     self.diags
-                        .push(msg::index_out_of_range(ix.span, v, sym, k, (d.lo, d.hi)));
+                        .push(msg::index_out_of_range(ix.span, v, sym, k, d));
                 }
             }
             (Some(_), None) => {}
@@ -1085,12 +1082,7 @@ impl<'a> Pass<'a> {
                             if let Some(d) = declared {
                                 if r.lo < d.lo || r.hi > d.hi {
                                     self.diags.push(msg::index_range_mismatch(
-                                        ix.span,
-                                        &n.name,
-                                        (r.lo, r.hi),
-                                        sym,
-                                        k,
-                                        (d.lo, d.hi),
+                                        ix.span, &n.name, *r, sym, k, d,
                                     ));
                                 }
                             }

@@ -19,12 +19,27 @@
 use num_rational::BigRational;
 use num_traits::One;
 
-use crate::diagnostics::{Diagnostic, messages};
+use crate::check::Checked;
+pub use crate::diagnostics::Diagnostic;
 use crate::lagrange::Equations;
-pub use crate::tables::TableEntry;
 
 use crate::sym::{Atom, Ctx, ExprId, Node, TermMap};
 pub use crate::sym::{Factor, ModalIntegral, Options};
+
+/// One entry of a model table (parameter, coordinate, prescribed coordinate, basis family).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Item {
+    /// Flat, Rust-safe name: `delta_1_2`, `rho1`.
+    pub name: String,
+    /// The declared base name: `delta`.
+    pub base: String,
+    /// Index values, row-major over the declaration's indices: `[1, 2]`.
+    pub indices: Vec<i64>,
+    /// The declared unit, as written.
+    pub unit: Option<String>,
+    /// The declared documentation string.
+    pub doc: Option<String>,
+}
 
 /// One Lagrange equation, classified.
 #[derive(Clone, Debug, PartialEq)]
@@ -58,13 +73,13 @@ pub struct Derived {
     pub description: Option<String>,
     /// Parameters, in declaration order (indexed ones row-major); `Atom::Param(i)` is
     /// `params[i]`.
-    pub params: Vec<TableEntry>,
+    pub params: Vec<Item>,
     /// Generalized coordinates; `Atom::Coord { index: i, .. }` is `coords[i]`.
-    pub coords: Vec<TableEntry>,
+    pub coords: Vec<Item>,
     /// Prescribed coordinates; `Atom::Prescribed { index: i, .. }` is `prescribed[i]`.
-    pub prescribed: Vec<TableEntry>,
+    pub prescribed: Vec<Item>,
     /// Basis families, in declaration order (the family number).
-    pub bases: Vec<TableEntry>,
+    pub bases: Vec<Item>,
     /// The modal-integral table, deduplicated, in a deterministic order;
     /// `Atom::ModalIntegral(i)` is `integrals[i]`.
     pub integrals: Vec<ModalIntegral>,
@@ -85,8 +100,18 @@ pub struct Derived {
     pub form_reason: String,
 }
 
+/// A derivation error: a front-end [`Diagnostic`] positioned in the model source.
+pub type DeriveError = Diagnostic;
+
+/// Derives and classifies the equations of motion of a checked model.
+pub fn derive(checked: &Checked, opts: &Options) -> Result<Derived, Vec<DeriveError>> {
+    let lowered = crate::lower::lower(checked, opts)?;
+    let eqs = crate::lagrange::lagrange(lowered)?;
+    classify(eqs)
+}
+
 /// Classifies the residuals of [`crate::lagrange::lagrange`] (see the module docs).
-pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
+pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
     let Equations {
         lowered,
         kinetic,
@@ -134,11 +159,20 @@ pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
                         mass[index as usize].push_one(&mut ctx, rest);
                     }
                     _ => {
-                        return Err(vec![messages::not_quadratic_in_velocities(
-                            &lowered.coords[k].name,
-                            &ctx.text(t),
-                            lowered.kinetic_span,
-                        )]);
+                        return Err(vec![DeriveError {
+                            notes: Vec::new(),
+                            code: "not-quadratic",
+                            message: format!(
+                                "the kinetic energy must be quadratic in the velocities: the equation of `{}` contains `{}`, which is not linear in the accelerations with a velocity-free coefficient",
+                                lowered.coords[k].name,
+                                ctx.text(t)
+                            ),
+                            span: lowered.kinetic_span,
+                            label: "not quadratic in the velocities".to_string(),
+                            help: Some(
+                                "write T as a quadratic form in der(q), with coefficients that may depend on q and t".to_string(),
+                            ),
+                        }]);
                     }
                 }
                 continue;
@@ -240,7 +274,7 @@ fn velocity_degree(ctx: &Ctx, t: ExprId) -> i64 {
     d
 }
 
-fn model_form(ctx: &mut Ctx, eqs: &[Equation], coords: &[TableEntry]) -> (bool, bool, String) {
+fn model_form(ctx: &mut Ctx, eqs: &[Equation], coords: &[Item]) -> (bool, bool, String) {
     let mut mass_issue = None;
     let mut rhs_issue = None;
     for eq in eqs {

@@ -1,12 +1,12 @@
 //! Clamped–clamped beam mode shapes: Timoshenko (paper 3.14–3.16, Appendix B, corrected by
-//! ERRATA 3.14–3.16 and B.4–B.6) and Euler–Bernoulli.
+//! docs/errata.md §3.14–3.16 and B.4–B.6) and Euler–Bernoulli.
 //!
 //! A basis is built once per parameter set and then evaluated at any `x ∈ [0, L]`, any
 //! derivative order, in closed form, through the [`ModeShapes`] trait that generated models call.
 //!
 //! # Conventions
 //!
-//! - The frequency parameter is `p² = ρAω²L⁴/(EI)` (ERRATA 3.14); in the Euler–Bernoulli limit
+//! - The frequency parameter is `p² = ρAω²L⁴/(EI)` (docs/errata.md §3.14); in the Euler–Bernoulli limit
 //!   `p = (β_jL)²`.
 //! - Shear and rotary parameters: `b² = EI/(KAGL²)`, `r² = I/(AL²)` (3.16).
 //! - Timoshenko families: 0 is `φ` (transverse, dimensionless), 1 is `ψ` (section rotation,
@@ -68,8 +68,8 @@ pub const PARAMETER_NAMES: [&str; 7] = ["L", "E", "G", "K", "A", "I", "rho"];
 pub const PARAMETER_RANGE: &str = "finite and > 0";
 
 impl LinkProperties {
-    /// The link of the paper's Table 1 as printed, including `G = 2.6e9 Pa` (ERRATA: Table 1
-    /// notes that 2.6e10 is the physical value; override it with [`LinkProperties::set`]).
+    /// The link of the paper's Table 1 as printed, including `G = 2.6e9 Pa` (`docs/errata.md`
+    /// §Table 1 explains why about 2.6e10 is the physical value; override it with [`LinkProperties::set`]).
     pub fn table1() -> Self {
         Self {
             length: 0.05249,
@@ -212,7 +212,7 @@ impl Theory {
 /// Which clamped–clamped Timoshenko frequency equation to solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
 pub enum FrequencyEquation {
-    /// The full theory of (B.1)/(B.2), with the ω⁴ term kept (ERRATA 3.15, B.5 corrected).
+    /// The full theory of (B.1)/(B.2), with the ω⁴ term kept (docs/errata.md §3.15, B.5 corrected).
     #[default]
     Full,
     /// The paper's printed (3.15): the truncated model (B.3), ω⁴ term dropped. Its `ψ` is

@@ -1,11 +1,11 @@
 //! The clamped–clamped Timoshenko basis.
 //!
-//! # Derivation (ERRATA 3.14, 3.15, B.5, B.6)
+//! # Derivation (docs/errata.md §3.14, 3.15, B.5, B.6)
 //!
 //! With `ξ = x/L`, solutions `e^{κξ}` of (B.1) satisfy
 //! `κ⁴ + p²(r² + b²)κ² − p²(1 − p²r²b²) = 0`, so `κ = p·s1` or `κ = i·p·s2` with
 //! `s1,2² = ∓(r²+b²)/2 + ½√((r²−b²)² + 4/p²)` (B.5 corrected). The second equation of (B.1)
-//! gives `ψ′ = φ″ + (p²b²/L²)φ`, hence the `C_i` of ERRATA 3.14: `cosh ↦ (p/L)λ1 sinh`,
+//! gives `ψ′ = φ″ + (p²b²/L²)φ`, hence the `C_i` of docs/errata.md §3.14: `cosh ↦ (p/L)λ1 sinh`,
 //! `sinh ↦ (p/L)λ1 cosh`, `cos ↦ −(p/L)λ2 sin`, `sin ↦ (p/L)λ2 cos` with
 //! `λ1 = (s1² + b²)/s1`, `λ2 = (s2² − b²)/s2`.
 //!
@@ -18,7 +18,8 @@
 //! ```
 //!
 //! using only `ch² − μ sh² = 1`. It is real, has no poles (`μ + b² > 0` and `λ2 > 0` for every
-//! `p > 0`), is continuous through the cut-off, and equals ERRATA 3.15's full equation (and,
+//! `p > 0`), is continuous through the cut-off, and equals the full equation of
+//! `docs/errata.md` §3.15 (and,
 //! with the truncated wave numbers `s1,2² = ∓(r²+b²)/2 + ½√((r²+b²)² + 4/p²)`, the paper's
 //! printed (3.15)). Below the cut-off it is divided by `cosh(p s1)` so that it stays of order
 //! one.
@@ -144,7 +145,7 @@ pub fn timoshenko_p_roots(
 }
 
 /// Relative frequency shift of the paper's truncated equation (3.15) against the full theory,
-/// `(ω_truncated − ω_full)/ω_full`, for modes `1..=count` (ERRATA 3.15's table).
+/// `(ω_truncated − ω_full)/ω_full`, for modes `1..=count` (the table of `docs/errata.md` §3.15).
 pub fn truncation_shift(link: &LinkProperties, count: usize) -> Result<Vec<f64>, BasisError> {
     let full = timoshenko_p_roots(link, count, FrequencyEquation::Full)?;
     let truncated = timoshenko_p_roots(link, count, FrequencyEquation::Truncated)?;
