@@ -17,7 +17,6 @@ use std::collections::BTreeMap;
 
 use criterion::{BenchmarkId, Criterion, criterion_group};
 use flexdyn::models::compliant_3rpr;
-use flexdyn_codegen::Options;
 use flexdyn_runtime::ModeShapes;
 use flexdyn_runtime::quadrature::{
     Factor, MODAL_ORDER, ModalEntry, composite, modal_panels, modal_table,
@@ -25,9 +24,8 @@ use flexdyn_runtime::quadrature::{
 
 const RS: [usize; 6] = [1, 2, 4, 8, 16, 32];
 
-fn generate(r: usize) -> flexdyn_codegen::Generated {
-    let text = common::model_text(r);
-    match flexdyn_codegen::generate("compliant_3rpr.lag", &text, &Options::default()) {
+fn generate(r: usize) -> flexdyn_codegen::RustModule {
+    match flexdyn_codegen::generate("compliant_3rpr.lag", common::MODEL, &common::at(r)) {
         Ok(g) => g,
         Err(f) => panic!("generate at r = {r}:\n{f}"),
     }
@@ -39,15 +37,11 @@ fn derivation(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
     for r in [1, 2, 3, 4, 8, 16, 32] {
-        let text = common::model_text(r);
-        g.bench_with_input(BenchmarkId::from_parameter(r), &text, |b, text| {
+        let opts = common::at(r);
+        g.bench_with_input(BenchmarkId::from_parameter(r), &opts, |b, opts| {
             b.iter(|| {
-                flexdyn_codegen::generate(
-                    "compliant_3rpr.lag",
-                    black_box(text),
-                    &Options::default(),
-                )
-                .map(|g| g.code.len())
+                flexdyn_codegen::generate("compliant_3rpr.lag", black_box(common::MODEL), opts)
+                    .map(|g| g.code.len())
             })
         });
     }
@@ -59,14 +53,12 @@ fn derivation(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
     for r in [3, 16] {
-        let text = common::model_text(r);
-        g.bench_with_input(BenchmarkId::new("check", r), &text, |b, text| {
-            b.iter(|| flexdyn_codegen::check("m.lag", black_box(text)).is_ok())
+        let opts = common::at(r);
+        g.bench_with_input(BenchmarkId::new("check", r), &opts, |b, opts| {
+            b.iter(|| flexdyn_codegen::check("m.lag", black_box(common::MODEL), opts).is_ok())
         });
-        g.bench_with_input(BenchmarkId::new("derive", r), &text, |b, text| {
-            b.iter(|| {
-                flexdyn_codegen::derive("m.lag", black_box(text), &Options::default()).is_ok()
-            })
+        g.bench_with_input(BenchmarkId::new("derive", r), &opts, |b, opts| {
+            b.iter(|| flexdyn_codegen::derive("m.lag", black_box(common::MODEL), opts).is_ok())
         });
         let d = common::derive(r);
         g.bench_with_input(BenchmarkId::new("emit", r), &d, |b, d| {
@@ -219,8 +211,12 @@ fn ops_table() {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let g = flexdyn_codegen::generate_path(path, &format!("models/{name}.lag"))
-            .unwrap_or_else(|f| panic!("{f}"));
+        let g = flexdyn_codegen::generate_path(
+            path,
+            &format!("models/{name}.lag"),
+            &Default::default(),
+        )
+        .unwrap_or_else(|f| panic!("{f}"));
         rows.push((name, 0, g.code));
     }
     for r in RS {
@@ -234,7 +230,7 @@ fn ops_table() {
         "parametric_stiffness",
         "coupling",
         "coriolis",
-        "linear_forcing",
+        "excitation",
         "energy",
     ];
     for (model, r, code) in &rows {

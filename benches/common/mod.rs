@@ -20,27 +20,17 @@ use flexdyn_runtime::quadrature::{Factor, modal_integral};
 use flexdyn_runtime::trajectory::{Drive, DrivePrescription, Paper54};
 use flexdyn_runtime::{Dynamics, DynamicsError, LinearParametric, Prescribed};
 
-/// The shipped model, whose `const modes = 3` the benches vary.
+/// The shipped model, whose `const modes` the benches vary (a generator option, [`at`]).
 pub const MODEL: &str = include_str!("../../models/compliant_3rpr.lag");
 
-/// The 3-RPR model text with `r` modes per link.
-pub fn model_text(r: usize) -> String {
-    let from = "const modes = 3";
-    assert!(
-        MODEL.contains(from),
-        "models/compliant_3rpr.lag lost `{from}`"
-    );
-    MODEL.replacen(from, &format!("const modes = {r}"), 1)
+/// The generator options for the 3-RPR model at `r` modes per link.
+pub fn at(r: usize) -> flexdyn_codegen::GenerateOptions {
+    flexdyn_codegen::GenerateOptions::default().with_const("modes", r as i64)
 }
 
 /// Derives the 3-RPR model at `r` modes per link.
 pub fn derive(r: usize) -> Derived {
-    let text = model_text(r);
-    match flexdyn_codegen::derive(
-        "compliant_3rpr.lag",
-        &text,
-        &flexdyn_codegen::Options::default(),
-    ) {
+    match flexdyn_codegen::derive("compliant_3rpr.lag", MODEL, &at(r)) {
         Ok(d) => d,
         Err(f) => panic!("derivation at r = {r} failed:\n{f}"),
     }
@@ -309,7 +299,7 @@ impl<const R: usize, const N: usize> LinearParametric<N, P9> for Hand<R, N> {
         }
         k
     }
-    fn forcing(&self, _t: f64, p: &Prescribed<P9>) -> SVector<f64, N> {
+    fn excitation(&self, _t: f64, p: &Prescribed<P9>) -> SVector<f64, N> {
         self.rhs_of(&SVector::zeros(), p)
     }
 }

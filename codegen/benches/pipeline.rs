@@ -10,18 +10,14 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use flexdyn_codegen::Options;
+use flexdyn_codegen::GenerateOptions;
 
-/// The shipped model; its `const modes = 3` is replaced to vary r.
+/// The shipped model; a generator option sets its `const modes` to vary r.
 const MODEL: &str = include_str!("../../models/compliant_3rpr.lag");
 
-fn model_text(r: usize) -> String {
-    let from = "const modes = 3";
-    assert!(
-        MODEL.contains(from),
-        "models/compliant_3rpr.lag lost `{from}`"
-    );
-    MODEL.replacen(from, &format!("const modes = {r}"), 1)
+/// The generator options for r modes per link.
+fn at(r: i64) -> GenerateOptions {
+    GenerateOptions::default().with_const("modes", r)
 }
 
 fn pipeline(c: &mut Criterion) {
@@ -30,11 +26,10 @@ fn pipeline(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(2));
     for r in [1, 2, 3, 4, 8, 16, 32] {
-        let text = model_text(r);
-        g.bench_with_input(BenchmarkId::from_parameter(r), &text, |b, text| {
+        let opts = at(r);
+        g.bench_with_input(BenchmarkId::from_parameter(r), &opts, |b, opts| {
             b.iter(|| {
-                flexdyn_codegen::generate("m.lag", black_box(text), &Options::default())
-                    .map(|g| g.code.len())
+                flexdyn_codegen::generate("m.lag", black_box(MODEL), opts).map(|g| g.code.len())
             })
         });
     }
@@ -46,19 +41,17 @@ fn pipeline(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(2));
     // r = 8, 16, 32 give the growth exponent of each phase.
     for r in [3, 8, 16, 32] {
-        let text = model_text(r);
-        g.bench_with_input(BenchmarkId::new("parse", r), &text, |b, text| {
-            b.iter(|| flexdyn_codegen::parse("m.lag", black_box(text)).is_ok())
+        let opts = at(r);
+        g.bench_with_input(BenchmarkId::new("parse", r), &opts, |b, _| {
+            b.iter(|| flexdyn_codegen::parse("m.lag", black_box(MODEL)).is_ok())
         });
-        g.bench_with_input(BenchmarkId::new("check", r), &text, |b, text| {
-            b.iter(|| flexdyn_codegen::check("m.lag", black_box(text)).is_ok())
+        g.bench_with_input(BenchmarkId::new("check", r), &opts, |b, opts| {
+            b.iter(|| flexdyn_codegen::check("m.lag", black_box(MODEL), opts).is_ok())
         });
-        g.bench_with_input(BenchmarkId::new("derive", r), &text, |b, text| {
-            b.iter(|| {
-                flexdyn_codegen::derive("m.lag", black_box(text), &Options::default()).is_ok()
-            })
+        g.bench_with_input(BenchmarkId::new("derive", r), &opts, |b, opts| {
+            b.iter(|| flexdyn_codegen::derive("m.lag", black_box(MODEL), opts).is_ok())
         });
-        let d = match flexdyn_codegen::derive("m.lag", &text, &Options::default()) {
+        let d = match flexdyn_codegen::derive("m.lag", MODEL, &opts) {
             Ok(d) => d,
             Err(f) => panic!("derive at r = {r}:\n{f}"),
         };

@@ -3,8 +3,9 @@
 //!
 //! Passes collect their errors in a [`Diagnostics`] accumulator so that the user sees all of a
 //! phase's errors at once. [`render`] turns them into deterministic, colourless, rustc-style
-//! text (what tests snapshot and what build scripts print); [`to_report`] gives a
-//! [`miette::Report`] with the source attached, for fancy terminal output in the CLI.
+//! text (what tests snapshot and what build scripts print); [`Diagnostic`] is also a
+//! [`miette::Diagnostic`], so a caller with miette's `fancy` feature (the CLI) can print it
+//! graphically with the source attached (the generator itself does not need `fancy`).
 //!
 //! ```text
 //! error[unknown-name]: unknown name `dleta`
@@ -23,7 +24,26 @@ use std::fmt;
 
 pub mod messages;
 
-pub use crate::syntax::ast::Span;
+/// A byte range `start..end` in the model source.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub struct Span {
+    /// Offset of the first byte.
+    pub start: usize,
+    /// Offset one past the last byte.
+    pub end: usize,
+}
+
+impl Span {
+    /// The span `start..end`.
+    pub fn new(start: usize, end: usize) -> Self {
+        Self { start, end }
+    }
+
+    /// The smallest span covering both.
+    pub fn to(self, other: Span) -> Span {
+        Span::new(self.start.min(other.start), self.end.max(other.end))
+    }
+}
 
 /// One error, positioned in the model source.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -109,12 +129,6 @@ impl miette::Diagnostic for Diagnostic {
         });
         Some(Box::new(std::iter::once(primary).chain(notes)))
     }
-}
-
-/// Turns a diagnostic into a [`miette::Report`] that carries the named source, so that the
-/// CLI can print it with miette's graphical handler (colours, Unicode arrows) on a terminal.
-pub fn to_report(diag: Diagnostic, path: &str, source: &str) -> miette::Report {
-    miette::Report::new(diag).with_source_code(miette::NamedSource::new(path, source.to_string()))
 }
 
 /// An accumulator of diagnostics, so that a pass reports all of its errors, not the first.
@@ -451,43 +465,14 @@ mod tests {
     }
 
     #[test]
-    fn miette_report_carries_code_help_and_source() {
+    fn miette_diagnostic_carries_code_help_and_labels() {
         use miette::Diagnostic as _;
         let d = Diagnostic::error("unknown-name", "unknown", Span::new(0, 1), "x").with_help("h");
         assert_eq!(
             d.code().map(|c| c.to_string()).as_deref(),
             Some("unknown-name")
         );
+        assert_eq!(d.help().map(|h| h.to_string()).as_deref(), Some("h"));
         assert_eq!(d.labels().map(|l| l.count()), Some(1));
-        let report = to_report(d, "f.lag", "x");
-        assert!(report.source_code().is_some());
-    }
-
-    #[test]
-    fn miette_graphical_output_shows_the_source() {
-        let src = "model m\nkinetic = dleta^2\n";
-        let d = Diagnostic::error(
-            "unknown-name",
-            "unknown name `dleta`",
-            Span::new(18, 23),
-            "not declared",
-        )
-        .with_help("did you mean `delta`?")
-        .with_note(Span::new(6, 7), "model named here");
-        let report = to_report(d, "m.lag", src);
-        let mut out = String::new();
-        let handler =
-            miette::GraphicalReportHandler::new_themed(miette::GraphicalTheme::unicode_nocolor());
-        let rendered = handler.render_report(&mut out, report.as_ref());
-        assert!(rendered.is_ok());
-        for needle in [
-            "unknown-name",
-            "m.lag:2:11",
-            "kinetic = dleta^2",
-            "not declared",
-            "did you mean `delta`?",
-        ] {
-            assert!(out.contains(needle), "missing {needle:?} in\n{out}");
-        }
     }
 }

@@ -111,7 +111,7 @@ pub fn value_name(d: &Derived, a: Atom) -> String {
         2 => "_ddot".to_string(),
         n => format!("_d{n}"),
     };
-    let get = |v: &[crate::classify::Item], i: u32| {
+    let get = |v: &[crate::tables::TableEntry], i: u32| {
         v.get(i as usize)
             .map(|x| x.name.clone())
             .unwrap_or_else(|| format!("?{i}"))

@@ -10,9 +10,9 @@ use std::collections::HashMap;
 use num_rational::BigRational;
 use num_traits::One;
 
-use crate::classify::DeriveError;
-use crate::lower::{Lowered, sym_error};
-use crate::sym::{Atom, ExprId, Linearizer, ModalIntegral, TermMap};
+use crate::diagnostics::{Diagnostic, Span, messages};
+use crate::lower::Lowered;
+use crate::sym::{Atom, ExprId, Linearizer, ModalIntegral, SymError, TermMap};
 
 /// The model after Lagrange's equations, before classification.
 #[derive(Clone, Debug)]
@@ -32,7 +32,7 @@ pub struct Equations {
 }
 
 /// Linearises the energies and forms one residual per coordinate.
-pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
+pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<Diagnostic>> {
     let mut lin = Linearizer::default();
     let ctx = &mut lowered.ctx;
     let kinetic = lin
@@ -42,10 +42,10 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
         .linearize(ctx, lowered.potential)
         .map_err(|e| vec![sym_error(e, lowered.potential_span)])?;
     let mut forces = Vec::with_capacity(lowered.forces.len());
-    for &f in &lowered.forces {
+    for (&f, &span) in lowered.forces.iter().zip(&lowered.force_spans) {
         forces.push(
             lin.linearize(ctx, f)
-                .map_err(|e| vec![sym_error(e, lowered.kinetic_span)])?,
+                .map_err(|e| vec![sym_error(e, span)])?,
         );
     }
     for (e, span, what) in [
@@ -53,19 +53,7 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
         (potential, lowered.potential_span, "potential"),
     ] {
         if ctx.depends_on_any(e, |a| matches!(a, Atom::Coord { order, .. } if order >= 2)) {
-            return Err(vec![DeriveError {
-                notes: Vec::new(),
-                code: "not-quadratic",
-                message: format!(
-                    "the {what} energy may depend on coordinates and their first derivatives only, not on accelerations"
-                ),
-                span,
-                label: "depends on an acceleration".to_string(),
-                help: Some(
-                    "remove `der(q, 2)` from the energy; Lagrange's equations need L(q, q̇, t)"
-                        .to_string(),
-                ),
-            }]);
+            return Err(vec![messages::acceleration_in_energy(what, span)]);
         }
     }
     // T and V are expanded: L = T − V is their term-by-term combination (what expanding
@@ -113,9 +101,17 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
         }
         r.push(ctx, force, &m1);
         let r = r.build(ctx);
-        let r = ctx
-            .expand(r)
-            .map_err(|e| vec![sym_error(e, lowered.kinetic_span)])?;
+        let r = match ctx.expand(r) {
+            Ok(r) => r,
+            Err(e) => {
+                // Blame the force when it alone does not expand; the energies otherwise.
+                let span = match ctx.expand(force) {
+                    Err(_) => lowered.force_spans[k],
+                    Ok(_) => lowered.kinetic_span,
+                };
+                return Err(vec![sym_error(e, span)]);
+            }
+        };
         residuals.push(r);
     }
     Ok(Equations {
@@ -126,4 +122,15 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<DeriveError>> {
         residuals,
         integrals: lin.integrals,
     })
+}
+
+/// Turns an engine error into a diagnostic at `span`.
+fn sym_error(e: SymError, span: Span) -> Diagnostic {
+    let message = e.to_string();
+    match e {
+        SymError::TooLarge { .. } => messages::too_large(message, span),
+        SymError::NotIntegrable { .. } => messages::not_integrable(message, span),
+        SymError::BoundNotConstant { .. } => messages::bounds_not_constant(message, span),
+        SymError::DivisionByZero => messages::divided_by_zero(message, span, "division by zero"),
+    }
 }

@@ -16,9 +16,10 @@ use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
 
 use crate::check::{Checked, IndexRange, SymbolKind};
-use crate::classify::{DeriveError, Item};
-use crate::sym::{Atom, Ctx, ExprId, Func, Name, Node, Options, SymError};
+use crate::diagnostics::{Diagnostic, messages};
+use crate::sym::{Atom, Ctx, ExprId, Func, Name, Options};
 use crate::syntax::ast::{self, BinOp, Expr, ExprKind, Span};
+use crate::tables::TableEntry;
 
 /// The model as expressions, before Lagrange's equations.
 #[derive(Clone, Debug)]
@@ -30,19 +31,22 @@ pub struct Lowered {
     /// Model description.
     pub description: Option<String>,
     /// Parameters, numbered as `Atom::Param`.
-    pub params: Vec<Item>,
+    pub params: Vec<TableEntry>,
     /// Coordinates, numbered as `Atom::Coord`.
-    pub coords: Vec<Item>,
+    pub coords: Vec<TableEntry>,
     /// Prescribed coordinates, numbered as `Atom::Prescribed`.
-    pub prescribed: Vec<Item>,
+    pub prescribed: Vec<TableEntry>,
     /// Basis families, by family number.
-    pub bases: Vec<Item>,
+    pub bases: Vec<TableEntry>,
     /// The kinetic energy as written (integrals not yet linearised).
     pub kinetic: ExprId,
     /// The potential energy as written (0 if the model has none).
     pub potential: ExprId,
     /// The generalized force on each coordinate (0 if none).
     pub forces: Vec<ExprId>,
+    /// Where the force on each coordinate is written (its first `force` statement; the
+    /// kinetic energy's span if none), for diagnostics.
+    pub force_spans: Vec<Span>,
     /// Where the kinetic energy is defined, for diagnostics.
     pub kinetic_span: Span,
     /// Where the potential energy is defined.
@@ -74,57 +78,12 @@ struct Env {
 }
 
 /// Internal results carry boxed diagnostics (they are large; errors are rare).
-type Res<T> = Result<T, Box<DeriveError>>;
+type Res<T> = Result<T, Box<Diagnostic>>;
 
-fn err(code: &'static str, message: String, span: Span, label: &str) -> Box<DeriveError> {
-    let help = match code {
-        "division-by-zero" => {
-            Some("remove the division or make the divisor a non-zero parameter or number")
-        }
-        "bad-exponent" => Some(
-            "use an integer or half-integer number as the exponent (`x^2`, `x^-1`, `x^(1/2)`); write other powers with exp and ln",
-        ),
-        _ => None,
-    };
-    let d = DeriveError::error(code, message, span, label);
-    Box::new(match help {
-        Some(h) => d.with_help(h),
-        None => d,
-    })
-}
-
-/// Turns an engine error into a diagnostic at `span`.
-pub fn sym_error(e: SymError, span: Span) -> DeriveError {
-    let (code, label, help) = match &e {
-        SymError::TooLarge { .. } => (
-            "too-large",
-            "expanding this expression exceeds the size limit",
-            Some("raise the limit with `--max-terms N` (or `Options::max_terms`), or reduce the number of modes".to_string()),
-        ),
-        SymError::NotIntegrable { .. } => (
-            "not-integrable",
-            "this integral cannot be linearised",
-            Some("write the integrand as a polynomial in the basis functions and powers of the variable; move other x-dependence into a basis".to_string()),
-        ),
-        SymError::BoundNotConstant { .. } => (
-            "integral-bounds",
-            "integral bound is not constant",
-            Some("integrals must run over a fixed interval given by numbers and parameters".to_string()),
-        ),
-        SymError::DivisionByZero => (
-            "division-by-zero",
-            "division by zero",
-            Some("remove the division or make the divisor a non-zero parameter or number".to_string()),
-        ),
-    };
-    DeriveError {
-        notes: Vec::new(),
-        code,
-        message: e.to_string(),
-        span,
-        label: label.to_string(),
-        help,
-    }
+/// A lowering error of a kind the checking pass normally rules out (see
+/// [`messages::lowering`]).
+fn err(code: &'static str, message: String, span: Span, label: &str) -> Box<Diagnostic> {
+    Box::new(messages::lowering(code, message, span, label))
 }
 
 struct Lowerer<'a> {
@@ -153,8 +112,19 @@ fn product(dims: &[(String, IndexRange)]) -> Vec<Vec<i64>> {
     out
 }
 
-/// Lowers a checked model to T, V and Q.
-pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveError>> {
+/// The model's tables, in declaration order.
+struct Tables {
+    params: Vec<TableEntry>,
+    coords: Vec<TableEntry>,
+    prescribed: Vec<TableEntry>,
+    bases: Vec<TableEntry>,
+}
+
+/// A lowerer with every declared name numbered, and the tables it numbered them in.
+fn declare<'a>(
+    checked: &'a Checked,
+    opts: &Options,
+) -> Result<(Lowerer<'a>, Tables), Vec<Diagnostic>> {
     let mut lw = Lowerer {
         checked,
         ctx: Ctx::with_options(opts),
@@ -181,7 +151,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
                     let fam = bases.len() as u32;
                     lw.families.insert(d.name.name.clone(), fam);
                     lw.ctx.names.bases.push(d.name.name.clone());
-                    bases.push(Item {
+                    bases.push(TableEntry {
                         name: d.name.name.clone(),
                         base: d.name.name.clone(),
                         indices: Vec::new(),
@@ -209,7 +179,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
             let first = list.len() as u32;
             for ix in product(&dims) {
                 let name = Name::new(&d.name.name, &ix);
-                list.push(Item {
+                list.push(TableEntry {
                     name: name.flat.clone(),
                     base: d.name.name.clone(),
                     indices: ix,
@@ -230,9 +200,31 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
     if !errors.is_empty() {
         return Err(errors);
     }
+    Ok((
+        lw,
+        Tables {
+            params,
+            coords,
+            prescribed,
+            bases,
+        },
+    ))
+}
+
+/// Lowers a checked model to T, V and Q.
+pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<Diagnostic>> {
+    let (mut lw, tables) = declare(checked, opts)?;
+    let Tables {
+        params,
+        coords,
+        prescribed,
+        bases,
+    } = tables;
+    let mut errors = Vec::new();
     let mut kinetic = None;
     let mut potential = None;
     let mut forces = vec![lw.ctx.zero(); coords.len()];
+    let mut force_spans: Vec<Option<Span>> = vec![None; coords.len()];
     let env = Env::default();
     for item in &checked.ast.items {
         match item {
@@ -249,7 +241,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
                 value,
                 span,
             } => {
-                if let Err(e) = lw.force(target, value, *span, &mut forces) {
+                if let Err(e) = lw.force(target, value, *span, &mut forces, &mut force_spans) {
                     errors.push(*e);
                 }
             }
@@ -258,14 +250,7 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
     }
     let Some((kinetic, kinetic_span)) = kinetic else {
         if errors.is_empty() {
-            errors.push(DeriveError {
-                notes: Vec::new(),
-                code: "missing-kinetic",
-                message: "the model has no kinetic energy".to_string(),
-                span: checked.ast.name.span,
-                label: "this model".to_string(),
-                help: Some("add a statement `kinetic = …`".to_string()),
-            });
+            errors.push(messages::missing_kinetic(&checked.ast.name));
         }
         return Err(errors);
     };
@@ -273,6 +258,10 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
         return Err(errors);
     }
     let (potential, potential_span) = potential.unwrap_or((lw.ctx.zero(), kinetic_span));
+    let force_spans = force_spans
+        .into_iter()
+        .map(|s| s.unwrap_or(kinetic_span))
+        .collect();
     Ok(Lowered {
         ctx: lw.ctx,
         name: checked.ast.name.name.clone(),
@@ -284,13 +273,80 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<DeriveErr
         kinetic,
         potential,
         forces,
+        force_spans,
         kinetic_span,
         potential_span,
     })
 }
 
+/// Narrows each `too-large` diagnostic that points at a whole energy or force statement to
+/// the smallest sub-expression that exceeds the limit by itself: the part to simplify.
+/// Runs only on the error path (it lowers and expands the statement's parts again).
+pub fn pinpoint(checked: &Checked, opts: &Options, diags: Vec<Diagnostic>) -> Vec<Diagnostic> {
+    let Ok((mut lw, _)) = declare(checked, opts) else {
+        return diags;
+    };
+    diags
+        .into_iter()
+        .map(|mut d| {
+            let value = checked.ast.items.iter().find_map(|item| match item {
+                ast::Item::Kinetic { value, span }
+                | ast::Item::Potential { value, span }
+                | ast::Item::Force { value, span, .. }
+                    if *span == d.span =>
+                {
+                    Some(value)
+                }
+                _ => None,
+            });
+            if d.code == "too-large"
+                && let Some(value) = value
+            {
+                d.span = lw.narrow(value);
+            }
+            d
+        })
+        .collect()
+}
+
 impl Lowerer<'_> {
-    fn force(&mut self, target: &Expr, value: &Expr, span: Span, forces: &mut [ExprId]) -> Res<()> {
+    /// The smallest sub-expression of `e` (free of unbound indices) whose expansion exceeds
+    /// the size limit on its own, or `e` itself.
+    fn narrow(&mut self, e: &Expr) -> Span {
+        let children: Vec<&Expr> = match &e.kind {
+            ExprKind::Neg(a) => vec![a],
+            ExprKind::Binary(_, a, b) => vec![a, b],
+            ExprKind::Call { args, .. } => args.iter().collect(),
+            ExprKind::Number { .. } | ExprKind::Name { .. } => Vec::new(),
+        };
+        for c in children {
+            if self.too_large(c) {
+                return self.narrow(c);
+            }
+        }
+        e.span
+    }
+
+    /// Whether `e`, lowered alone, exceeds the size limit when linearised and expanded.
+    fn too_large(&mut self, e: &Expr) -> bool {
+        let Ok(x) = self.expr(e, &Env::default()) else {
+            return false;
+        };
+        let mut lin = crate::sym::Linearizer::default();
+        matches!(
+            lin.linearize(&mut self.ctx, x),
+            Err(crate::sym::SymError::TooLarge { .. })
+        )
+    }
+
+    fn force(
+        &mut self,
+        target: &Expr,
+        value: &Expr,
+        span: Span,
+        forces: &mut [ExprId],
+        spans: &mut [Option<Span>],
+    ) -> Res<()> {
         let (name, indices) = match &target.kind {
             ExprKind::Name { name, indices } => (name, indices),
             _ => {
@@ -332,8 +388,8 @@ impl Lowerer<'_> {
             let k = self.table_index(&table, &name.name, indices, &env, target.span)?;
             let f = self.expr(value, &env)?;
             forces[k as usize] = self.ctx.add2(forces[k as usize], f);
+            spans[k as usize].get_or_insert(span);
         }
-        let _ = span;
         Ok(())
     }
 
@@ -437,12 +493,11 @@ impl Lowerer<'_> {
                     BinOp::Mul => self.ctx.mul2(x, y),
                     BinOp::Div => {
                         if self.ctx.is_zero(y) {
-                            return Err(err(
-                                "division-by-zero",
-                                "division by zero".into(),
+                            return Err(Box::new(messages::divided_by_zero(
+                                "division by zero",
                                 b.span,
                                 "this is zero",
-                            ));
+                            )));
                         }
                         self.ctx.div(x, y)
                     }
@@ -454,15 +509,14 @@ impl Lowerer<'_> {
 
     fn power(&mut self, x: ExprId, y: ExprId, b: &Expr) -> Res<ExprId> {
         let Some(r) = self.ctx.as_num(y).cloned() else {
-            return Err(err(
-                "bad-exponent",
+            return Err(Box::new(messages::bad_exponent(
                 format!(
                     "exponents must be numbers, but `{}` is not",
                     self.ctx.text(y)
                 ),
                 b.span,
                 "not a constant exponent",
-            ));
+            )));
         };
         let two = BigInt::from(2);
         let (base, n) = if r.is_integer() {
@@ -470,33 +524,30 @@ impl Lowerer<'_> {
         } else if r.denom() == &two {
             (self.ctx.func(Func::Sqrt, x), r.numer().clone())
         } else {
-            return Err(err(
-                "bad-exponent",
+            return Err(Box::new(messages::bad_exponent(
                 format!("only integer and half-integer exponents are supported, not {r}"),
                 b.span,
                 "unsupported exponent",
-            ));
+            )));
         };
         let Some(n) = n.to_i64().filter(|n| n.abs() <= 1 << 20) else {
-            return Err(err(
-                "bad-exponent",
+            return Err(Box::new(messages::bad_exponent(
                 format!("the exponent {r} is too large"),
                 b.span,
                 "too large",
-            ));
+            )));
         };
         if n < 0 && self.ctx.is_zero(base) {
-            return Err(err(
-                "division-by-zero",
-                "division by zero (0 to a negative power)".into(),
+            return Err(Box::new(messages::divided_by_zero(
+                "division by zero (0 to a negative power)",
                 b.span,
                 "here",
-            ));
+            )));
         }
         Ok(self.ctx.pow(base, n))
     }
 
-    fn unknown(&self, name: &str, span: Span) -> Box<DeriveError> {
+    fn unknown(&self, name: &str, span: Span) -> Box<Diagnostic> {
         err(
             "unknown-name",
             format!("`{name}` is not defined here"),
@@ -758,12 +809,7 @@ impl Lowerer<'_> {
                     self.arity(func, args, &[1], span)?;
                     let x = self.expr(&args[0], env)?;
                     if fun == Func::Ln && self.ctx.is_zero(x) {
-                        return Err(err(
-                            "division-by-zero",
-                            "the logarithm of zero".into(),
-                            args[0].span,
-                            "this is zero",
-                        ));
+                        return Err(Box::new(messages::log_of_zero(args[0].span)));
                     }
                     return Ok(self.ctx.func(fun, x));
                 }
@@ -784,17 +830,4 @@ impl Lowerer<'_> {
             }
         }
     }
-}
-
-/// Whether a lowered expression is free of integrals and bases (a helper for tests).
-pub fn is_linear_form(ctx: &Ctx, e: ExprId) -> bool {
-    let mut stack = vec![e];
-    while let Some(x) = stack.pop() {
-        match ctx.node(x) {
-            Node::Basis { .. } | Node::Integral { .. } => return false,
-            Node::Atom(Atom::Var(_)) => return false,
-            _ => stack.extend(ctx.children(x)),
-        }
-    }
-    true
 }

@@ -7,15 +7,19 @@
 mod sym_support;
 
 use flexdyn_codegen::classify::Derived;
-use sym_support::{derive_src, expr};
+use sym_support::expr;
 
 fn model(name: &str) -> String {
     let path = format!("{}/../models/{name}.lag", env!("CARGO_MANIFEST_DIR"));
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
-fn with_modes(src: &str, modes: usize) -> String {
-    src.replace("const modes = 3", &format!("const modes = {modes}"))
+/// The shipped model `name` derived with `const modes` set to `modes` (a generator option,
+/// not an edit of the text).
+fn with_modes(name: &str, modes: usize) -> Derived {
+    let opts = flexdyn_codegen::GenerateOptions::default().with_const("modes", modes as i64);
+    flexdyn_codegen::derive(&format!("models/{name}.lag"), &model(name), &opts)
+        .unwrap_or_else(|f| panic!("{f}"))
 }
 
 fn pair(a: usize, b: usize) -> (usize, usize) {
@@ -88,7 +92,7 @@ fn check_all(d: &mut Derived, modes: usize, expected: impl Fn(usize, usize, usiz
 #[test]
 fn timoshenko_equations_are_3_17() {
     for modes in [1, 2, 3] {
-        let mut d = derive_src(&with_modes(&model("compliant_3rpr"), modes));
+        let mut d = with_modes("compliant_3rpr", modes);
         check_all(&mut d, modes, timoshenko);
     }
 }
@@ -96,7 +100,7 @@ fn timoshenko_equations_are_3_17() {
 #[test]
 fn euler_bernoulli_equations_are_3_20() {
     for modes in [1, 3] {
-        let mut d = derive_src(&with_modes(&model("compliant_3rpr_eb"), modes));
+        let mut d = with_modes("compliant_3rpr_eb", modes);
         check_all(&mut d, modes, euler_bernoulli);
     }
 }
@@ -104,7 +108,7 @@ fn euler_bernoulli_equations_are_3_20() {
 #[test]
 fn full_rotary_inertia_adds_rho_i_psi_beta_ddot() {
     let modes = 2;
-    let mut d = derive_src(&with_modes(&model("compliant_3rpr_full"), modes));
+    let mut d = with_modes("compliant_3rpr_full", modes);
     check_all(&mut d, modes, |i, j, m| {
         format!("{} + rhoI*i_psi_{j}*der(beta_{i},2)", timoshenko(i, j, m))
     });
@@ -113,7 +117,7 @@ fn full_rotary_inertia_adds_rho_i_psi_beta_ddot() {
 #[test]
 fn timoshenko_classification_is_3_19() {
     let modes = 2;
-    let mut d = derive_src(&with_modes(&model("compliant_3rpr"), modes));
+    let mut d = with_modes("compliant_3rpr", modes);
     assert!(d.mass_constant, "{}", d.form_reason);
     assert!(d.linear_parametric, "{}", d.form_reason);
     let n = d.coords.len();
@@ -176,7 +180,7 @@ fn timoshenko_classification_is_3_19() {
 
 #[test]
 fn modal_integral_table_is_deduplicated_and_sorted_factors() {
-    let d = derive_src(&with_modes(&model("compliant_3rpr"), 3));
+    let d = with_modes("compliant_3rpr", 3);
     let mut names: Vec<&str> = d.integrals.iter().map(|m| m.name.as_str()).collect();
     let n = names.len();
     names.sort();

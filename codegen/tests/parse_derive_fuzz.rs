@@ -15,7 +15,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use flexdyn_codegen::syntax::parse_bytes;
-use flexdyn_codegen::{Options, derive};
+use flexdyn_codegen::{GenerateOptions, Options, derive};
 use proptest::prelude::*;
 
 mod mutate;
@@ -122,7 +122,10 @@ fn front_half(bytes: &[u8]) -> Outcome {
         Err(d) => Outcome::Rejected(spans(&d)),
         Ok(_) => {
             let text = std::str::from_utf8(bytes).unwrap_or_default();
-            let opts = Options { max_terms: 20_000 };
+            let opts = GenerateOptions {
+                limits: Options { max_terms: 20_000 },
+                ..Default::default()
+            };
             match derive("fuzz.lag", text, &opts) {
                 Ok(_) => Outcome::Accepted,
                 Err(f) => Outcome::Rejected(spans(&f.diagnostics)),

@@ -9,11 +9,11 @@
 use flexdyn_codegen::diagnostics::messages::CODES;
 use flexdyn_codegen::diagnostics::{Diagnostic, render};
 use flexdyn_codegen::syntax::parse_bytes;
-use flexdyn_codegen::{Options, derive};
+use flexdyn_codegen::{GenerateOptions, derive};
 
 /// The derivation options a fixture asks for on its second line.
-fn options(text: &str, shown: &str) -> Options {
-    let mut opts = Options::default();
+fn options(text: &str, shown: &str) -> GenerateOptions {
+    let mut opts = GenerateOptions::default();
     if let Some(line) = text
         .lines()
         .nth(1)
@@ -22,7 +22,7 @@ fn options(text: &str, shown: &str) -> Options {
         for kv in line.split_whitespace() {
             match kv.split_once('=') {
                 Some(("max-terms", n)) => {
-                    opts.max_terms = n
+                    opts.limits.max_terms = n
                         .parse()
                         .unwrap_or_else(|_| panic!("{shown}: bad max-terms `{n}`"))
                 }
@@ -33,8 +33,8 @@ fn options(text: &str, shown: &str) -> Options {
     opts
 }
 
-/// Derive-phase codes (built in `lower.rs`, not in the front end's message table) that do not
-/// carry a help sentence yet; reported to the owner of the symbolic engine.
+/// Derive-phase codes that do not carry a help sentence yet (none: every constructor in
+/// `diagnostics::messages` gives one).
 const DERIVE_WITHOUT_HELP: &[&str] = &[];
 
 fn diagnose(bytes: &[u8], shown: &str) -> Vec<Diagnostic> {

@@ -201,7 +201,7 @@ pub struct NotLinearParametric {
 }
 
 /// Models whose equations read `M q̈ + K0 q + K(t) q = f(t)`: constant mass and stiffness, a
-/// parametric stiffness and a forcing that depend only on time (through the prescribed motion),
+/// parametric stiffness and an excitation that depend only on time (through the prescribed motion),
 /// nothing that depends on `q̇` and nothing nonlinear in `q`.
 pub trait LinearParametric<const N: usize, const P: usize> {
     /// The constant mass matrix `M`.
@@ -210,8 +210,9 @@ pub trait LinearParametric<const N: usize, const P: usize> {
     fn stiffness(&self) -> SMatrix<f64, N, N>;
     /// The parametric stiffness `K(t)`.
     fn parametric_stiffness(&self, t: f64, p: &Prescribed<P>) -> SMatrix<f64, N, N>;
-    /// The forcing `f(t) = F − N a_p − C`, evaluated at `q = q̇ = 0`.
-    fn forcing(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N>;
+    /// The excitation `f(t) = F − N a_p − C`, evaluated at `q = q̇ = 0` (the generated
+    /// `Model::forces` is `F` alone).
+    fn excitation(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N>;
 }
 
 /// Why a parameter set could not be built from named values.

@@ -352,7 +352,7 @@ impl LinearParametric<2, 1> for TwoDof {
     fn parametric_stiffness(&self, _t: f64, p: &Prescribed<1>) -> Matrix2<f64> {
         self.kt(p)
     }
-    fn forcing(&self, _t: f64, p: &Prescribed<1>) -> Vector2<f64> {
+    fn excitation(&self, _t: f64, p: &Prescribed<1>) -> Vector2<f64> {
         Self::f(p)
     }
 }

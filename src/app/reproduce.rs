@@ -106,13 +106,15 @@ fn trend(y: &[f64]) -> &'static str {
     }
 }
 
-struct Ctx<'a> {
+/// What every figure of a reproduction shares: the base configuration, the plan of runs and
+/// the progress bar.
+struct Figures<'a> {
     base: &'a Config,
     plan: Plan,
     bar: &'a ProgressBar,
 }
 
-impl Ctx<'_> {
+impl Figures<'_> {
     fn settings(&self, cfg: &Config, solver: SolverKind, samples: usize) -> Settings {
         Settings {
             solver,
@@ -134,7 +136,7 @@ impl Ctx<'_> {
     }
 }
 
-fn fig4(cx: &Ctx) -> Result<Figure, AppError> {
+fn fig4(cx: &Figures) -> Result<Figure, AppError> {
     let lengths = linspace(0.03, 0.09, cx.plan.frequency_points);
     let kinds = [ModelKind::Timoshenko, ModelKind::EulerBernoulli];
     let rows: Vec<Vec<f64>> = kinds
@@ -336,7 +338,7 @@ fn modes_figure(run: &Run, at_l5: bool, rtol: f64) -> Result<Figure, AppError> {
     })
 }
 
-fn fig6(cx: &Ctx, rk: &Run, pt: &Run) -> Result<Figure, AppError> {
+fn fig6(cx: &Figures, rk: &Run, pt: &Run) -> Result<Figure, AppError> {
     let t = rk.times.clone();
     let mut table = Table::new().with("t_s", t.clone())?;
     let mut series = Vec::new();
@@ -404,7 +406,7 @@ fn max_w1(run: &Run) -> f64 {
     run.max_w_mid()[0]
 }
 
-fn fig8(cx: &Ctx) -> Result<Figure, AppError> {
+fn fig8(cx: &Figures) -> Result<Figure, AppError> {
     let lengths = linspace(0.03, 0.08, cx.plan.sweep_points);
     let h = cx.base.get("link.h");
     let peaks: Vec<f64> = lengths
@@ -464,7 +466,7 @@ fn rises(y: &[f64]) -> Vec<usize> {
 /// The aluminium shear modulus the report compares with Table 1's printed value, Pa.
 const G_ALUMINIUM: f64 = 2.67e10;
 
-fn fig9(cx: &Ctx) -> Result<Figure, AppError> {
+fn fig9(cx: &Figures) -> Result<Figure, AppError> {
     let heights = linspace(0.006, 0.0005, cx.plan.sweep_points);
     // TBT at the configured G, EBBT (independent of G), TBT at aluminium's G.
     let jobs: Vec<(usize, f64)> = (0..3)
@@ -622,7 +624,7 @@ fn fig9(cx: &Ctx) -> Result<Figure, AppError> {
     })
 }
 
-fn fig10(cx: &Ctx) -> Result<Figure, AppError> {
+fn fig10(cx: &Figures) -> Result<Figure, AppError> {
     let lfs = linspace(0.002, 0.012, cx.plan.sweep_points);
     let base_lf = cx.base.get("hinge.Lf");
     // (a) Lf everywhere: model parameter and geometry (longer legs, same platform).
@@ -760,7 +762,7 @@ fn fig10(cx: &Ctx) -> Result<Figure, AppError> {
 pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figure>, AppError> {
     let mut base = base.clone();
     base.model = ModelKind::Timoshenko;
-    let cx = Ctx {
+    let cx = Figures {
         base: &base,
         plan,
         bar,

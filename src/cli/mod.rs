@@ -105,9 +105,12 @@ pub struct GeneratorArgs {
 
 impl GeneratorArgs {
     /// The generator's options.
-    pub fn options(&self) -> flexdyn_codegen::Options {
-        flexdyn_codegen::Options {
-            max_terms: self.max_terms,
+    pub fn options(&self) -> flexdyn_codegen::GenerateOptions {
+        flexdyn_codegen::GenerateOptions {
+            limits: flexdyn_codegen::Options {
+                max_terms: self.max_terms,
+            },
+            ..Default::default()
         }
     }
 }

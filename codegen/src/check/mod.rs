@@ -128,6 +128,21 @@ pub struct Symbol {
     pub order: usize,
 }
 
+impl crate::diagnostics::messages::Declared for Symbol {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn indices(&self) -> &[String] {
+        &self.indices
+    }
+    fn args(&self) -> &[String] {
+        &self.args
+    }
+    fn span(&self) -> ast::Span {
+        self.span
+    }
+}
+
 /// The kinds of declared name.
 #[derive(Clone, Debug)]
 pub enum SymbolKind {

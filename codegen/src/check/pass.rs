@@ -619,7 +619,7 @@ impl<'a> Pass<'a> {
                             self.check_unit(u);
                         }
                         if let Some(a) = d.args.first() {
-                            self.diags.push(msg::args_not_allowed(d, a, what));
+                            self.diags.push(msg::args_not_allowed(&d.name, a, what));
                         }
                     }
                 }
@@ -644,7 +644,10 @@ impl<'a> Pass<'a> {
                         }
                         let ok = d.args.len() == 1 && d.args[0].name == var.name;
                         if !ok {
-                            self.diags.push(msg::basis_decl_args(d, var));
+                            let indices: Vec<String> =
+                                d.indices.iter().map(|i| i.name.clone()).collect();
+                            self.diags
+                                .push(msg::basis_decl_args(&d.name, d.span, &indices, var));
                         }
                     }
                 }
@@ -1016,10 +1019,10 @@ impl<'a> Pass<'a> {
                             self.diags.push(msg::index_range_mismatch(
                                 ix.span,
                                 &iname.name,
-                                r,
+                                (r.lo, r.hi),
                                 &sym,
                                 k,
-                                d,
+                                (d.lo, d.hi),
                             ));
                         }
                         bound.push((iname.name.clone(), r));
@@ -1056,7 +1059,7 @@ impl<'a> Pass<'a> {
             (Some(v), Some(d)) => {
                 if v < d.lo || v > d.hi {
                     self.diags
-                        .push(msg::index_out_of_range(ix.span, v, sym, k, d));
+                        .push(msg::index_out_of_range(ix.span, v, sym, k, (d.lo, d.hi)));
                 }
             }
             (Some(_), None) => {}
@@ -1082,7 +1085,12 @@ impl<'a> Pass<'a> {
                             if let Some(d) = declared {
                                 if r.lo < d.lo || r.hi > d.hi {
                                     self.diags.push(msg::index_range_mismatch(
-                                        ix.span, &n.name, *r, sym, k, d,
+                                        ix.span,
+                                        &n.name,
+                                        (r.lo, r.hi),
+                                        sym,
+                                        k,
+                                        (d.lo, d.hi),
                                     ));
                                 }
                             }

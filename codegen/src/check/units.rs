@@ -148,6 +148,20 @@ fn superscript(r: Rational64) -> String {
     s
 }
 
+impl msg::Dimension for Dim {
+    fn over(self, other: Self) -> Option<Self> {
+        Dim::over(self, other)
+    }
+
+    fn time_only(self) -> Option<bool> {
+        (self.kg.is_zero() && self.m.is_zero()).then(|| self.s.is_positive())
+    }
+
+    fn length_only(self) -> bool {
+        self.kg.is_zero() && self.s.is_zero()
+    }
+}
+
 /// Base SI units, numerator then one `/`: `kg·m²/s²`, `kg/(m·s²)`, `1/s`, `dimensionless`.
 impl fmt::Display for Dim {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

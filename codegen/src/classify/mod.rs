@@ -19,27 +19,12 @@
 use num_rational::BigRational;
 use num_traits::One;
 
-use crate::check::Checked;
-pub use crate::diagnostics::Diagnostic;
+use crate::diagnostics::{Diagnostic, messages};
 use crate::lagrange::Equations;
+pub use crate::tables::TableEntry;
 
 use crate::sym::{Atom, Ctx, ExprId, Node, TermMap};
 pub use crate::sym::{Factor, ModalIntegral, Options};
-
-/// One entry of a model table (parameter, coordinate, prescribed coordinate, basis family).
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
-pub struct Item {
-    /// Flat, Rust-safe name: `delta_1_2`, `rho1`.
-    pub name: String,
-    /// The declared base name: `delta`.
-    pub base: String,
-    /// Index values, row-major over the declaration's indices: `[1, 2]`.
-    pub indices: Vec<i64>,
-    /// The declared unit, as written.
-    pub unit: Option<String>,
-    /// The declared documentation string.
-    pub doc: Option<String>,
-}
 
 /// One Lagrange equation, classified.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,13 +58,13 @@ pub struct Derived {
     pub description: Option<String>,
     /// Parameters, in declaration order (indexed ones row-major); `Atom::Param(i)` is
     /// `params[i]`.
-    pub params: Vec<Item>,
+    pub params: Vec<TableEntry>,
     /// Generalized coordinates; `Atom::Coord { index: i, .. }` is `coords[i]`.
-    pub coords: Vec<Item>,
+    pub coords: Vec<TableEntry>,
     /// Prescribed coordinates; `Atom::Prescribed { index: i, .. }` is `prescribed[i]`.
-    pub prescribed: Vec<Item>,
+    pub prescribed: Vec<TableEntry>,
     /// Basis families, in declaration order (the family number).
-    pub bases: Vec<Item>,
+    pub bases: Vec<TableEntry>,
     /// The modal-integral table, deduplicated, in a deterministic order;
     /// `Atom::ModalIntegral(i)` is `integrals[i]`.
     pub integrals: Vec<ModalIntegral>,
@@ -100,18 +85,8 @@ pub struct Derived {
     pub form_reason: String,
 }
 
-/// A derivation error: a front-end [`Diagnostic`] positioned in the model source.
-pub type DeriveError = Diagnostic;
-
-/// Derives and classifies the equations of motion of a checked model.
-pub fn derive(checked: &Checked, opts: &Options) -> Result<Derived, Vec<DeriveError>> {
-    let lowered = crate::lower::lower(checked, opts)?;
-    let eqs = crate::lagrange::lagrange(lowered)?;
-    classify(eqs)
-}
-
 /// Classifies the residuals of [`crate::lagrange::lagrange`] (see the module docs).
-pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
+pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
     let Equations {
         lowered,
         kinetic,
@@ -159,20 +134,11 @@ pub fn classify(eqs: Equations) -> Result<Derived, Vec<DeriveError>> {
                         mass[index as usize].push_one(&mut ctx, rest);
                     }
                     _ => {
-                        return Err(vec![DeriveError {
-                            notes: Vec::new(),
-                            code: "not-quadratic",
-                            message: format!(
-                                "the kinetic energy must be quadratic in the velocities: the equation of `{}` contains `{}`, which is not linear in the accelerations with a velocity-free coefficient",
-                                lowered.coords[k].name,
-                                ctx.text(t)
-                            ),
-                            span: lowered.kinetic_span,
-                            label: "not quadratic in the velocities".to_string(),
-                            help: Some(
-                                "write T as a quadratic form in der(q), with coefficients that may depend on q and t".to_string(),
-                            ),
-                        }]);
+                        return Err(vec![messages::not_quadratic_in_velocities(
+                            &lowered.coords[k].name,
+                            &ctx.text(t),
+                            lowered.kinetic_span,
+                        )]);
                     }
                 }
                 continue;
@@ -274,7 +240,7 @@ fn velocity_degree(ctx: &Ctx, t: ExprId) -> i64 {
     d
 }
 
-fn model_form(ctx: &mut Ctx, eqs: &[Equation], coords: &[Item]) -> (bool, bool, String) {
+fn model_form(ctx: &mut Ctx, eqs: &[Equation], coords: &[TableEntry]) -> (bool, bool, String) {
     let mut mass_issue = None;
     let mut rhs_issue = None;
     for eq in eqs {

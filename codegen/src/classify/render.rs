@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::{Derived, Item};
+use super::{Derived, TableEntry};
 use crate::sym::ExprId;
 
 /// One non-zero entry of a row: the column's name and the coefficient, printed.
@@ -62,13 +62,13 @@ pub struct Summary {
     /// Model description.
     pub description: Option<String>,
     /// Parameters.
-    pub params: Vec<Item>,
+    pub params: Vec<TableEntry>,
     /// Coordinates.
-    pub coords: Vec<Item>,
+    pub coords: Vec<TableEntry>,
     /// Prescribed coordinates.
-    pub prescribed: Vec<Item>,
+    pub prescribed: Vec<TableEntry>,
     /// Basis families.
-    pub bases: Vec<Item>,
+    pub bases: Vec<TableEntry>,
     /// The modal-integral table.
     pub integrals: Vec<IntegralSummary>,
     /// Kinetic energy (linearised), printed.
@@ -85,7 +85,7 @@ pub struct Summary {
     pub form_reason: String,
 }
 
-fn entries(d: &Derived, row: &[ExprId], names: &[Item]) -> Vec<EntrySummary> {
+fn entries(d: &Derived, row: &[ExprId], names: &[TableEntry]) -> Vec<EntrySummary> {
     row.iter()
         .zip(names)
         .filter(|(e, _)| !d.ctx.is_zero(**e))
@@ -140,7 +140,7 @@ pub fn summary(d: &Derived) -> Summary {
     }
 }
 
-fn items(out: &mut String, what: &str, list: &[Item]) {
+fn items(out: &mut String, what: &str, list: &[TableEntry]) {
     if list.is_empty() {
         return;
     }
@@ -212,7 +212,7 @@ pub fn render_text(d: &Derived) -> String {
 pub fn render_latex(d: &Derived) -> String {
     let c = &d.ctx;
     let mut out = String::new();
-    let latex_item = |it: &Item| {
+    let latex_item = |it: &TableEntry| {
         let b = crate::sym::print::latex_ident(&it.base);
         if it.indices.is_empty() {
             b

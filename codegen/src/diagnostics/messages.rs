@@ -1,15 +1,55 @@
-//! The stock messages of the front end in one place: the table of diagnostic codes, and
-//! the constructors that the lexer, the parser and the checking pass build their
-//! diagnostics with, each with its help sentence, so the wording is consistent and each code
-//! is defined once (`docs/dsl.md` lists the same table, and a test keeps them in step).
+//! The stock messages of every phase in one place: the table of diagnostic codes, and the
+//! constructors that the lexer, the parser, the checking pass and the derive passes (lower,
+//! lagrange, classify) build their diagnostics with, each with its help sentence, so the
+//! wording is consistent and each code is defined once (`docs/dsl.md` lists the same table,
+//! and a test keeps them in step).
+//!
+//! This module imports no pass's types: the constructors take names, spans and numbers, or
+//! one of the small traits below ([`Named`], [`Declared`], [`Found`], [`Dimension`]), which
+//! the passes implement for their own types. So the passes depend on the diagnostics, never
+//! the other way round.
 
-use num_traits::{Signed, Zero};
+use std::fmt;
 
-use crate::check::units::Dim;
-use crate::check::{IndexRange, Symbol};
 use crate::diagnostics::{Diagnostic, Span};
-use crate::syntax::ast::{Decl, Expr, Ident};
-use crate::syntax::lexer::Token;
+
+/// Something named in the source: an identifier as written.
+pub(crate) trait Named {
+    /// The name as written.
+    fn name(&self) -> &str;
+    /// Where it was written.
+    fn span(&self) -> Span;
+}
+
+/// A declared symbol, for messages that show how it was declared (`delta[i, j]`, `W[i](x)`).
+pub(crate) trait Declared {
+    /// The declared name.
+    fn name(&self) -> &str;
+    /// The index names of the declaration.
+    fn indices(&self) -> &[String];
+    /// The argument names of a basis or field.
+    fn args(&self) -> &[String];
+    /// Where it was declared.
+    fn span(&self) -> Span;
+}
+
+/// The token the parser found where it expected something else.
+pub(crate) trait Found {
+    /// The token described for a reader (`` `+` ``, "the end of the file").
+    fn describe(&self) -> String;
+    /// Where it is.
+    fn span(&self) -> Span;
+}
+
+/// A physical dimension, for the messages of the dimension check.
+pub(crate) trait Dimension: fmt::Display + Copy {
+    /// `self / other`, if the exponents stay representable.
+    fn over(self, other: Self) -> Option<Self>;
+    /// For a dimension of time alone (`s^k`, k ≠ 0): whether k is positive.
+    fn time_only(self) -> Option<bool>;
+    /// Whether this is a pure power of length.
+    fn length_only(self) -> bool;
+}
 
 /// Every diagnostic code the front end emits, with a one-line summary; `docs/dsl.md` lists
 /// the same table.
@@ -148,8 +188,7 @@ pub const CODES: &[(&str, &str)] = &[
         "field-dimension",
         "a field whose definition does not have its declared unit",
     ),
-    // The derive phase (`lower`, `lagrange`, `classify`) builds its own diagnostics; its
-    // codes are listed here so that the table, the docs and the UI fixtures cover them too.
+    // The derive phase (`lower`, `lagrange`, `classify`); its constructors are at the end.
     (
         "not-quadratic",
         "energies that Lagrange's equations or the classification cannot use",
@@ -162,6 +201,10 @@ pub const CODES: &[(&str, &str)] = &[
     (
         "division-by-zero",
         "a division by something that simplifies to zero",
+    ),
+    (
+        "log-of-zero",
+        "a logarithm of something that simplifies to zero",
     ),
     (
         "bad-exponent",
@@ -257,11 +300,11 @@ pub(crate) fn bad_number(text: &str, span: Span, help: &str) -> Diagnostic {
 }
 
 /// "expected X, found Y".
-pub(crate) fn expected(what: &str, found: &Token, help: Option<&str>) -> Diagnostic {
+pub(crate) fn expected(what: &str, found: &impl Found, help: Option<&str>) -> Diagnostic {
     let d = Diagnostic::error(
         "syntax",
-        format!("expected {what}, found {}", found.tok.describe()),
-        found.span,
+        format!("expected {what}, found {}", found.describe()),
+        found.span(),
         format!("expected {what}"),
     );
     match help {
@@ -271,11 +314,11 @@ pub(crate) fn expected(what: &str, found: &Token, help: Option<&str>) -> Diagnos
 }
 
 /// `(` or `[` not closed where the list ends.
-pub(crate) fn unclosed(open: &str, close: &str, open_span: Span, found: &Token) -> Diagnostic {
+pub(crate) fn unclosed(open: &str, close: &str, open_span: Span, found: &impl Found) -> Diagnostic {
     Diagnostic::error(
         "unclosed-delimiter",
-        format!("expected `{close}` or `,`, found {}", found.tok.describe()),
-        found.span,
+        format!("expected `{close}` or `,`, found {}", found.describe()),
+        found.span(),
         format!("expected `{close}`"),
     )
     .with_help(format!("close the `{open}` with `{close}`"))
@@ -294,14 +337,14 @@ pub(crate) fn reserved_keyword(name: &str, span: Span) -> Diagnostic {
 }
 
 /// The file does not begin with `model`.
-pub(crate) fn missing_model_header(found: &Token) -> Diagnostic {
+pub(crate) fn missing_model_header(found: &impl Found) -> Diagnostic {
     Diagnostic::error(
         "missing-model",
         format!(
             "a model file must begin with `model name \"description\"`, found {}",
-            found.tok.describe()
+            found.describe()
         ),
-        found.span,
+        found.span(),
         "expected `model`",
     )
     .with_help("start the file with a line like `model my_model \"what it describes\"`")
@@ -320,15 +363,14 @@ pub(crate) fn second_model_header(span: Span, first: Span) -> Diagnostic {
 }
 
 /// A line that starts with an unknown word.
-pub(crate) fn unknown_item(word: &str, span: Span) -> Diagnostic {
+pub(crate) fn unknown_item(word: &str, span: Span, keywords: &[&str]) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-declaration",
         format!("`{word}` does not begin a declaration"),
         span,
         "unknown declaration",
     );
-    let kws = crate::syntax::parser::ITEM_KEYWORDS.iter().copied();
-    match nearest(word, kws) {
+    match nearest(word, keywords.iter().copied()) {
         Some(k) => d.with_help(format!("did you mean `{k}`?")),
         None => d.with_help("a declaration starts with `const`, `index`, `param`, `coord`, `prescribed`, `basis`, `field`, `kinetic`, `potential` or `force`"),
     }
@@ -400,13 +442,13 @@ fn did_you_mean(d: Diagnostic, s: Option<&str>, otherwise: &str) -> Diagnostic {
 }
 
 /// `delta[i, j]` as declared.
-fn shape(sym: &Symbol) -> String {
-    let mut s = sym.name.clone();
-    if !sym.indices.is_empty() {
-        s.push_str(&format!("[{}]", sym.indices.join(", ")));
+fn shape(sym: &impl Declared) -> String {
+    let mut s = sym.name().to_string();
+    if !sym.indices().is_empty() {
+        s.push_str(&format!("[{}]", sym.indices().join(", ")));
     }
-    if !sym.args.is_empty() {
-        s.push_str(&format!("({})", sym.args.join(", ")));
+    if !sym.args().is_empty() {
+        s.push_str(&format!("({})", sym.args().join(", ")));
     }
     s
 }
@@ -422,11 +464,11 @@ fn list(names: &[String]) -> String {
         .join(", ")
 }
 
-pub(crate) fn raw_identifier(id: &Ident, rest: &str) -> Diagnostic {
+pub(crate) fn raw_identifier(id: &impl Named, rest: &str) -> Diagnostic {
     Diagnostic::error(
         "rust-keyword",
-        format!("raw identifier `{}` cannot be a name", id.name),
-        id.span,
+        format!("raw identifier `{}` cannot be a name", id.name()),
+        id.span(),
         "raw identifier",
     )
     .with_help(format!(
@@ -434,51 +476,51 @@ pub(crate) fn raw_identifier(id: &Ident, rest: &str) -> Diagnostic {
     ))
 }
 
-pub(crate) fn rust_keyword(id: &Ident) -> Diagnostic {
+pub(crate) fn rust_keyword(id: &impl Named) -> Diagnostic {
     Diagnostic::error(
         "rust-keyword",
-        format!("`{}` is a Rust keyword and cannot be a name", id.name),
-        id.span,
+        format!("`{}` is a Rust keyword and cannot be a name", id.name()),
+        id.span(),
         "Rust keyword",
     )
     .with_help(format!(
         "names become Rust identifiers; rename it, e.g. `{}_`",
-        id.name.trim_matches('_').to_lowercase() + if id.name == "_" { "x" } else { "" }
+        id.name().trim_matches('_').to_lowercase() + if id.name() == "_" { "x" } else { "" }
     ))
 }
 
-pub(crate) fn reserved_name(id: &Ident) -> Diagnostic {
-    let what = if id.name == "t" {
+pub(crate) fn reserved_name(id: &impl Named) -> Diagnostic {
+    let what = if id.name() == "t" {
         "the time"
     } else {
         "a builtin function"
     };
     Diagnostic::error(
         "reserved-word",
-        format!("`{}` is {what} and cannot be declared", id.name),
-        id.span,
+        format!("`{}` is {what} and cannot be declared", id.name()),
+        id.span(),
         "reserved",
     )
-    .with_help(format!("rename it, e.g. `{}_`", id.name))
+    .with_help(format!("rename it, e.g. `{}_`", id.name()))
 }
 
-pub(crate) fn duplicate_name(id: &Ident, first: Span) -> Diagnostic {
+pub(crate) fn duplicate_name(id: &impl Named, first: Span) -> Diagnostic {
     Diagnostic::error(
         "duplicate-name",
-        format!("`{}` is declared more than once", id.name),
-        id.span,
+        format!("`{}` is declared more than once", id.name()),
+        id.span(),
         "declared again",
     )
     .with_help("every name in a model is declared once; rename one of them")
     .with_note(first, "first declared here")
 }
 
-pub(crate) fn conflicting_interval(var: &Ident, span: Span, first: Span) -> Diagnostic {
+pub(crate) fn conflicting_interval(var: &impl Named, span: Span, first: Span) -> Diagnostic {
     Diagnostic::error(
         "bad-declaration",
         format!(
             "the basis variable `{}` is declared again on a different interval",
-            var.name
+            var.name()
         ),
         span,
         "different interval",
@@ -573,11 +615,11 @@ pub(crate) fn too_many_instances(span: Span, n: u128, max: usize, what: &str) ->
     ))
 }
 
-pub(crate) fn unknown_unit(f: &Ident, s: Option<&str>) -> Diagnostic {
+pub(crate) fn unknown_unit(f: &impl Named, s: Option<&str>) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-unit",
-        format!("unknown unit `{}`", f.name),
-        f.span,
+        format!("unknown unit `{}`", f.name()),
+        f.span(),
         "unknown unit",
     );
     let known = "the known units are m, kg, s, N, J, Pa, rad, W, Hz and 1";
@@ -587,36 +629,39 @@ pub(crate) fn unknown_unit(f: &Ident, s: Option<&str>) -> Diagnostic {
     }
 }
 
-pub(crate) fn repeated_in_decl(id: &Ident, first: Span, what: &str) -> Diagnostic {
+pub(crate) fn repeated_in_decl(id: &impl Named, first: Span, what: &str) -> Diagnostic {
     Diagnostic::error(
         "bad-declaration",
-        format!("the {what} `{}` appears twice in one declaration", id.name),
-        id.span,
+        format!(
+            "the {what} `{}` appears twice in one declaration",
+            id.name()
+        ),
+        id.span(),
         "repeated",
     )
     .with_help(format!("use a different {what} name for each position"))
     .with_note(first, "first here")
 }
 
-pub(crate) fn unknown_index(id: &Ident, s: Option<&str>) -> Diagnostic {
+pub(crate) fn unknown_index(id: &impl Named, s: Option<&str>) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-name",
-        format!("unknown index `{}`", id.name),
-        id.span,
+        format!("unknown index `{}`", id.name()),
+        id.span(),
         "not a declared index",
     );
     did_you_mean(
         d,
         s,
-        &format!("declare it, e.g. `index {} in 1..3`", id.name),
+        &format!("declare it, e.g. `index {} in 1..3`", id.name()),
     )
 }
 
-pub(crate) fn args_not_allowed(decl: &Decl, arg: &Ident, what: &str) -> Diagnostic {
+pub(crate) fn args_not_allowed(decl: &impl Named, arg: &impl Named, what: &str) -> Diagnostic {
     Diagnostic::error(
         "bad-declaration",
-        format!("`{}` is {what} and cannot have arguments", decl.name.name),
-        arg.span,
+        format!("`{}` is {what} and cannot have arguments", decl.name()),
+        arg.span(),
         "argument",
     )
     .with_help(format!(
@@ -624,47 +669,47 @@ pub(crate) fn args_not_allowed(decl: &Decl, arg: &Ident, what: &str) -> Diagnost
     ))
 }
 
-pub(crate) fn basis_decl_args(decl: &Decl, var: &Ident) -> Diagnostic {
+pub(crate) fn basis_decl_args(
+    decl: &impl Named,
+    span: Span,
+    indices: &[String],
+    var: &impl Named,
+) -> Diagnostic {
     Diagnostic::error(
         "basis-argument",
         format!(
             "the basis `{}` must be a function of its variable `{}` only",
-            decl.name.name, var.name
+            decl.name(),
+            var.name()
         ),
-        decl.span,
+        span,
         "wrong arguments",
     )
     .with_help(
         format!(
             "declare it as `{}(…)({})`, with the variable named after `on`",
-            decl.name.name, var.name
+            decl.name(),
+            var.name()
         )
         .replace(
             "(…)",
-            &if decl.indices.is_empty() {
+            &if indices.is_empty() {
                 String::new()
             } else {
-                format!(
-                    "[{}]",
-                    decl.indices
-                        .iter()
-                        .map(|i| i.name.clone())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
+                format!("[{}]", indices.join(", "))
             },
         ),
     )
 }
 
-pub(crate) fn field_arg_not_var(a: &Ident, vars: Vec<String>) -> Diagnostic {
+pub(crate) fn field_arg_not_var(a: &impl Named, vars: Vec<String>) -> Diagnostic {
     Diagnostic::error(
         "basis-argument",
         format!(
             "a field's arguments must be basis variables, but `{}` is not one",
-            a.name
+            a.name()
         ),
-        a.span,
+        a.span(),
         "not a basis variable",
     )
     .with_help(format!(
@@ -673,21 +718,21 @@ pub(crate) fn field_arg_not_var(a: &Ident, vars: Vec<String>) -> Diagnostic {
     ))
 }
 
-pub(crate) fn no_coordinates(name: &Ident) -> Diagnostic {
+pub(crate) fn no_coordinates(name: &impl Named) -> Diagnostic {
     Diagnostic::error(
         "no-coordinates",
-        format!("the model `{}` has no generalized coordinates", name.name),
-        name.span,
+        format!("the model `{}` has no generalized coordinates", name.name()),
+        name.span(),
         "no `coord`",
     )
     .with_help("declare at least one, e.g. `coord q [m]`")
 }
 
-pub(crate) fn missing_kinetic(name: &Ident) -> Diagnostic {
+pub(crate) fn missing_kinetic(name: &impl Named) -> Diagnostic {
     Diagnostic::error(
         "missing-kinetic",
-        format!("the model `{}` has no kinetic energy", name.name),
-        name.span,
+        format!("the model `{}` has no kinetic energy", name.name()),
+        name.span(),
         "no `kinetic`",
     )
     .with_help("add a line `kinetic = …`; without it the mass matrix is zero")
@@ -731,11 +776,11 @@ pub(crate) fn recursive_field(name: &str, dep: &str, span: Span, decl: Span) -> 
         .with_note(decl, format!("`{dep}` is declared here"))
 }
 
-pub(crate) fn unknown_name(id: &Ident, s: Option<String>) -> Diagnostic {
+pub(crate) fn unknown_name(id: &impl Named, s: Option<String>) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-name",
-        format!("unknown name `{}`", id.name),
-        id.span,
+        format!("unknown name `{}`", id.name()),
+        id.span(),
         "not declared",
     );
     did_you_mean(
@@ -743,108 +788,109 @@ pub(crate) fn unknown_name(id: &Ident, s: Option<String>) -> Diagnostic {
         s.as_deref(),
         &format!(
             "declare it, e.g. `param {} [1]` or `coord {} [m]`",
-            id.name, id.name
+            id.name(),
+            id.name()
         ),
     )
 }
 
-pub(crate) fn force_target(id: &Ident, kind: &str, decl: Span) -> Diagnostic {
+pub(crate) fn force_target(id: &impl Named, kind: &str, decl: Span) -> Diagnostic {
     Diagnostic::error(
         "force-target",
         format!(
             "a force acts on a generalized coordinate, but `{}` is {kind}",
-            id.name
+            id.name()
         ),
-        id.span,
+        id.span(),
         "not a coordinate",
     )
     .with_help("write `force q = …` where `q` is declared with `coord`")
     .with_note(decl, "declared here")
 }
 
-pub(crate) fn index_count(span: Span, sym: &Symbol) -> Diagnostic {
-    let n = sym.indices.len();
+pub(crate) fn index_count(span: Span, sym: &impl Declared) -> Diagnostic {
+    let n = sym.indices().len();
     Diagnostic::error(
         "index-count",
         match n {
-            0 => format!("`{}` takes no indices", sym.name),
+            0 => format!("`{}` takes no indices", sym.name()),
             1 => format!(
                 "`{}` takes 1 index but is used with a different number",
-                sym.name
+                sym.name()
             ),
             _ => format!(
                 "`{}` takes {n} indices but is used with a different number",
-                sym.name
+                sym.name()
             ),
         },
         span,
         format!("expected {n}"),
     )
     .with_help(format!("write it as declared: `{}`", shape(sym)))
-    .with_note(sym.span, "declared here")
+    .with_note(sym.span(), "declared here")
 }
 
-pub(crate) fn rebound_index(id: &Ident) -> Diagnostic {
+pub(crate) fn rebound_index(id: &impl Named) -> Diagnostic {
     Diagnostic::error(
         "rebound-index",
-        format!("the index `{}` is already bound here", id.name),
-        id.span,
+        format!("the index `{}` is already bound here", id.name()),
+        id.span(),
         "bound twice",
     )
     .with_help(format!(
         "use another index with the same range, e.g. `index {}2 in …`",
-        id.name
+        id.name()
     ))
 }
 
 pub(crate) fn index_range_mismatch(
     span: Span,
     iname: &str,
-    r: IndexRange,
-    sym: &Symbol,
+    (r_lo, r_hi): (i64, i64),
+    sym: &impl Declared,
     k: usize,
-    d: IndexRange,
+    (d_lo, d_hi): (i64, i64),
 ) -> Diagnostic {
     Diagnostic::error(
         "index-range",
         format!(
             "index `{iname}` runs over {}..{}, outside the range {}..{} of position {} of `{}`",
-            r.lo,
-            r.hi,
-            d.lo,
-            d.hi,
+            r_lo,
+            r_hi,
+            d_lo,
+            d_hi,
             k + 1,
-            sym.name
+            sym.name()
         ),
         span,
         "range does not fit",
     )
     .with_help(format!(
         "use an index whose range lies within {}..{}",
-        d.lo, d.hi
+        d_lo, d_hi
     ))
 }
 
 pub(crate) fn index_out_of_range(
     span: Span,
     v: i64,
-    sym: &Symbol,
+    sym: &impl Declared,
     k: usize,
-    d: IndexRange,
+    (d_lo, d_hi): (i64, i64),
 ) -> Diagnostic {
     Diagnostic::error(
         "index-range",
         format!(
             "index {v} is out of the range {}..{} of position {} of `{}`",
-            d.lo,
-            d.hi,
+            d_lo,
+            d_hi,
             k + 1,
-            sym.name
+            sym.name()
         ),
         span,
         "out of range",
     )
-    .with_help(format!("use a value from {} to {}", d.lo, d.hi))
+    .with_help(format!("use a value from {d_lo} to {d_hi}"))
 }
 
 pub(crate) fn bad_index(span: Span, is_const: bool) -> Diagnostic {
@@ -861,24 +907,24 @@ pub(crate) fn bad_index(span: Span, is_const: bool) -> Diagnostic {
     }
 }
 
-pub(crate) fn not_scalar(id: &Ident, what: &str) -> Diagnostic {
+pub(crate) fn not_scalar(id: &impl Named, what: &str) -> Diagnostic {
     Diagnostic::error(
         "not-scalar",
         format!(
             "{what} must be a scalar, but the index `{}` is free here",
-            id.name
+            id.name()
         ),
-        id.span,
+        id.span(),
         "free index",
     )
-    .with_help(format!("sum over it: `sum({}, …)`", id.name))
+    .with_help(format!("sum over it: `sum({}, …)`", id.name()))
 }
 
-pub(crate) fn unbound_index(id: &Ident, what: &str, help: &str) -> Diagnostic {
+pub(crate) fn unbound_index(id: &impl Named, what: &str, help: &str) -> Diagnostic {
     Diagnostic::error(
         "unbound-index",
-        format!("the index `{}` is not bound in {what}", id.name),
-        id.span,
+        format!("the index `{}` is not bound in {what}", id.name()),
+        id.span(),
         "unbound index",
     )
     .with_help(help.to_string())
@@ -894,26 +940,26 @@ pub(crate) fn indexed_scalar(span: Span, what: &str) -> Diagnostic {
     .with_help("remove the `[…]`")
 }
 
-pub(crate) fn index_as_value(id: &Ident) -> Diagnostic {
+pub(crate) fn index_as_value(id: &impl Named) -> Diagnostic {
     Diagnostic::error(
         "index-as-value",
-        format!("the index `{}` is used as a value", id.name),
-        id.span,
+        format!("the index `{}` is used as a value", id.name()),
+        id.span(),
         "index",
     )
     .with_help(format!(
         "indices select instances, as in `u[{}]`; for a number that varies with the index, declare an indexed `param`",
-        id.name
+        id.name()
     ))
 }
 
-pub(crate) fn function_without_args(span: Span, sym: &Symbol) -> Diagnostic {
+pub(crate) fn function_without_args(span: Span, sym: &impl Declared) -> Diagnostic {
     Diagnostic::error(
         "basis-argument",
         format!(
             "`{}` is a function of `{}` and needs its argument",
-            sym.name,
-            sym.args.join(", ")
+            sym.name(),
+            sym.args().join(", ")
         ),
         span,
         "missing argument",
@@ -921,17 +967,17 @@ pub(crate) fn function_without_args(span: Span, sym: &Symbol) -> Diagnostic {
     .with_help(format!("write `{}`", shape(sym)))
 }
 
-pub(crate) fn var_outside_integral(id: &Ident) -> Diagnostic {
+pub(crate) fn var_outside_integral(id: &impl Named) -> Diagnostic {
     Diagnostic::error(
         "basis-outside-integral",
         format!(
             "the variable `{}` is used outside an integral over it",
-            id.name
+            id.name()
         ),
-        id.span,
+        id.span(),
         "outside its integral",
     )
-    .with_help(format!("use it inside `integral({}, a, b, …)`", id.name))
+    .with_help(format!("use it inside `integral({}, a, b, …)`", id.name()))
 }
 
 pub(crate) fn arity(span: Span, name: &str, n: usize, usage: &str) -> Diagnostic {
@@ -988,43 +1034,43 @@ pub(crate) fn constant_derivative(span: Span) -> Diagnostic {
     .with_help("`der` applies to expressions of coordinates, prescribed coordinates, fields of them, or `t`; its value here would be 0")
 }
 
-pub(crate) fn unknown_function(id: &Ident, s: Option<String>, vars: &[String]) -> Diagnostic {
+pub(crate) fn unknown_function(id: &impl Named, s: Option<String>, vars: &[String]) -> Diagnostic {
     let d = Diagnostic::error(
         "unknown-function",
-        format!("unknown function `{}`", id.name),
-        id.span,
+        format!("unknown function `{}`", id.name()),
+        id.span(),
         "not a function",
     );
     let builtins = "the builtins are sin, cos, tan, sinh, cosh, tanh, exp, ln, sqrt, der, diff, integral and sum";
     match s {
         Some(s) => d.with_help(format!("did you mean `{s}`?")),
-        None if id.name.starts_with('d') && id.name.len() > 1 => d.with_help(format!(
+        None if id.name().starts_with('d') && id.name().len() > 1 => d.with_help(format!(
             "`d{}(e)` is a derivative only if `{}` is a basis variable (declared: {}); {builtins}",
-            &id.name[1..],
-            &id.name[1..],
+            &id.name()[1..],
+            &id.name()[1..],
             list(vars)
         )),
         None => d.with_help(builtins.to_string()),
     }
 }
 
-pub(crate) fn not_a_function(id: &Ident, sym: &Symbol, kind: &str) -> Diagnostic {
+pub(crate) fn not_a_function(id: &impl Named, sym: &impl Declared, kind: &str) -> Diagnostic {
     Diagnostic::error(
         "unknown-function",
-        format!("`{}` is {kind}, not a function", id.name),
-        id.span,
+        format!("`{}` is {kind}, not a function", id.name()),
+        id.span(),
         "called",
     )
     .with_help(format!("write `{}` without `(…)`", shape(sym)))
-    .with_note(sym.span, "declared here")
+    .with_note(sym.span(), "declared here")
 }
 
-pub(crate) fn basis_argument(span: Span, sym: &Symbol, vars: &[String]) -> Diagnostic {
+pub(crate) fn basis_argument(span: Span, sym: &impl Declared, vars: &[String]) -> Diagnostic {
     Diagnostic::error(
         "basis-argument",
         format!(
             "`{}` must be called with its variable{} `{}`",
-            sym.name,
+            sym.name(),
             if vars.len() == 1 { "" } else { "s" },
             vars.join(", ")
         ),
@@ -1067,15 +1113,15 @@ pub(crate) fn nested_integral(span: Span, var: &str) -> Diagnostic {
     .with_help("integrate over each variable once")
 }
 
-fn show(e: &Expr) -> String {
+fn show(e: &impl fmt::Display) -> String {
     e.to_string()
 }
 
 pub(crate) fn integral_interval(
     span: Span,
     var: &str,
-    lo: &Expr,
-    hi: &Expr,
+    lo: &impl fmt::Display,
+    hi: &impl fmt::Display,
     decl: Span,
 ) -> Diagnostic {
     Diagnostic::error(
@@ -1115,14 +1161,14 @@ pub(crate) fn not_an_index(span: Span, what: Option<&str>, s: Option<&str>) -> D
 /// required. `top` says whether `want` is the whole's dimension (else it was carried down
 /// through known factors); `suspect` is a factor whose dimension is exactly the excess
 /// (`true`) or the lack (`false`).
-pub(crate) fn dimension_of_term(
+pub(crate) fn dimension_of_term<D: Dimension>(
     code: &'static str,
     span: Span,
-    got: Dim,
-    want: Dim,
+    got: D,
+    want: D,
     phrase: &str,
     top: bool,
-    suspect: Option<(Span, Dim, bool)>,
+    suspect: Option<(Span, D, bool)>,
 ) -> Diagnostic {
     let suspect = suspect.filter(|(s, _, _)| *s != span);
     let message = if top && code == "dimensioned-argument" {
@@ -1142,11 +1188,11 @@ pub(crate) fn dimension_of_term(
         (_, Some(_)) if suspect.is_some() => format!(
             "{off}, the inverse of the dimension of the factor marked below: is a second such factor (a square) missing, or is its declared unit wrong?"
         ),
-        (_, Some(r)) if r.kg.is_zero() && r.m.is_zero() => format!(
+        (_, Some(r)) if r.time_only().is_some() => format!(
             "{off}: is a time derivative `der(…)` {} here?",
-            if r.s.is_positive() { "missing" } else { "too many" }
+            if r.time_only() == Some(true) { "missing" } else { "too many" }
         ),
-        (_, Some(r)) if r.kg.is_zero() && r.s.is_zero() => format!(
+        (_, Some(r)) if r.length_only() => format!(
             "{off}: is an `integral(x, …)` (which multiplies by the unit of x) or a `dx(…)` (which divides by it) missing or extra, or a length declared with the wrong unit?"
         ),
         _ => format!(
@@ -1168,9 +1214,9 @@ pub(crate) fn sum_dimensions(
     span: Span,
     op: char,
     left: Span,
-    x: Dim,
+    x: impl Dimension,
     right: Span,
-    y: Dim,
+    y: impl Dimension,
 ) -> Diagnostic {
     Diagnostic::error(
         "dimension-mismatch",
@@ -1184,7 +1230,12 @@ pub(crate) fn sum_dimensions(
 }
 
 /// An interval or integral bound whose dimension is not the unit of its variable.
-pub(crate) fn bound_dimension(span: Span, got: Dim, var: &str, want: Dim) -> Diagnostic {
+pub(crate) fn bound_dimension(
+    span: Span,
+    got: impl Dimension,
+    var: &str,
+    want: impl Dimension,
+) -> Diagnostic {
     Diagnostic::error(
         "interval-dimension",
         format!("this bound is {got}, but the variable `{var}` is {want}"),
@@ -1197,7 +1248,12 @@ pub(crate) fn bound_dimension(span: Span, got: Dim, var: &str, want: Dim) -> Dia
 }
 
 /// The two bounds of a basis interval differ in dimension (so its variable has no unit).
-pub(crate) fn interval_dimension(span: Span, a: Dim, b: Dim, var: &str) -> Diagnostic {
+pub(crate) fn interval_dimension(
+    span: Span,
+    a: impl Dimension,
+    b: impl Dimension,
+    var: &str,
+) -> Diagnostic {
     Diagnostic::error(
         "interval-dimension",
         format!("the bounds of the interval of `{var}` differ in dimension: {a} and {b}"),
@@ -1207,4 +1263,93 @@ pub(crate) fn interval_dimension(span: Span, a: Dim, b: Dim, var: &str) -> Diagn
     .with_help(format!(
         "both bounds must have the same unit, which is the unit of `{var}` unless one is declared (`on {var} [m] in 0..L`)"
     ))
+}
+
+// ---- the derive phase (lower, lagrange, classify) ------------------------------------------
+
+/// An error of lowering that the checking pass normally rules out (an index, a force target,
+/// an arity): `code` from the table, with the help that code's other messages give.
+pub(crate) fn lowering(code: &'static str, message: String, span: Span, label: &str) -> Diagnostic {
+    let help = match code {
+        "unknown-name" => "declare the name, or check its spelling against the declarations",
+        "force-target" => "write `force q = …` where `q` is declared with `coord`",
+        "bad-index" => "write each index as an index name or an integer literal within its range",
+        "bad-number" => "write a decimal number such as `2`, `0.5` or `1e-3`",
+        "arity" => "call the builtin with the arguments `docs/dsl.md` lists for it",
+        "recursive-field" => "define the field without referring to itself",
+        _ => "check this expression against `docs/dsl.md`",
+    };
+    Diagnostic::error(code, message, span, label).with_help(help)
+}
+
+/// A division by something that simplifies to zero.
+pub(crate) fn divided_by_zero(message: impl Into<String>, span: Span, label: &str) -> Diagnostic {
+    Diagnostic::error("division-by-zero", message, span, label)
+        .with_help("remove the division or make the divisor a non-zero parameter or number")
+}
+
+/// `ln` of something that simplifies to zero.
+pub(crate) fn log_of_zero(span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "log-of-zero",
+        "the logarithm of zero",
+        span,
+        "this is zero",
+    )
+    .with_help("`ln` needs an argument that is positive for every state of the model; check the argument, or remove the logarithm")
+}
+
+/// An exponent the symbolic engine does not support.
+pub(crate) fn bad_exponent(message: String, span: Span, label: &str) -> Diagnostic {
+    Diagnostic::error("bad-exponent", message, span, label).with_help(
+        "use an integer or half-integer number as the exponent (`x^2`, `x^-1`, `x^(1/2)`); write other powers with exp and ln",
+    )
+}
+
+/// An expansion past `Options::max_terms`.
+pub(crate) fn too_large(message: String, span: Span) -> Diagnostic {
+    Diagnostic::error("too-large", message, span, "expanding this exceeds the size limit")
+        .with_help("raise the limit with `--max-terms N` (or `Options::max_terms`), or reduce the number of modes")
+}
+
+/// An integrand that is not a polynomial in the basis functions.
+pub(crate) fn not_integrable(message: String, span: Span) -> Diagnostic {
+    Diagnostic::error("not-integrable", message, span, "this integral cannot be linearised")
+        .with_help("write the integrand as a polynomial in the basis functions and powers of the variable; move other x-dependence into a basis")
+}
+
+/// Integral bounds that did not simplify to constants.
+pub(crate) fn bounds_not_constant(message: String, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "integral-bounds",
+        message,
+        span,
+        "integral bound is not constant",
+    )
+    .with_help("integrals must run over a fixed interval given by numbers and parameters")
+}
+
+/// An energy that depends on an acceleration.
+pub(crate) fn acceleration_in_energy(what: &str, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "not-quadratic",
+        format!("the {what} energy may depend on coordinates and their first derivatives only, not on accelerations"),
+        span,
+        "depends on an acceleration",
+    )
+    .with_help("remove `der(q, 2)` from the energy; Lagrange's equations need L(q, q̇, t)")
+}
+
+/// A term of an equation that is not linear in the accelerations with a velocity-free
+/// coefficient: T was not quadratic in the velocities.
+pub(crate) fn not_quadratic_in_velocities(coord: &str, term: &str, span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "not-quadratic",
+        format!(
+            "the kinetic energy must be quadratic in the velocities: the equation of `{coord}` contains `{term}`, which is not linear in the accelerations with a velocity-free coefficient"
+        ),
+        span,
+        "not quadratic in the velocities",
+    )
+    .with_help("write T as a quadratic form in der(q), with coefficients that may depend on q and t")
 }

@@ -214,6 +214,7 @@ pub fn neg(e: Expr) -> Expr {
 
 /// `let name = init;`.
 pub fn let_stmt(name: &str, init: Expr) -> Stmt {
+    let init = unparen(init);
     Stmt::Local(syn::Local {
         attrs: Vec::new(),
         let_token: Default::default(),
@@ -236,6 +237,7 @@ pub fn let_stmt(name: &str, init: Expr) -> Stmt {
 
 /// `place = value;`.
 pub fn assign_stmt(place: Expr, value: Expr) -> Stmt {
+    let value = unparen(value);
     Stmt::Expr(
         Expr::Assign(syn::ExprAssign {
             attrs: Vec::new(),
@@ -245,6 +247,15 @@ pub fn assign_stmt(place: Expr, value: Expr) -> Stmt {
         }),
         Some(Default::default()),
     )
+}
+
+/// The expression without outer parentheses: the right side of `=` needs none, and
+/// `v[0] = (a - b);` would trip the `unused_parens` lint in the generated code.
+fn unparen(mut e: Expr) -> Expr {
+    while let Expr::Paren(p) = e {
+        e = *p.expr;
+    }
+    e
 }
 
 /// `a::b(args)`.

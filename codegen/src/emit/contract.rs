@@ -9,7 +9,8 @@
 use proc_macro2::TokenStream;
 use quote::quote;
 
-use crate::classify::{Derived, Item};
+use crate::classify::Derived;
+use crate::tables::TableEntry;
 
 /// The SI base-unit exponents `(kg, m, s, rad)` of one unit name the DSL knows.
 fn base_exponents(name: &str) -> Option<[i32; 4]> {
@@ -55,7 +56,7 @@ pub fn si_exponents(text: &str) -> Option<[i32; 4]> {
     Some(out)
 }
 
-fn quantity(item: &Item) -> TokenStream {
+fn quantity(item: &TableEntry) -> TokenStream {
     let name = &item.name;
     let unit = item.unit.as_deref().unwrap_or("").trim();
     let [kg, m, s, rad] = si_exponents(unit).unwrap_or([0; 4]).map(|e| {

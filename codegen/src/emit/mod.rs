@@ -176,6 +176,9 @@ impl<'d> Emitter<'d> {
             model: self.d.name.clone(),
             detail,
         })?;
+        for file in &mut files {
+            allow_unused(file);
+        }
         Ok(files.iter().map(prettyplease::unparse).collect())
     }
 
@@ -566,32 +569,32 @@ impl<'d> Emitter<'d> {
         let mass_fn = self.mass_fn(mass_const);
         let kt_fn = self.matrix_fn(
             quote!(parametric_stiffness),
-            "The parametric stiffness `K(t)`: stiffness whose coefficients depend on the prescribed motion or on time (in the paper, `−Q¹ β̇²`).",
+            "The parametric stiffness `K(t)`: stiffness whose coefficients depend on the prescribed motion or on time.",
             |e: &Equation| e.kt.clone(),
             quote!(t: f64, p: &Prescribed<P>),
             quote!(N),
         );
         let n_fn = self.matrix_fn(
             quote!(coupling),
-            "The coupling `N` to the prescribed accelerations: `N a_p` enters the equations (in the paper, `(u Q² + Q³ + L_flex Q²) β̈`).",
+            "The coupling `N` to the prescribed accelerations: `N a_p` enters the equations.",
             |e: &Equation| e.coupling.clone(),
             quote!(t: f64, q: &SVector<f64, N>, p: &Prescribed<P>),
             quote!(P),
         );
         let c_fn = self.vector_fn(
             quote!(coriolis),
-            "The Coriolis and centrifugal terms `C`: products of velocities (in the paper, `2 u̇ β̇ Q²`).",
+            "The Coriolis and centrifugal terms `C`: products of velocities.",
             |e: &Equation| e.coriolis,
         );
         let f_fn = self.vector_fn(
-            quote!(forcing),
-            "The forcing `F`: everything else — external and generalized forces, gravity, nonlinear terms — on the right-hand side.",
+            quote!(forces),
+            "The forces `F`: everything else — external and generalized forces, gravity, nonlinear terms — on the right-hand side.",
             |e: &Equation| e.forcing,
         );
         let rhs_fn = self.rhs_fn();
         let energy_fn = self.energy_fn();
-        let lin_forcing_fn = if linear {
-            self.linear_forcing_fn()
+        let excitation_fn = if linear {
+            self.excitation_fn()
         } else {
             TokenStream::new()
         };
@@ -671,7 +674,7 @@ impl<'d> Emitter<'d> {
         }
 
         Ok(vec![quote! {
-            #[doc = #summary]
+            #summary
             #[derive(Clone, Debug)]
             pub struct Model {
                 /// The parameter values this model was built with.
@@ -688,16 +691,16 @@ impl<'d> Emitter<'d> {
                 #ctor
                 #mass_fn
                 /// The constant stiffness `K0` (computed once, in `Model::new`).
-                pub fn stiffness(&self) -> &SMatrix<f64, N, N> {
-                    &self.stiffness
+                pub fn stiffness(&self) -> SMatrix<f64, N, N> {
+                    self.stiffness
                 }
                 #kt_fn
                 #n_fn
                 #c_fn
                 #f_fn
                 #rhs_fn
-                #lin_forcing_fn
-                #[doc = #accel_doc]
+                #excitation_fn
+                #accel_doc
                 pub fn accelerations(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> Result<SVector<f64, N>, DynamicsError> {
                     #accel_body
                 }
@@ -742,8 +745,8 @@ impl<'d> Emitter<'d> {
                     fn parametric_stiffness(&self, t: f64, p: &Prescribed<P>) -> SMatrix<f64, N, N> {
                         Model::parametric_stiffness(self, t, p)
                     }
-                    fn forcing(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N> {
-                        self.linear_forcing(t, p)
+                    fn excitation(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N> {
+                        Model::excitation(self, t, p)
                     }
                 }
             }
@@ -797,7 +800,7 @@ impl<'d> Emitter<'d> {
             };
             #table_use
 
-            #[doc = #name_doc]
+            #name_doc
             pub const NAME: &str = #name;
             /// Number of generalized coordinates.
             pub const N: usize = #n_lit;
@@ -809,7 +812,7 @@ impl<'d> Emitter<'d> {
             pub const PRESCRIBED: [&str; P] = [#(#presc_names),*];
             /// Whether the mass matrix is constant (factored once, in `Model::new`).
             pub const MASS_IS_CONSTANT: bool = #mass_const;
-            #[doc = #lin_reason_doc]
+            #lin_reason_doc
             pub const LINEAR_PARAMETRIC: bool = #linear;
 
             #params
@@ -827,7 +830,7 @@ impl<'d> Emitter<'d> {
             impl Dynamics<N, P> for Model {
                 const COORDINATES: [&'static str; N] = COORDINATES;
                 const PRESCRIBED: [&'static str; P] = PRESCRIBED;
-                #[doc = #use_doc]
+                #use_doc
                 const PRESCRIBED_USE: flexdyn_runtime::PrescribedUse<P> = flexdyn_runtime::PrescribedUse {
                     value: [#(#use_value),*],
                     rate: [#(#use_rate),*],
@@ -913,7 +916,7 @@ impl<'d> Emitter<'d> {
                 ));
             } else if !self.an.deps(&self.ctx, e.forcing).is_state_free() {
                 reason = Some(format!(
-                    "in the equation of `{coord}`, the forcing depends on the state (nonlinear or velocity-dependent terms)"
+                    "in the equation of `{coord}`, the forces depend on the state (nonlinear or velocity-dependent terms)"
                 ));
             } else if e
                 .kt
@@ -982,7 +985,7 @@ impl<'d> Emitter<'d> {
             .map(|p| format_ident!("{}", p.name))
             .collect();
         let names: Vec<&str> = d.params.iter().map(|p| p.name.as_str()).collect();
-        let docs: Vec<String> = d
+        let docs: Vec<TokenStream> = d
             .params
             .iter()
             .map(|p| {
@@ -1028,7 +1031,7 @@ impl<'d> Emitter<'d> {
             #[allow(non_snake_case)]
             #[derive(Clone, Copy, Debug, PartialEq)]
             pub struct Params {
-                #(#[doc = #docs] pub #fields: f64,)*
+                #(#docs pub #fields: f64,)*
             }
 
             #[allow(non_snake_case)]
@@ -1065,7 +1068,7 @@ impl<'d> Emitter<'d> {
             .map(|m| format_ident!("{}", m.name))
             .collect();
         let names: Vec<&str> = d.integrals.iter().map(|m| m.name.as_str()).collect();
-        let docs: Vec<String> = d.integrals.iter().map(|m| doc(&m.text)).collect();
+        let docs: Vec<String> = d.integrals.iter().map(|m| doc_line(&m.text)).collect();
         let ni = Literal::usize_unsuffixed(fields.len());
         // The distinct integration intervals, in first-use order.
         let mut intervals: Vec<(ExprId, ExprId)> = Vec::new();
@@ -1117,6 +1120,12 @@ impl<'d> Emitter<'d> {
             ];
             entries.push(ast::call(&["ModalEntry", "new"], args));
         }
+        // A model without integrals has an empty table: `Integrals::default()` builds it.
+        let default = if d.integrals.is_empty() {
+            quote!(, Default)
+        } else {
+            TokenStream::new()
+        };
         let uses_params = !plan_roots.is_empty();
         let params_arg = if uses_params {
             quote!(params)
@@ -1190,7 +1199,7 @@ impl<'d> Emitter<'d> {
             /// The modal integrals of the model: one number per distinct product of basis
             /// functions (with derivative orders) and a power of the variable, evaluated by
             /// quadrature once per parameter set.
-            #[derive(Clone, Copy, Debug, PartialEq)]
+            #[derive(Clone, Copy, Debug, PartialEq #default)]
             pub struct Integrals #fields_tokens
 
             impl Integrals {
@@ -1383,7 +1392,7 @@ impl<'d> Emitter<'d> {
         let body = self.body(body);
         let doc = doc(doc_text);
         quote! {
-            #[doc = #doc]
+            #doc
             #[allow(unused_variables)]
             pub fn #name(&self, #args) -> SMatrix<f64, N, #cols> {
                 #body
@@ -1419,7 +1428,7 @@ impl<'d> Emitter<'d> {
         let body = self.body(body);
         let doc = doc(doc_text);
         quote! {
-            #[doc = #doc]
+            #doc
             #[allow(unused_variables)]
             pub fn #name(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> SVector<f64, N> {
                 #body
@@ -1514,14 +1523,14 @@ impl<'d> Emitter<'d> {
         }
     }
 
-    fn linear_forcing_fn(&mut self) -> TokenStream {
+    fn excitation_fn(&mut self) -> TokenStream {
         let body = self.rhs_body(false);
         let body = self.body(body);
         quote! {
-            /// The forcing `f(t) = F − N a_p − C` of the form `M q̈ + K0 q + K(t) q = f(t)`
+            /// The excitation `f(t) = F − N a_p − C` of the form `M q̈ + K0 q + K(t) q = f(t)`
             /// (none of its terms depends on the state for this model).
             #[allow(unused_variables)]
-            fn linear_forcing(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N> {
+            pub fn excitation(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N> {
                 #body
             }
         }
@@ -1622,7 +1631,19 @@ impl<'d> Emitter<'d> {
             None,
         ));
         let body = self.body(body);
+        let with_params = if self.d.integrals.is_empty() {
+            quote! {
+                /// Builds the model for one parameter set: this model has no modal integrals,
+                /// so this is `Model::new(params, Integrals::default())`.
+                pub fn with_params(params: Params) -> Result<Self, DynamicsError> {
+                    Self::new(params, Integrals::default())
+                }
+            }
+        } else {
+            TokenStream::new()
+        };
         Ok(quote! {
+            #with_params
             /// Builds the model for one parameter set and table of modal integrals: computes
             /// every constant subexpression and the constant stiffness once
             /// (and, when the mass is constant, the mass matrix and its inverse, through Cholesky).
@@ -1732,6 +1753,24 @@ fn fill(temps: Vec<Stmt>, var: &str, ty: TokenStream, assign: Vec<Stmt>) -> Vec<
     out
 }
 
+/// Marks every top-level item a caller may leave unused (constants, structs, inherent impls,
+/// functions; not trait impls) `#[allow(dead_code)]`: a generated module is a library, and
+/// `mod m { include!("m.rs"); }` in a crate that uses part of it must compile under
+/// `-D warnings`.
+fn allow_unused(file: &mut syn::File) {
+    let allow: syn::Attribute = syn::parse_quote!(#[allow(dead_code)]);
+    for item in &mut file.items {
+        let attrs = match item {
+            syn::Item::Const(i) => &mut i.attrs,
+            syn::Item::Struct(i) => &mut i.attrs,
+            syn::Item::Fn(i) => &mut i.attrs,
+            syn::Item::Impl(i) if i.trait_.is_none() => &mut i.attrs,
+            _ => continue,
+        };
+        attrs.push(allow.clone());
+    }
+}
+
 /// Replaces every `__flexdyn_body!(k);` placeholder of a parsed file (the only statement of
 /// a function in an `impl`) by the statements built for body `k`, and every
 /// `__flexdyn_expr!(k)` (the value of an associated constant) by expression `k`, and gives
@@ -1793,18 +1832,23 @@ fn splice(
     }
 }
 
-/// Doc text as `prettyplease` prints it: `#[doc = " text"]` becomes `/// text`.
-fn doc(text: &str) -> String {
-    text.lines()
-        .map(|l| {
-            if l.is_empty() {
-                String::new()
-            } else {
-                format!(" {l}")
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
+/// Doc text as one `#[doc = " line"]` attribute per line, which `prettyplease` prints as
+/// `/// line` (a single attribute holding several lines would print as a `/** */` block).
+fn doc(text: &str) -> TokenStream {
+    let attrs = text.lines().map(|line| {
+        let line = doc_line(line);
+        quote!(#[doc = #line])
+    });
+    quote!(#(#attrs)*)
+}
+
+/// One line of doc text as `prettyplease` prints it: `#[doc = " text"]` becomes `/// text`.
+fn doc_line(line: &str) -> String {
+    if line.is_empty() {
+        String::new()
+    } else {
+        format!(" {line}")
+    }
 }
 
 #[cfg(test)]
@@ -1812,7 +1856,7 @@ mod tests {
     use super::*;
 
     /// Every shipped model, and the 3-RPR model at other mode counts.
-    fn models() -> Vec<(String, String)> {
+    fn models() -> Vec<(String, String, crate::GenerateOptions)> {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../models");
         let mut out = Vec::new();
         let mut paths: Vec<_> = std::fs::read_dir(dir)
@@ -1823,16 +1867,16 @@ mod tests {
         paths.sort();
         for p in paths {
             let text = std::fs::read_to_string(&p).expect("a model file is readable");
-            out.push((p.display().to_string(), text));
+            out.push((p.display().to_string(), text, Default::default()));
         }
         let rpr = out
             .iter()
-            .find(|(p, _)| p.ends_with("compliant_3rpr.lag"))
-            .map(|(_, t)| t.clone())
+            .find(|(p, _, _)| p.ends_with("compliant_3rpr.lag"))
+            .map(|(_, t, _)| t.clone())
             .expect("the 3-RPR model is shipped");
         for r in [1, 2, 5] {
-            let text = rpr.replacen("const modes = 3", &format!("const modes = {r}"), 1);
-            out.push((format!("compliant_3rpr at r = {r}"), text));
+            let opts = crate::GenerateOptions::default().with_const("modes", r);
+            out.push((format!("compliant_3rpr at r = {r}"), rpr.clone(), opts));
         }
         out
     }
@@ -1840,9 +1884,8 @@ mod tests {
     /// The parts printed on their own and joined are the whole file printed at once.
     #[test]
     fn parts_printed_apart_are_the_whole_file_printed() {
-        for (name, text) in models() {
-            let d = crate::pipeline::derive(&name, &text, &Default::default())
-                .unwrap_or_else(|f| panic!("{name}:\n{f}"));
+        for (name, text, opts) in models() {
+            let d = crate::derive(&name, &text, &opts).unwrap_or_else(|f| panic!("{name}:\n{f}"));
             let mut items = Vec::new();
             let mut parts = Vec::new();
             for part in [Part::Frame, Part::Model] {
@@ -1860,6 +1903,7 @@ mod tests {
                     &mut e.struct_fields,
                 )
                 .expect("every placeholder is filled");
+                files.iter_mut().for_each(allow_unused);
                 parts.push(files);
             }
             let [frame, model] = &mut parts[..] else {

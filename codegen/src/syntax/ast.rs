@@ -4,26 +4,7 @@
 //! resolution and checking, lowering to symbolic expressions). The tree is exactly what the
 //! user wrote: no names are resolved, no sums are unrolled.
 
-/// A byte range `start..end` in the model source.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
-pub struct Span {
-    /// Offset of the first byte.
-    pub start: usize,
-    /// Offset one past the last byte.
-    pub end: usize,
-}
-
-impl Span {
-    /// The span `start..end`.
-    pub fn new(start: usize, end: usize) -> Self {
-        Self { start, end }
-    }
-
-    /// The smallest span covering both.
-    pub fn to(self, other: Span) -> Span {
-        Span::new(self.start.min(other.start), self.end.max(other.end))
-    }
-}
+pub use crate::diagnostics::Span;
 
 /// A name as written, with where.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -32,6 +13,15 @@ pub struct Ident {
     pub name: String,
     /// Where it was written.
     pub span: Span,
+}
+
+impl crate::diagnostics::messages::Named for Ident {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn span(&self) -> Span {
+        self.span
+    }
 }
 
 /// A whole model file.

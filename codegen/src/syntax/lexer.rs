@@ -79,6 +79,15 @@ impl Tok {
     }
 }
 
+impl messages::Found for Token {
+    fn describe(&self) -> String {
+        self.tok.describe()
+    }
+    fn span(&self) -> Span {
+        self.span
+    }
+}
+
 /// A token with its span and layout facts the parser uses.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Token {

@@ -379,7 +379,7 @@ impl Parser<'_> {
                     span: Span::new(start, self.prev_end()),
                 })
             }
-            _ => Err(self.error(messages::unknown_item(&kw, kw_tok.span))),
+            _ => Err(self.error(messages::unknown_item(&kw, kw_tok.span, ITEM_KEYWORDS))),
         }
     }
 

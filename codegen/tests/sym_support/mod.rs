@@ -5,7 +5,8 @@
 use std::collections::BTreeMap;
 
 use flexdyn_codegen::check::{Checked, IndexRange, Symbol, SymbolKind};
-use flexdyn_codegen::classify::{Derived, Options, derive};
+use flexdyn_codegen::classify::{Derived, Options};
+use flexdyn_codegen::derive_checked as derive;
 use flexdyn_codegen::syntax::ast::{BinOp, Decl, Expr, ExprKind, Item};
 use num_bigint::BigInt;
 use num_rational::BigRational;

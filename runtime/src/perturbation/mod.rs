@@ -450,7 +450,7 @@ pub fn solve<const N: usize, const P: usize>(
 ) -> Result<PerturbationSolution<SVector<f64, N>>, PerturbationError> {
     let to_d = |m: SMatrix<f64, N, N>| DMatrix::from_column_slice(N, N, m.as_slice());
     let kt = |t: f64| to_d(sys.parametric_stiffness(t, &prescription.at(t)));
-    let f = |t: f64| DVector::from_column_slice(sys.forcing(t, &prescription.at(t)).as_slice());
+    let f = |t: f64| DVector::from_column_slice(sys.excitation(t, &prescription.at(t)).as_slice());
     let sol = solve_matrices(
         &to_d(sys.mass_matrix()),
         &to_d(sys.stiffness()),
