@@ -6,6 +6,7 @@
 pub use flexdyn_runtime as runtime;
 
 pub mod app;
+pub mod embed;
 pub mod input;
 pub mod output;
 

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 mod check;
 mod derive;
 mod emit;
+mod emit_c;
 mod eval;
 mod hinge;
 mod modes;
@@ -30,6 +31,9 @@ enum Command {
     Derive(derive::Args),
     /// Print the generated Rust module of a model (the bytes build.rs writes).
     Emit(emit::Args),
+    /// Build a C library (shared and static) of any model, with its header.
+    #[command(name = "emit-c")]
+    EmitC(emit_c::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
     Modes(modes::Args),
     /// Flexure-hinge stiffness by each formula.
@@ -48,6 +52,7 @@ pub fn run(cli: Cli) -> miette::Result<()> {
         Command::Check(args) => check::run(args),
         Command::Derive(args) => derive::run(args),
         Command::Emit(args) => emit::run(args),
+        Command::EmitC(args) => emit_c::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Modes(args) => modes::run(args),
         Command::Hinge(args) => hinge::run(args),
