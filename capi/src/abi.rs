@@ -98,7 +98,7 @@ unsafe fn slice_mut<'a>(ptr: *mut f64, len: usize, what: &str) -> Result<&'a mut
 /// The model behind a handle.
 ///
 /// # Safety
-/// A non-null `h` is a handle that `Api::<M, N, P>::new` returned and `free` has not freed.
+/// A non-null `h` is a handle that `Api::<M, N, P>::create` returned and `free` has not freed.
 unsafe fn model<'a, M>(h: *const c_void) -> Result<&'a M, CError> {
     if h.is_null() {
         return Err(null("model"));
@@ -117,7 +117,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Api<M, N, P> {
     /// # Safety
     /// `params` holds `n_params` values and `integrals` `n_integrals` values (or is NULL with
     /// 0); `out` is NULL or points to writable storage for one pointer.
-    pub unsafe fn new(
+    pub unsafe fn create(
         function: &str,
         params: *const f64,
         n_params: usize,
@@ -162,7 +162,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Api<M, N, P> {
     /// `<model>_mass`.
     ///
     /// # Safety
-    /// `h` as in [`Api::new`]'s output; each array holds the number of values its length
+    /// `h` as in [`Api::create`]'s output; each array holds the number of values its length
     /// argument states (or is NULL).
     #[allow(clippy::too_many_arguments)]
     pub unsafe fn mass(
@@ -309,9 +309,9 @@ macro_rules! export_c {
             out: *mut *mut ::std::ffi::c_void,
         ) -> i32 {
             // SAFETY: the C caller upholds the header's contract (arrays as long as their
-            // lengths say, `out` writable); `Api::new` checks null pointers and catches panics.
+            // lengths say, `out` writable); `Api::create` checks null pointers and catches panics.
             unsafe {
-                __Api::new(
+                __Api::create(
                     stringify!($new),
                     params,
                     n_params,
