@@ -360,7 +360,7 @@ fn lumped_model_with_prescribed_motion_matches_rust() {
 fn timoshenko_3rpr_model_with_integrals_from_rust_matches_rust() {
     use flexdyn::app::{Config, ModelKind};
     let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
-    let values = cfg.model_params();
+    let values = cfg.model_params().unwrap();
     let params: Vec<f64> = <rpr::Model as GeneratedModel<{ rpr::N }, { rpr::P }>>::PARAMETERS
         .iter()
         .map(|q| values[q.name])
@@ -413,8 +413,12 @@ potential = 1/2 * k * x^2 - m * g * a * cos(th)
     }
     let (c, bad) = run_driver(&exe, &input(&params, &[], &pts));
 
-    let d = flexdyn_codegen::derive("sled.lag", text, &flexdyn_codegen::Options::default())
-        .unwrap_or_else(|f| panic!("{}", f.rendered));
+    let d = flexdyn_codegen::derive(
+        "sled.lag",
+        text,
+        &flexdyn_codegen::GenerateOptions::default(),
+    )
+    .unwrap_or_else(|f| panic!("{}", f.rendered));
     let [m, k, a, g] = params;
     let rust: Vec<Results> = pts
         .iter()

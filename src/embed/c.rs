@@ -56,7 +56,7 @@ pub struct CLibReport {
     pub static_lib: PathBuf,
 }
 
-fn named(item: &flexdyn_codegen::classify::Item) -> Named {
+fn named(item: &flexdyn_codegen::TableEntry) -> Named {
     Named {
         name: item.name.clone(),
         unit: item.unit.as_deref().unwrap_or("").trim().to_string(),
@@ -120,8 +120,12 @@ pub fn emit_c(req: &CLibRequest) -> Result<CLibReport, CLibError> {
     let shown = req.model.display().to_string();
     let source = flexdyn_codegen::read_model(&req.model, &shown)
         .map_err(|f| CLibError::Model(f.rendered.trim_end().to_string()))?;
-    let derived = flexdyn_codegen::derive(&shown, &source, &flexdyn_codegen::Options::default())
-        .map_err(|f| CLibError::Model(f.rendered.trim_end().to_string()))?;
+    let derived = flexdyn_codegen::derive(
+        &shown,
+        &source,
+        &flexdyn_codegen::GenerateOptions::default(),
+    )
+    .map_err(|f| CLibError::Model(f.rendered.trim_end().to_string()))?;
     let code = flexdyn_codegen::emit::emit(&derived, &shown)
         .map_err(|e| CLibError::Model(e.to_string()))?;
     let info = model_info(&derived);
