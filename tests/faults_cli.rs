@@ -362,8 +362,22 @@ fn no_nonsense_with_exit_zero() {
     // In range, but the stiffness overflows: an error naming it, not `inf` with exit 0.
     check(
         &["hinge", "--set", "R=1e-300"],
-        &["by Lobontiu's formula is not finite"],
+        &["by Lobontiu's formula is inf: the parameters overflow it"],
     );
+    // Valid but extreme values: what overflows or underflows is named, not printed as inf, 0
+    // or three hundred digits.
+    check(
+        &["modes", "--set", "rho=1e-300"],
+        &["the second-spectrum cut-off ω_c is not finite"],
+    );
+    check(
+        &["hinge", "--set", "E=1e-300"],
+        &["by Lobontiu's formula is 0: the parameters underflow it"],
+    );
+    let (code, out, err) = run_out(&["simulate", "--t-end", "1e-300", "--samples", "3"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.lines().all(|l| l.len() < 300), "{out}");
+    assert!(out.lines().nth(2).unwrap().starts_with("5e-301,"), "{out}");
     // rtol = 1 reported a 2.8e5 m deflection: out of the range the measurement supports.
     check(
         &["simulate", "--rtol", "1", "--samples", "11"],
@@ -483,11 +497,21 @@ fn output_a_person_reads() {
         &["`solver.samples` = `2.5`: expected a whole number in [2, 1e6]"],
     );
     // A 100 KB argument is not echoed back whole.
-    let long = format!("G={}", "x".repeat(100_000));
-    let (code, err) = run(&["simulate", "--set", &long]);
-    assert_eq!(code, Some(1));
-    assert!(err.len() < 1000, "{} bytes of error", err.len());
-    assert!(err.contains("(100000 bytes)"), "{err}");
+    let x = "x".repeat(100_000);
+    let (value, name, hinge) = (format!("G={x}"), format!("{x}=1"), format!("t={x}"));
+    for args in [
+        &["simulate", "--set", &value][..],
+        &["simulate", "--set", &name][..],
+        &["simulate", "--solver", &x][..],
+        &["modes", "--set", &name][..],
+        &["hinge", "--set", &hinge][..],
+        &[x.as_str()][..],
+    ] {
+        let (code, err) = run(args);
+        assert!(matches!(code, Some(1 | 2)), "{code:?}");
+        assert!(err.len() < 1000, "{} bytes of error", err.len());
+        assert!(unwrapped(&err).contains("(100000 bytes)"), "{err}");
+    }
     // The sample count has a limit that says why (1e7 samples took 4.5 GB for a summary).
     check(
         &["simulate", "--samples", "10000000", "--json"],

@@ -337,7 +337,7 @@ fn stage_3rpr_matches_the_application_in_fmpy() {
     let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
     let mut stiff = cfg.clone();
     stiff.set_value("link.G", 2.67e10).unwrap();
-    let kag = stiff.model_params()["KAG"];
+    let kag = stiff.model_params().unwrap()["KAG"];
     let (stop, samples) = (cfg.t_end(), 101);
     let interval = stop / (samples - 1) as f64;
     let w: Vec<String> = ["mid", "l5"]

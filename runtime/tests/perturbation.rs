@@ -6,7 +6,7 @@ use flexdyn_runtime::dynamics::{
 use flexdyn_runtime::nalgebra::{DMatrix, DVector, Matrix2, SMatrix, SVector, Vector1, Vector2};
 use flexdyn_runtime::ode::{Method, Rkf45Options, rkf45, simulate};
 use flexdyn_runtime::perturbation::{
-    PerturbationError, PerturbationOptions, solve, solve_dynamics, solve_matrices,
+    PerturbationError, PerturbationOptions, Scheme, solve, solve_dynamics, solve_matrices,
 };
 use ode_solvers::System;
 
@@ -24,9 +24,11 @@ fn v1(v: f64) -> DVector<f64> {
     DVector::from_element(1, v)
 }
 
+/// The grid scheme at `steps_per_period`.
 fn opts(steps_per_period: usize) -> PerturbationOptions {
     PerturbationOptions {
         steps_per_period,
+        scheme: Scheme::Grid,
         ..PerturbationOptions::default()
     }
 }
@@ -83,6 +85,10 @@ fn linear_forcing_is_integrated_exactly_even_on_a_coarse_grid() {
     let err = oscillator_error(w, &|t| v1(a + b * t), q0, v0, &exact, &times, &opts(8));
     println!("linear forcing, 8 steps per period: max error {err:.2e}");
     assert!(err < 1e-13, "{err:e}");
+    let d = PerturbationOptions::default();
+    let err = oscillator_error(w, &|t| v1(a + b * t), q0, v0, &exact, &times, &d);
+    println!("linear forcing, Chebyshev scheme: max error {err:.2e}");
+    assert!(err < 1e-13, "{err:e}");
     // Low frequencies take the series branch of the step coefficients: still exact. The
     // reference is the exact solution's power series in ω² (the closed form above would lose
     // eight digits to cancellation here); its first omitted term is below 1e-20.
@@ -97,9 +103,14 @@ fn linear_forcing_is_integrated_exactly_even_on_a_coarse_grid() {
                 + b * (p(2) / 2.0 - w2 * p(4) / 24.0 + w2 * w2 * p(6) / 720.0),
         )
     };
-    let err = oscillator_error(w, &|t| v1(a + b * t), 0.0, 0.0, &exact, &times, &opts(8));
-    println!("ω = 1e-3: max error {err:.2e} on a solution of size ~17");
-    assert!(err < 1e-13, "low frequency: {err:e}");
+    for o in [opts(8), PerturbationOptions::default()] {
+        let err = oscillator_error(w, &|t| v1(a + b * t), 0.0, 0.0, &exact, &times, &o);
+        println!(
+            "ω = 1e-3 ({:?}): max error {err:.2e} on a solution of size ~17",
+            o.scheme
+        );
+        assert!(err < 1e-13, "low frequency: {err:e}");
+    }
 }
 
 #[test]
@@ -222,8 +233,6 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         let error_at = |order: usize| {
             let o = PerturbationOptions {
                 fixed_order: Some(order),
-                steps_per_period: 1000,
-                richardson: true,
                 ..PerturbationOptions::default()
             };
             let sol = solve_matrices(
@@ -253,8 +262,7 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         };
         println!("ε = {eps}: order, max |q − q_RKF45|, size of the last term, error ratio");
         let mut errs = Vec::new();
-        // The floor: RKF45 at rtol 1e-11 and the extrapolated grid (1000 steps per period) are
-        // both good to ~1e-10 here.
+        // The floor: RKF45 at rtol 1e-11 is good to ~1e-10 here.
         let floor = 1e-9;
         for order in 0..12 {
             let (err, term) = error_at(order);
@@ -283,8 +291,6 @@ fn mathieu_error_falls_geometrically_with_the_order() {
         // And the automatic stop meets the RKF45 reference to the grid accuracy.
         let o = PerturbationOptions {
             tol: 1e-10,
-            steps_per_period: 1000,
-            richardson: true,
             ..PerturbationOptions::default()
         };
         let sol = solve_matrices(
@@ -346,7 +352,7 @@ impl LinearParametric<2, 1> for TwoDof {
     fn parametric_stiffness(&self, _t: f64, p: &Prescribed<1>) -> Matrix2<f64> {
         self.kt(p)
     }
-    fn forcing(&self, _t: f64, p: &Prescribed<1>) -> Vector2<f64> {
+    fn excitation(&self, _t: f64, p: &Prescribed<1>) -> Vector2<f64> {
         Self::f(p)
     }
 }
@@ -407,72 +413,76 @@ fn two_dof_non_diagonal_mass_matches_rkf45() {
         flexdyn_runtime::ode::Tolerances::new(1e-11, 1e-14),
     )
     .unwrap();
-    let o = PerturbationOptions {
-        tol: 1e-10,
-        steps_per_period: 4000,
-        ..PerturbationOptions::default()
-    };
-    let sol = solve(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
-    let via_dynamics = solve_dynamics(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
-    assert_eq!(sol, via_dynamics);
-    // Re-evaluating K(t) at every order instead of caching Φᵀ K changes only rounding.
-    let uncached = solve(
-        &sys,
-        &drive,
-        &q0,
-        &qd0,
-        &times,
-        &PerturbationOptions {
-            cache_parametric: false,
-            ..o.clone()
-        },
-    )
-    .unwrap();
-    assert_eq!(uncached.order, sol.order);
-    for (a, b) in sol.q.iter().zip(&uncached.q) {
-        assert!((a - b).amax() < 1e-14, "{:e}", (a - b).amax());
+    for scheme in [Scheme::Chebyshev, Scheme::Grid] {
+        let o = PerturbationOptions {
+            tol: 1e-10,
+            steps_per_period: 4000,
+            scheme,
+            ..PerturbationOptions::default()
+        };
+        let sol = solve(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
+        let via_dynamics = solve_dynamics(&sys, &drive, &q0, &qd0, &times, &o).unwrap();
+        assert_eq!(sol, via_dynamics);
+        // Grid scheme: re-evaluating K(t) at every order instead of caching Φᵀ K changes only
+        // rounding.
+        let uncached = solve(
+            &sys,
+            &drive,
+            &q0,
+            &qd0,
+            &times,
+            &PerturbationOptions {
+                cache_parametric: false,
+                ..o.clone()
+            },
+        )
+        .unwrap();
+        assert_eq!(uncached.order, sol.order);
+        for (a, b) in sol.q.iter().zip(&uncached.q) {
+            assert!((a - b).amax() < 1e-14, "{:e}", (a - b).amax());
+        }
+        let scale = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
+        let err_q = sol
+            .q
+            .iter()
+            .zip(&reference.q)
+            .map(|(a, b)| (a - b).amax())
+            .fold(0.0, f64::max);
+        let vscale = reference.qd.iter().map(|q| q.amax()).fold(0.0, f64::max);
+        let err_v = sol
+            .qd
+            .iter()
+            .zip(&reference.qd)
+            .map(|(a, b)| (a - b).amax())
+            .fold(0.0, f64::max);
+        println!(
+            "2-DOF, {scheme:?}: ε = {:.4}, order {}, terms {:?}, frequencies {:?}",
+            sol.epsilon, sol.order, sol.terms, sol.frequencies
+        );
+        println!(
+            "  relative error q {:.2e}, q̇ {:.2e}",
+            err_q / scale,
+            err_v / vscale
+        );
+        assert!(err_q < 1e-6 * scale, "{:e}", err_q / scale);
+        assert!(err_v < 1e-6 * vscale, "{:e}", err_v / vscale);
+        // The frequencies are those of (K0, M): det(K0 − ω² M) = 0.
+        for w in &sol.frequencies {
+            let d = (TwoDof::k0() - TwoDof::m() * (w * w)).determinant();
+            assert!(d.abs() < 1e-9 * TwoDof::k0().norm_squared(), "det {d}");
+        }
+        // ε is the largest relative modal perturbation: check against the generalized eigenvalues
+        // of (K(t), K0) — for this K(t) ∝ cos, max |λ(Ω⁻¹ΦᵀKΦΩ⁻¹)| = max |λ(K, K0)|.
+        let k0_chol = TwoDof::k0().cholesky().unwrap();
+        let li = k0_chol.l().try_inverse().unwrap();
+        let base = li * Matrix2::new(3.0, 1.0, 1.0, 2.0) * li.transpose();
+        let expected = 0.1 * base.symmetric_eigenvalues().amax();
+        assert!(
+            (sol.epsilon - expected).abs() < 1e-3 * expected,
+            "ε {} vs {expected}",
+            sol.epsilon
+        );
     }
-    let scale = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
-    let err_q = sol
-        .q
-        .iter()
-        .zip(&reference.q)
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
-    let vscale = reference.qd.iter().map(|q| q.amax()).fold(0.0, f64::max);
-    let err_v = sol
-        .qd
-        .iter()
-        .zip(&reference.qd)
-        .map(|(a, b)| (a - b).amax())
-        .fold(0.0, f64::max);
-    println!(
-        "2-DOF: ε = {:.4}, order {}, terms {:?}, frequencies {:?}",
-        sol.epsilon, sol.order, sol.terms, sol.frequencies
-    );
-    println!(
-        "  relative error q {:.2e}, q̇ {:.2e}",
-        err_q / scale,
-        err_v / vscale
-    );
-    assert!(err_q < 1e-6 * scale, "{:e}", err_q / scale);
-    assert!(err_v < 1e-6 * vscale, "{:e}", err_v / vscale);
-    // The frequencies are those of (K0, M): det(K0 − ω² M) = 0.
-    for w in &sol.frequencies {
-        let d = (TwoDof::k0() - TwoDof::m() * (w * w)).determinant();
-        assert!(d.abs() < 1e-9 * TwoDof::k0().norm_squared(), "det {d}");
-    }
-    // ε is the largest relative modal perturbation: check against the generalized eigenvalues
-    // of (K(t), K0) — for this K(t) ∝ cos, max |λ(Ω⁻¹ΦᵀKΦΩ⁻¹)| = max |λ(K, K0)|.
-    let k0_chol = TwoDof::k0().cholesky().unwrap();
-    let li = k0_chol.l().try_inverse().unwrap();
-    let base = li * Matrix2::new(3.0, 1.0, 1.0, 2.0) * li.transpose();
-    let expected = 0.1 * base.symmetric_eigenvalues().amax();
-    assert!(
-        (sol.epsilon - expected).abs() < 1e-3 * expected,
-        "ε {} vs {expected}",
-        sol.epsilon
-    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -485,6 +495,17 @@ fn run(
     f: &dyn Fn(f64) -> DVector<f64>,
     t_end: f64,
 ) -> Result<(), PerturbationError> {
+    run_with(m, k0, kt, f, t_end, &PerturbationOptions::default())
+}
+
+fn run_with(
+    m: DMatrix<f64>,
+    k0: DMatrix<f64>,
+    kt: &dyn Fn(f64) -> DMatrix<f64>,
+    f: &dyn Fn(f64) -> DVector<f64>,
+    t_end: f64,
+    o: &PerturbationOptions,
+) -> Result<(), PerturbationError> {
     let n = m.nrows();
     solve_matrices(
         &m,
@@ -494,7 +515,7 @@ fn run(
         &DVector::from_element(n, 0.1),
         &DVector::zeros(n),
         &linspace(0.0, t_end, 5),
-        &opts(64),
+        o,
     )
     .map(|_| ())
 }
@@ -579,18 +600,24 @@ fn a_large_perturbation_is_reported_as_not_converged() {
 
 #[test]
 fn non_finite_forcing_and_stiffness_are_reported_with_their_time() {
-    let f = |t: f64| v1(if t > 1.0 { f64::NAN } else { 1.0 });
-    match run(m1(1.0), m1(1.0), &|_| m1(0.1), &f, 2.0).unwrap_err() {
-        PerturbationError::NonFiniteForcing { t, coordinate } => {
-            assert_eq!(coordinate, 0);
-            assert!(t > 1.0 && t < 1.0 + 0.1, "t = {t}");
+    // The first sample past the bad time: within a grid step (64 per period) for the grid
+    // scheme, within the node spacing of one degree-16 panel over [0, 2] (0.2) for Chebyshev.
+    for (o, within) in [(opts(64), 0.1), (PerturbationOptions::default(), 0.2)] {
+        let f = |t: f64| v1(if t > 1.0 { f64::NAN } else { 1.0 });
+        match run_with(m1(1.0), m1(1.0), &|_| m1(0.1), &f, 2.0, &o).unwrap_err() {
+            PerturbationError::NonFiniteForcing { t, coordinate } => {
+                assert_eq!(coordinate, 0);
+                assert!(t > 1.0 && t < 1.0 + within, "t = {t}");
+            }
+            other => panic!("expected NonFiniteForcing, got {other:?}"),
         }
-        other => panic!("expected NonFiniteForcing, got {other:?}"),
-    }
-    let kt = |t: f64| m1(if t > 1.5 { f64::INFINITY } else { 0.1 });
-    match run(m1(1.0), m1(1.0), &kt, &|_| v1(1.0), 2.0).unwrap_err() {
-        PerturbationError::NonFiniteStiffness { t } => assert!(t > 1.5 && t < 1.6, "t = {t}"),
-        other => panic!("expected NonFiniteStiffness, got {other:?}"),
+        let kt = |t: f64| m1(if t > 1.5 { f64::INFINITY } else { 0.1 });
+        match run_with(m1(1.0), m1(1.0), &kt, &|_| v1(1.0), 2.0, &o).unwrap_err() {
+            PerturbationError::NonFiniteStiffness { t } => {
+                assert!(t > 1.5 && t < 1.5 + within, "t = {t}")
+            }
+            other => panic!("expected NonFiniteStiffness, got {other:?}"),
+        }
     }
 }
 
@@ -683,10 +710,25 @@ fn bad_sizes_times_and_options_are_typed_errors() {
             &[0.0, 1e9],
             &PerturbationOptions {
                 max_grid_points: 1000,
+                scheme: Scheme::Grid,
                 ..d()
             },
         ),
         "max_grid_points",
+    );
+    check(
+        solve1(&[0.0, 1.0], &PerturbationOptions { degree: 4, ..d() }),
+        "invalid degree = 4",
+    );
+    check(
+        solve1(
+            &[0.0, 1.0],
+            &PerturbationOptions {
+                max_panels: 0,
+                ..d()
+            },
+        ),
+        "invalid max_panels = 0",
     );
     let nan_q0 = solve_matrices(
         &m1(1.0),
@@ -750,5 +792,217 @@ fn a_model_not_in_linear_parametric_form_is_refused() {
     assert!(
         err.to_string().contains("M q̈ + K0 q + K(t) q = f(t)"),
         "{err}"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// The Chebyshev scheme: each order exact, panels independent of the highest frequency.
+
+#[test]
+fn constant_parametric_stiffness_each_order_is_the_exact_frequency_shift_term() {
+    // q̈ + ω² q = −κ q, q(0) = 1: q = cos(√(ω² + κ) t). Its expansion in κ gives each term
+    // exactly: p0 = cos ωt, p1 = −κ t sin ωt / 2ω, p2 = κ² (t sin ωt / ω − t² cos ωt) / 8ω².
+    // The scheme integrates these secular (polynomial × cosine) terms in closed form.
+    let (w, kappa) = (3.0_f64, 0.3_f64);
+    let times = linspace(0.0, 20.0, 81);
+    let exact = |k: usize, t: f64| {
+        let (s, c) = (w * t).sin_cos();
+        match k {
+            0 => c,
+            1 => -kappa * t * s / (2.0 * w),
+            2 => kappa * kappa * (t * s / w - t * t * c) / (8.0 * w * w),
+            _ => unreachable!(),
+        }
+    };
+    let at_order = |k: usize| {
+        solve_matrices(
+            &m1(1.0),
+            &m1(w * w),
+            &|_| m1(kappa),
+            &|_| v1(0.0),
+            &v1(1.0),
+            &v1(0.0),
+            &times,
+            &PerturbationOptions {
+                fixed_order: Some(k),
+                ..PerturbationOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let sols: Vec<_> = (0..=2).map(at_order).collect();
+    for k in 0..=2 {
+        let err = times
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                let term = sols[k].q[i][0] - if k > 0 { sols[k - 1].q[i][0] } else { 0.0 };
+                (term - exact(k, t)).abs()
+            })
+            .fold(0.0, f64::max);
+        let size = times.iter().map(|&t| exact(k, t).abs()).fold(0.0, f64::max);
+        println!("order {k}: max |term − exact| = {err:.2e} (term size {size:.2e})");
+        assert!(err < 1e-12 * size.max(1.0), "order {k}: {err:e}");
+    }
+    // The automatic series meets the exact solution to its tolerance.
+    let sol = solve_matrices(
+        &m1(1.0),
+        &m1(w * w),
+        &|_| m1(kappa),
+        &|_| v1(0.0),
+        &v1(1.0),
+        &v1(0.0),
+        &times,
+        &PerturbationOptions {
+            tol: 1e-10,
+            ..PerturbationOptions::default()
+        },
+    )
+    .unwrap();
+    let shifted = (w * w + kappa).sqrt();
+    let err = times
+        .iter()
+        .zip(&sol.q)
+        .map(|(&t, q)| (q[0] - (shifted * t).cos()).abs())
+        .fold(0.0, f64::max);
+    let err_v = times
+        .iter()
+        .zip(&sol.qd)
+        .map(|(&t, v)| (v[0] + shifted * (shifted * t).sin()).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "automatic: order {}, terms {:?}, error q {err:.2e}, q̇ {err_v:.2e}",
+        sol.order, sol.terms
+    );
+    assert!(err < 1e-9 && err_v < 1e-9 * shifted, "{err:e} {err_v:e}");
+}
+
+/// Three independent chains of 4 modes (500, 1000, 1500 rad/s and `top`), a slow forcing
+/// and a slow parametric stiffness; as a `Dynamics` model for Dop853.
+struct Chains {
+    m: SMatrix<f64, 12, 12>,
+    k0: SMatrix<f64, 12, 12>,
+    b: SMatrix<f64, 12, 12>,
+}
+
+impl Chains {
+    fn new(top: f64) -> Self {
+        let r = 4;
+        let mut m = SMatrix::<f64, 12, 12>::zeros();
+        let mut k0 = m;
+        let mut b = m;
+        for c in 0..3 {
+            for i in 0..r {
+                for j in 0..r {
+                    let (gi, gj) = (c * r + i, c * r + j);
+                    let near = if i == j {
+                        1.0
+                    } else {
+                        0.1 / (1.0 + (i + j) as f64)
+                    };
+                    m[(gi, gj)] = near * (1.0 + 0.1 * c as f64);
+                    let wi = if i + 1 == r {
+                        top
+                    } else {
+                        500.0 * (i + 1) as f64
+                    };
+                    k0[(gi, gj)] = if i == j { wi * wi } else { 0.0 };
+                    b[(gi, gj)] = 5e3 / (1.0 + (i as f64 - j as f64).abs());
+                }
+            }
+        }
+        Chains { m, k0, b }
+    }
+    fn kt(&self, t: f64) -> SMatrix<f64, 12, 12> {
+        self.b * (1.0 + (40.0 * t).sin())
+    }
+    fn f(t: f64) -> SVector<f64, 12> {
+        SVector::from_fn(|i, _| {
+            (1.0 + i as f64).recip() * (1.0 - (2.0 * std::f64::consts::PI * t / 0.1).cos())
+        })
+    }
+}
+
+impl Dynamics<12, 0> for Chains {
+    const COORDINATES: [&'static str; 12] = ["q"; 12];
+    const PRESCRIBED: [&'static str; 0] = [];
+    fn mass(&self, _t: f64, _q: &SVector<f64, 12>, _p: &Prescribed<0>) -> SMatrix<f64, 12, 12> {
+        self.m
+    }
+    fn rhs(
+        &self,
+        t: f64,
+        q: &SVector<f64, 12>,
+        _qd: &SVector<f64, 12>,
+        _p: &Prescribed<0>,
+    ) -> SVector<f64, 12> {
+        Self::f(t) - self.k0 * q - self.kt(t) * q
+    }
+    fn energy(
+        &self,
+        _t: f64,
+        q: &SVector<f64, 12>,
+        qd: &SVector<f64, 12>,
+        _p: &Prescribed<0>,
+    ) -> (f64, f64) {
+        (0.5 * qd.dot(&(self.m * qd)), 0.5 * q.dot(&(self.k0 * q)))
+    }
+}
+
+#[test]
+fn chains_match_dop853_and_their_panels_do_not_grow_with_the_highest_frequency() {
+    let times = linspace(0.0, 0.1, 51);
+    let to_d = |m: SMatrix<f64, 12, 12>| DMatrix::from_column_slice(12, 12, m.as_slice());
+    let mut panels = Vec::new();
+    for top in [2.0e3, 1.0e5] {
+        let sys = Chains::new(top);
+        let sol = solve_matrices(
+            &to_d(sys.m),
+            &to_d(sys.k0),
+            &|t| to_d(sys.kt(t)),
+            &|t| DVector::from_column_slice(Chains::f(t).as_slice()),
+            &DVector::zeros(12),
+            &DVector::zeros(12),
+            &times,
+            &PerturbationOptions {
+                tol: 1e-9,
+                ..PerturbationOptions::default()
+            },
+        )
+        .unwrap();
+        let z = SVector::<f64, 12>::zeros();
+        let still = |_t: f64| Prescribed::<0>::zero();
+        let reference = simulate(
+            &sys,
+            &still,
+            &z,
+            &z,
+            &times,
+            Method::Dop853,
+            flexdyn_runtime::ode::Tolerances::new(1e-13, 1e-20),
+        )
+        .unwrap();
+        let peak = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
+        let err = sol
+            .q
+            .iter()
+            .zip(&reference.q)
+            .map(|(a, b)| (0..12).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        println!(
+            "ω_max = {top:.0e}: {} panel nodes, order {}, ε = {:.3e}, error {:.2e} of the peak \
+             ({peak:.2e}), interpolation bound {:.2e}",
+            sol.grid_points,
+            sol.order,
+            sol.epsilon,
+            err / peak,
+            sol.interpolation / sol.scale
+        );
+        assert!(err < 1e-9 * peak, "ω_max {top}: {:e}", err / peak);
+        panels.push(sol.grid_points);
+    }
+    assert_eq!(
+        panels[0], panels[1],
+        "the panels should not depend on ω_max"
     );
 }

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 mod check;
 mod derive;
 mod emit;
+mod emit_c;
 mod eval;
 mod fmu;
 mod hinge;
@@ -33,6 +34,9 @@ enum Command {
     Emit(emit::Args),
     /// Build an FMI 2.0 FMU (Model Exchange and Co-Simulation) of any model.
     Fmu(fmu::Args),
+    /// Build a C library (shared and static) of any model, with its header.
+    #[command(name = "emit-c")]
+    EmitC(emit_c::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
     Modes(modes::Args),
     /// Flexure-hinge stiffness by each formula.
@@ -51,6 +55,7 @@ pub fn run(cli: Cli) -> miette::Result<()> {
         Command::Check(args) => check::run(args),
         Command::Derive(args) => derive::run(args),
         Command::Emit(args) => emit::run(args),
+        Command::EmitC(args) => emit_c::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Fmu(args) => fmu::run(args),
         Command::Modes(args) => modes::run(args),
@@ -109,9 +114,12 @@ pub struct GeneratorArgs {
 
 impl GeneratorArgs {
     /// The generator's options.
-    pub fn options(&self) -> flexdyn_codegen::Options {
-        flexdyn_codegen::Options {
-            max_terms: self.max_terms,
+    pub fn options(&self) -> flexdyn_codegen::GenerateOptions {
+        flexdyn_codegen::GenerateOptions {
+            limits: flexdyn_codegen::Options {
+                max_terms: self.max_terms,
+            },
+            ..Default::default()
         }
     }
 }

@@ -35,6 +35,8 @@ pub enum Dep {
     Runtime,
     /// `flexdyn-fmi` (`fmi/`), the FMI 2.0 export.
     Fmi,
+    /// `flexdyn-capi` (`capi/`), the C interface.
+    Capi,
 }
 
 impl Dep {
@@ -42,6 +44,7 @@ impl Dep {
         match self {
             Self::Runtime => "flexdyn-runtime",
             Self::Fmi => "flexdyn-fmi",
+            Self::Capi => "flexdyn-capi",
         }
     }
 
@@ -49,6 +52,7 @@ impl Dep {
         match self {
             Self::Runtime => "runtime",
             Self::Fmi => "fmi",
+            Self::Capi => "capi",
         }
     }
 }
@@ -207,9 +211,10 @@ pub fn build(spec: &CrateSpec, build_dir: &Path) -> Result<Built, BuildError> {
     write_if_changed(&dir.join("Cargo.toml"), manifest(spec)?.as_bytes())?;
     let lock = repository().join("Cargo.lock");
     let lock_text = std::fs::read(&lock).map_err(io(&lock))?;
-    // The repository's lock file, which cargo extends by this crate's own entry only: every
-    // dependency resolves to the versions the repository pins.
-    write_if_changed(&dir.join("Cargo.lock"), &lock_text)?;
+    // The repository's lock file, extended by cargo with this crate's own entry only.
+    if !dir.join("Cargo.lock").is_file() {
+        write_if_changed(&dir.join("Cargo.lock"), &lock_text)?;
+    }
     for (path, text) in &spec.files {
         write_if_changed(&dir.join(path), text.as_bytes())?;
     }

@@ -42,7 +42,7 @@ pub enum FmuError {
     },
 }
 
-fn named(item: &flexdyn_codegen::classify::Item) -> Named {
+fn named(item: &flexdyn_codegen::TableEntry) -> Named {
     let unit = item.unit.as_deref().unwrap_or("").trim().to_string();
     let [kg, m, s, rad] = flexdyn_codegen::emit::contract::si_exponents(&unit).unwrap_or([0; 4]);
     Named {
@@ -139,7 +139,7 @@ fn start_values(
     let mut starts = BTreeMap::new();
     let mut stop = None;
     if let Some(c) = cfg.as_deref() {
-        let params = c.model_params();
+        let params = c.model_params()?;
         for v in layout.needs_start() {
             let value = match v.role {
                 Role::Param(_) => params.get(v.name.as_str()).copied(),
@@ -205,7 +205,7 @@ pub fn build_fmu(req: &FmuRequest) -> Result<FmuReport, FmuError> {
     let shown = req.model.display().to_string();
     let source = flexdyn_codegen::read_model(&req.model, &shown)
         .map_err(|f| FmuError::Model(f.rendered.trim_end().to_string()))?;
-    let opts = flexdyn_codegen::Options::default();
+    let opts = flexdyn_codegen::GenerateOptions::default();
     let derived = flexdyn_codegen::derive(&shown, &source, &opts)
         .map_err(|f| FmuError::Model(f.rendered.trim_end().to_string()))?;
     let code = flexdyn_codegen::emit::emit(&derived, &shown)
