@@ -14,6 +14,8 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::ode::{TangentMatrices, finite_difference_tangent};
+
 /// Values of the `P` prescribed coordinates (known functions of time, the rheonomic drives)
 /// and of their first two time derivatives, at one instant, in the model's declaration order.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -173,6 +175,29 @@ pub trait Dynamics<const N: usize, const P: usize> {
         let f = self.rhs(t, q, qd, p);
         let chol = m.cholesky().ok_or(DynamicsError::SingularMass { t })?;
         Ok(chol.solve(&f))
+    }
+
+    /// Whether [`tangent`](Dynamics::tangent) is exact (a generated Jacobian) rather than the
+    /// finite-difference default; solvers count the `4 N` right-hand-side evaluations of each
+    /// finite-difference tangent in their statistics when it is not.
+    const EXACT_TANGENT: bool = false;
+
+    /// The tangent matrices of the residual `R(q̈, q̇, q, t) = M q̈ − rhs` at one point: `M`,
+    /// `∂R/∂q` (with `∂(M q̈)/∂q` for a state-dependent mass) and `∂R/∂q̇`, which the implicit
+    /// integrators' Newton iterations use.
+    ///
+    /// The default is [`finite_difference_tangent`], the fallback until the generator emits
+    /// symbolic Jacobians; a model with exact ones overrides this and sets
+    /// [`EXACT_TANGENT`](Dynamics::EXACT_TANGENT).
+    fn tangent(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        qdd: &SVector<f64, N>,
+        p: &Prescribed<P>,
+    ) -> TangentMatrices<N> {
+        finite_difference_tangent(self, t, q, qd, qdd, p)
     }
 
     /// Kinetic and potential energy `(T, V)` at one state, in joules.

@@ -8,7 +8,10 @@ use nalgebra::{DVector, DefaultAllocator, Dim, OMatrix, OVector, SMatrix, SVecto
 use ode_solvers::dop_shared::{IntegrationError, OutputType};
 use ode_solvers::{Dop853, Dopri5, System};
 
-use super::{OdeError, Output, Rkf45Options, Stats, Tolerances, rkf45, validate_times};
+use super::{
+    DiffsolMethod, DiffsolOptions, GeneralizedAlphaOptions, OdeError, Output, Rkf45Options, Stats,
+    Tolerances, diffsol_simulate, generalized_alpha, rkf45, validate_times,
+};
 use crate::dynamics::{Dynamics, DynamicsError, Prescribed, Prescription};
 
 /// The integration method of [`simulate`].
@@ -20,6 +23,12 @@ pub enum Method {
     Dopri5,
     /// `ode_solvers`' Dormand–Prince 8(5,3), the high-accuracy cross-check.
     Dop853,
+    /// flexdyn's generalized-α on the second-order form ([`generalized_alpha`](super::generalized_alpha)).
+    GeneralizedAlpha,
+    /// diffsol's variable-order BDF on the first-order form.
+    Bdf,
+    /// diffsol's ESDIRK3(4) on the first-order form.
+    Esdirk34,
 }
 
 impl fmt::Display for Method {
@@ -28,6 +37,9 @@ impl fmt::Display for Method {
             Method::Rkf45 => "RKF45",
             Method::Dopri5 => "Dopri5",
             Method::Dop853 => "Dop853",
+            Method::GeneralizedAlpha => "generalized-α",
+            Method::Bdf => "BDF",
+            Method::Esdirk34 => "ESDIRK34",
         })
     }
 }
@@ -119,7 +131,7 @@ where
         *self.error.borrow_mut() = None;
     }
 
-    fn record(&self, e: OdeError) {
+    pub(crate) fn record(&self, e: OdeError) {
         let mut slot = self.error.borrow_mut();
         if slot.is_none() {
             *slot = Some(e);
@@ -133,11 +145,57 @@ where
         self.eval_slices(t, y.as_slice(), dy.as_mut_slice());
     }
 
-    fn has_error(&self) -> bool {
+    pub(crate) fn has_error(&self) -> bool {
         self.error.borrow().is_some()
     }
 
-    fn eval_slices(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+    /// Calls `f` with the prescribed motion at `t`, from the two-entry cache when `t` was one
+    /// of the latest times (checked once, when computed). Only what the model reads
+    /// ([`Dynamics::PRESCRIBED_USE`]) is asked for, and checked: the rest may be NaN. `None`
+    /// (with the error recorded) when a used value is not finite.
+    pub(crate) fn with_prescribed<R>(
+        &self,
+        t: f64,
+        f: impl FnOnce(&Prescribed<P>) -> R,
+    ) -> Option<R> {
+        let mut cache = self.last.borrow_mut();
+        let slot = match cache.entries.iter().position(|e| e.0 == t) {
+            Some(k) => k,
+            None => {
+                let k = 1 - cache.newest;
+                cache.newest = k;
+                cache.entries[k].0 = t;
+                cache.entries[k].1 = self.prescription.at_used(t, &S::PRESCRIBED_USE);
+                let (used, p) = (&S::PRESCRIBED_USE, &cache.entries[k].1);
+                let bad_p = (0..P).find(|&i| {
+                    (used.value[i] && !p.value[i].is_finite())
+                        || (used.rate[i] && !p.rate[i].is_finite())
+                        || (used.accel[i] && !p.accel[i].is_finite())
+                });
+                if let Some(i) = bad_p {
+                    cache.entries[k].0 = f64::NAN;
+                    drop(cache);
+                    self.record(OdeError::Dynamics {
+                        t,
+                        source: DynamicsError::NonFinite {
+                            t,
+                            what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
+                        },
+                    });
+                    return None;
+                }
+                k
+            }
+        };
+        Some(f(&cache.entries[slot].1))
+    }
+
+    /// The model being viewed.
+    pub(crate) fn system(&self) -> &'a S {
+        self.sys
+    }
+
+    pub(crate) fn eval_slices(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         if self.has_error() {
             dy.fill(0.0);
             return;
@@ -155,39 +213,12 @@ where
             return;
         }
         let (q, qd) = split_slice::<N>(y);
-        // The prescribed motion at `t`, from the two-entry cache when `t` was one of the latest
-        // times (checked once, when computed). Only what the model reads
-        // ([`Dynamics::PRESCRIBED_USE`]) is asked for, and checked: the rest may be NaN.
-        let mut cache = self.last.borrow_mut();
-        let slot = match cache.entries.iter().position(|e| e.0 == t) {
-            Some(k) => k,
-            None => {
-                let k = 1 - cache.newest;
-                cache.newest = k;
-                cache.entries[k].0 = t;
-                cache.entries[k].1 = self.prescription.at_used(t, &S::PRESCRIBED_USE);
-                let (used, p) = (&S::PRESCRIBED_USE, &cache.entries[k].1);
-                let bad_p = (0..P).find(|&i| {
-                    (used.value[i] && !p.value[i].is_finite())
-                        || (used.rate[i] && !p.rate[i].is_finite())
-                        || (used.accel[i] && !p.accel[i].is_finite())
-                });
-                if let Some(i) = bad_p {
-                    cache.entries[k].0 = f64::NAN;
-                    self.record(OdeError::Dynamics {
-                        t,
-                        source: DynamicsError::NonFinite {
-                            t,
-                            what: format!("prescribed {} (or its derivatives)", S::PRESCRIBED[i]),
-                        },
-                    });
-                    dy.fill(0.0);
-                    return;
-                }
-                k
-            }
+        let Some(result) = self.with_prescribed(t, |p| self.sys.accelerations(t, &q, &qd, p))
+        else {
+            dy.fill(0.0);
+            return;
         };
-        match self.sys.accelerations(t, &q, &qd, &cache.entries[slot].1) {
+        match result {
             Ok(a) => {
                 if let Some(i) = (!all_finite(a.as_slice()))
                     .then(|| a.iter().position(|v| !v.is_finite()))
@@ -341,6 +372,10 @@ where
 
 /// [`simulate`] with every step setting.
 ///
+/// The implicit methods take the tolerances, `h_init`, `max_steps` (and for generalized-α
+/// `h_min`, `h_max`) from `options`, with their own defaults otherwise (ρ∞ = 0.8); call
+/// [`generalized_alpha`] or [`diffsol_simulate`] for their other settings.
+///
 /// For `Dopri5` and `Dop853` (run with `Sparse` output: in ode_solvers 0.6.2 Dop853's `Dense`
 /// output returns wrong values) the tolerances must be scalars; `h_max` and `max_steps` are passed
 /// on (the step budget applies per output interval, as the integration is restarted at each
@@ -423,6 +458,29 @@ where
                 return Err(OdeError::ScalarToleranceRequired { method });
             };
             run_dormand_prince(&adapter, method, &y0, times, rtol, atol, options)?
+        }
+        Method::GeneralizedAlpha => {
+            let opts = GeneralizedAlphaOptions {
+                tolerances: options.tolerances.clone(),
+                h_init: options.h_init,
+                h_min: options.h_min,
+                h_max: options.h_max,
+                max_steps: options.max_steps,
+                ..GeneralizedAlphaOptions::default()
+            };
+            return generalized_alpha(sys, prescription, q0, qd0, times, &opts);
+        }
+        Method::Bdf | Method::Esdirk34 => {
+            let which = if method == Method::Bdf {
+                DiffsolMethod::Bdf
+            } else {
+                DiffsolMethod::Esdirk34
+            };
+            let opts = DiffsolOptions {
+                tolerances: options.tolerances.clone(),
+                max_steps: options.max_steps,
+            };
+            return diffsol_simulate(sys, prescription, q0, qd0, times, which, &opts);
         }
     };
     let mut q = Vec::with_capacity(states.len());

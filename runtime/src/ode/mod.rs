@@ -33,10 +33,21 @@
 //! ```
 
 mod adapter;
+mod diffsol_adapter;
+mod generalized_alpha;
 mod rkf45;
+mod tangent;
 
 pub use adapter::{FirstOrder, Method, Solution, simulate, simulate_with};
+pub use diffsol_adapter::{
+    DIFFSOL_TOLERANCE_FACTOR, DiffsolMethod, DiffsolOptions, diffsol_simulate,
+};
+pub use generalized_alpha::{GeneralizedAlpha, GeneralizedAlphaOptions, generalized_alpha};
 pub use rkf45::{FEHLBERG, OdeOutput, Output, Propagate, Rkf45Options, Tableau, rkf45};
+pub use tangent::{
+    FD_RELATIVE_STEP, TangentMatrices, acceleration_jacobian, finite_difference_tangent,
+    first_order_jacobian,
+};
 
 use crate::dynamics::DynamicsError;
 
@@ -163,8 +174,15 @@ pub struct Stats {
     pub accepted: usize,
     /// Steps whose error failed the test and were retried with a smaller step.
     pub rejected: usize,
-    /// Evaluations of the right-hand side (including those for the initial step).
+    /// Evaluations of the right-hand side (including those for the initial step; for the
+    /// implicit solvers also the `4 N` of each finite-difference tangent).
     pub evaluations: usize,
+    /// Evaluations of the tangent matrices (Jacobians); 0 for the explicit methods.
+    pub jacobian_evaluations: usize,
+    /// Newton iterations, summed over every step attempt; 0 for the explicit methods.
+    pub newton_iterations: usize,
+    /// LU factorizations of the Newton matrix; 0 for the explicit methods.
+    pub factorizations: usize,
 }
 
 impl Stats {
@@ -173,6 +191,9 @@ impl Stats {
         self.accepted += other.accepted;
         self.rejected += other.rejected;
         self.evaluations += other.evaluations;
+        self.jacobian_evaluations += other.jacobian_evaluations;
+        self.newton_iterations += other.newton_iterations;
+        self.factorizations += other.factorizations;
     }
 }
 
@@ -182,6 +203,7 @@ impl From<ode_solvers::dop_shared::Stats> for Stats {
             accepted: s.accepted_steps as usize,
             rejected: s.rejected_steps as usize,
             evaluations: s.num_eval as usize,
+            ..Stats::default()
         }
     }
 }
@@ -282,6 +304,16 @@ pub enum OdeError {
         /// The model's error.
         #[source]
         source: DynamicsError,
+    },
+    /// An external solver (diffsol) failed for a reason of its own.
+    #[error("{method} failed at t = {t} s: {message}")]
+    External {
+        /// The method that failed.
+        method: Method,
+        /// Time reached, in seconds.
+        t: f64,
+        /// diffsol's message.
+        message: String,
     },
     /// The system's `solout` asked to stop before the last output time.
     #[error("the system stopped the integration at t = {t} s, before the last output time")]
