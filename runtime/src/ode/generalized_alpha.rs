@@ -589,7 +589,7 @@ where
                 let norm = self.norm(&dq, &dv, cur, (&q1, &v1)) * (self.span / h);
                 if it > 0 {
                     let theta = norm / prev;
-                    if !(theta < 0.99) {
+                    if theta.is_nan() || theta >= 0.99 {
                         break;
                     }
                     slow |= theta > 0.3 || it >= 3;
