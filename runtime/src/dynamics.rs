@@ -14,7 +14,10 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::ode::{TangentMatrices, finite_difference_tangent};
+use crate::ode::{
+    PrescribedTangent, TangentMatrices, finite_difference_prescribed_tangent,
+    finite_difference_tangent,
+};
 
 /// Values of the `P` prescribed coordinates (known functions of time, the rheonomic drives)
 /// and of their first two time derivatives, at one instant, in the model's declaration order.
@@ -198,6 +201,24 @@ pub trait Dynamics<const N: usize, const P: usize> {
         p: &Prescribed<P>,
     ) -> TangentMatrices<N> {
         finite_difference_tangent(self, t, q, qd, qdd, p)
+    }
+
+    /// The derivatives of the same residual `R = M q̈ − rhs` with respect to each prescribed
+    /// value, rate and acceleration (columns in [`PRESCRIBED`](Dynamics::PRESCRIBED) order):
+    /// the input matrices of a linearisation (`∂q̈/∂p = −M⁻¹ ∂R/∂p`, see
+    /// [`prescribed_acceleration_jacobian`](crate::ode::prescribed_acceleration_jacobian)).
+    ///
+    /// The default is [`finite_difference_prescribed_tangent`]; generated models override it
+    /// with their symbolic derivatives (exact when [`EXACT_TANGENT`](Dynamics::EXACT_TANGENT)).
+    fn prescribed_tangent(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        qdd: &SVector<f64, N>,
+        p: &Prescribed<P>,
+    ) -> PrescribedTangent<N, P> {
+        finite_difference_prescribed_tangent(self, t, q, qd, qdd, p)
     }
 
     /// Kinetic and potential energy `(T, V)` at one state, in joules.

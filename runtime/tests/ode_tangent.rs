@@ -119,3 +119,94 @@ fn acceleration_jacobian_is_the_derivative_of_the_accelerations() {
         assert_eq!(full[12 + 3], dqd[(1, 1)]);
     }
 }
+
+/// A made-up system whose mass and right-hand side read every prescribed value, rate and
+/// acceleration nonlinearly, with its derivatives written out by hand:
+/// `M = 2 + sin(p₀) q²`, `rhs = −q³ ṗ₁² − cos(q) p̈₀ + p₁ q̇ p̈₁`.
+struct Synthetic;
+
+impl Dynamics<1, 2> for Synthetic {
+    const COORDINATES: [&'static str; 1] = ["q"];
+    const PRESCRIBED: [&'static str; 2] = ["p0", "p1"];
+    fn mass(
+        &self,
+        _t: f64,
+        q: &flexdyn_runtime::nalgebra::Vector1<f64>,
+        p: &Prescribed<2>,
+    ) -> flexdyn_runtime::nalgebra::Matrix1<f64> {
+        flexdyn_runtime::nalgebra::Matrix1::new(2.0 + p.value[0].sin() * q[0] * q[0])
+    }
+    fn rhs(
+        &self,
+        _t: f64,
+        q: &flexdyn_runtime::nalgebra::Vector1<f64>,
+        qd: &flexdyn_runtime::nalgebra::Vector1<f64>,
+        p: &Prescribed<2>,
+    ) -> flexdyn_runtime::nalgebra::Vector1<f64> {
+        let (q, v) = (q[0], qd[0]);
+        flexdyn_runtime::nalgebra::Vector1::new(
+            -q.powi(3) * p.rate[1].powi(2) - q.cos() * p.accel[0] + p.value[1] * v * p.accel[1],
+        )
+    }
+    fn energy(
+        &self,
+        _t: f64,
+        _q: &flexdyn_runtime::nalgebra::Vector1<f64>,
+        _qd: &flexdyn_runtime::nalgebra::Vector1<f64>,
+        _p: &Prescribed<2>,
+    ) -> (f64, f64) {
+        (0.0, 0.0)
+    }
+}
+
+#[test]
+fn finite_difference_prescribed_tangent_matches_the_hand_derived_one() {
+    use flexdyn_runtime::nalgebra::{Matrix1x2, Vector1, Vector2 as V2};
+    use flexdyn_runtime::ode::prescribed_acceleration_jacobian;
+    for k in 0..8 {
+        let s = k as f64;
+        let (q, v, a) = (
+            0.8 * (1.3 * s).sin() + 0.1,
+            2.0 * s.cos(),
+            -3.0 * (0.4 * s).sin(),
+        );
+        let p = Prescribed {
+            value: V2::new(1.1 * s.sin(), 0.5 + 0.3 * s),
+            rate: V2::new(0.7 * s.cos(), 1.5 - 0.2 * s),
+            accel: V2::new(4.0 * (2.0 * s).sin(), -1.0 + s),
+        };
+        let (qv, vv, av) = (Vector1::new(q), Vector1::new(v), Vector1::new(a));
+        let fd = Synthetic.prescribed_tangent(0.0, &qv, &vv, &av, &p);
+        // R = M a − rhs.
+        let value = Matrix1x2::new(p.value[0].cos() * q * q * a, -v * p.accel[1]);
+        let rate = Matrix1x2::new(0.0, 2.0 * q.powi(3) * p.rate[1]);
+        let accel = Matrix1x2::new(q.cos(), -p.value[1] * v);
+        let close = |x: &Matrix1x2<f64>, y: &Matrix1x2<f64>| {
+            (x - y).abs().max() <= 1e-9 * (1.0 + y.abs().max())
+        };
+        assert!(close(&fd.value, &value), "{} vs {value}", fd.value);
+        assert!(close(&fd.rate, &rate), "{} vs {rate}", fd.rate);
+        assert!(close(&fd.accel, &accel), "{} vs {accel}", fd.accel);
+        // ∂q̈/∂p = −M⁻¹ ∂R/∂p, against a central difference of the accelerations.
+        let tangent = Synthetic.tangent(0.0, &qv, &vv, &av, &p);
+        let d = prescribed_acceleration_jacobian(&tangent, &fd).unwrap();
+        let m = 2.0 + p.value[0].sin() * q * q;
+        assert!(close(&d.accel, &(-accel / m)));
+        let qdd = |pp: &Prescribed<2>| Synthetic.accelerations(0.0, &qv, &vv, pp).unwrap()[0];
+        let h = 1e-6;
+        let (mut pp, mut pm) = (p, p);
+        pp.value[0] += h;
+        pm.value[0] -= h;
+        // At the point where q̈ is the actual acceleration the two agree.
+        let at = Vector1::new(qdd(&p));
+        let t2 = Synthetic.tangent(0.0, &qv, &vv, &at, &p);
+        let fd2 = Synthetic.prescribed_tangent(0.0, &qv, &vv, &at, &p);
+        let d2 = prescribed_acceleration_jacobian(&t2, &fd2).unwrap();
+        let num = (qdd(&pp) - qdd(&pm)) / (2.0 * h);
+        assert!(
+            (d2.value[0] - num).abs() < 1e-6 * (1.0 + num.abs()),
+            "{} vs {num}",
+            d2.value[0]
+        );
+    }
+}

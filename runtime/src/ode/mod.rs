@@ -45,8 +45,9 @@ pub use diffsol_adapter::{
 pub use generalized_alpha::{GeneralizedAlpha, GeneralizedAlphaOptions, generalized_alpha};
 pub use rkf45::{FEHLBERG, OdeOutput, Output, Propagate, Rkf45Options, Tableau, rkf45};
 pub use tangent::{
-    FD_RELATIVE_STEP, TangentMatrices, acceleration_jacobian, finite_difference_tangent,
-    first_order_jacobian,
+    FD_RELATIVE_STEP, PrescribedTangent, TangentMatrices, acceleration_jacobian,
+    finite_difference_prescribed_tangent, finite_difference_tangent, first_order_jacobian,
+    prescribed_acceleration_jacobian,
 };
 
 use crate::dynamics::DynamicsError;

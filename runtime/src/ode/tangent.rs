@@ -17,6 +17,11 @@
 //! The first-order form `y = [q; q̇]`, `y' = [q̇; q̈]` has the Jacobian
 //! `[[0, I], [−M⁻¹ K_t, −M⁻¹ C_t]]` (differentiate `R(q̈(q, q̇), q̇, q, t) = 0`), which
 //! [`first_order_jacobian`] builds for the BDF and SDIRK solvers.
+//!
+//! The derivatives of `R` with respect to each prescribed value, rate and acceleration
+//! ([`PrescribedTangent`], [`Dynamics::prescribed_tangent`]) are the input matrices of a
+//! linearisation: `∂q̈/∂p = −M⁻¹ ∂R/∂p` and likewise for `ṗ`, `p̈`
+//! ([`prescribed_acceleration_jacobian`]).
 
 use nalgebra::{SMatrix, SVector};
 
@@ -39,6 +44,29 @@ impl<const N: usize> TangentMatrices<N> {
         self.mass.iter().all(|v| v.is_finite())
             && self.stiffness.iter().all(|v| v.is_finite())
             && self.damping.iter().all(|v| v.is_finite())
+    }
+}
+
+/// The derivatives of `R(q̈, q̇, q, t) = M q̈ − rhs` with respect to the prescribed
+/// coordinates at one point; column `k` is prescribed coordinate `k` (in
+/// [`Dynamics::PRESCRIBED`] order). [`prescribed_acceleration_jacobian`] turns them into the
+/// derivatives of `q̈`, with the same layout.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrescribedTangent<const N: usize, const P: usize> {
+    /// `∂R/∂p`, with `∂(M q̈)/∂p` when the mass depends on a prescribed value.
+    pub value: SMatrix<f64, N, P>,
+    /// `∂R/∂ṗ`.
+    pub rate: SMatrix<f64, N, P>,
+    /// `∂R/∂p̈` (`N` of the classified equations, the coupling to the prescribed accelerations).
+    pub accel: SMatrix<f64, N, P>,
+}
+
+impl<const N: usize, const P: usize> PrescribedTangent<N, P> {
+    /// Whether every entry of the three matrices is finite.
+    pub fn is_finite(&self) -> bool {
+        self.value.iter().all(|v| v.is_finite())
+            && self.rate.iter().all(|v| v.is_finite())
+            && self.accel.iter().all(|v| v.is_finite())
     }
 }
 
@@ -103,6 +131,71 @@ where
         stiffness,
         damping,
     }
+}
+
+/// [`PrescribedTangent`] by central differences of [`Dynamics::mass`] and [`Dynamics::rhs`]:
+/// the default of [`Dynamics::prescribed_tangent`] for models without exact Jacobians.
+///
+/// Column `k` of `∂R/∂p` is `(R(p + h e_k) − R(p − h e_k)) / 2h` with `q̈`, `q̇`, `q`, `t`
+/// held, and likewise for the rates and accelerations, with the step of
+/// [`finite_difference_tangent`]. Cost: `6 P` evaluations of `rhs` and of `mass`.
+pub fn finite_difference_prescribed_tangent<S, const N: usize, const P: usize>(
+    sys: &S,
+    t: f64,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    qdd: &SVector<f64, N>,
+    p: &Prescribed<P>,
+) -> PrescribedTangent<N, P>
+where
+    S: Dynamics<N, P> + ?Sized,
+{
+    let residual = |pp: &Prescribed<P>| sys.mass(t, q, pp) * qdd - sys.rhs(t, q, qd, pp);
+    let mut out = PrescribedTangent {
+        value: SMatrix::<f64, N, P>::zeros(),
+        rate: SMatrix::<f64, N, P>::zeros(),
+        accel: SMatrix::<f64, N, P>::zeros(),
+    };
+    // s = 0, 1, 2: the values, rates, accelerations.
+    for s in 0..3 {
+        for k in 0..P {
+            let (mut pp, mut pm) = (*p, *p);
+            fn get<const P: usize>(pp: &mut Prescribed<P>, s: usize, k: usize) -> &mut f64 {
+                match s {
+                    0 => &mut pp.value[k],
+                    1 => &mut pp.rate[k],
+                    _ => &mut pp.accel[k],
+                }
+            }
+            let x = *get(&mut pp, s, k);
+            let h = FD_RELATIVE_STEP * x.abs().max(1.0);
+            let (hp, hm) = ((x + h) - x, x - (x - h));
+            *get(&mut pp, s, k) += hp;
+            *get(&mut pm, s, k) -= hm;
+            let col = (residual(&pp) - residual(&pm)) / (hp + hm);
+            match s {
+                0 => out.value.set_column(k, &col),
+                1 => out.rate.set_column(k, &col),
+                _ => out.accel.set_column(k, &col),
+            }
+        }
+    }
+    out
+}
+
+/// The derivatives of the accelerations `q̈ = M⁻¹ rhs` with respect to the prescribed values,
+/// rates and accelerations, `−M⁻¹ ∂R/∂p` and so on, from tangents evaluated at that `q̈`.
+/// `None` when `M` has no Cholesky factor.
+pub fn prescribed_acceleration_jacobian<const N: usize, const P: usize>(
+    tangent: &TangentMatrices<N>,
+    prescribed: &PrescribedTangent<N, P>,
+) -> Option<PrescribedTangent<N, P>> {
+    let chol = tangent.mass.cholesky()?;
+    Some(PrescribedTangent {
+        value: -chol.solve(&prescribed.value),
+        rate: -chol.solve(&prescribed.rate),
+        accel: -chol.solve(&prescribed.accel),
+    })
 }
 
 /// The Jacobian `∂q̈/∂q`, `∂q̈/∂q̇` of the accelerations `q̈ = M⁻¹ rhs`, from tangent matrices
