@@ -5,12 +5,12 @@
 //! flexdyn's RKF45, and the perturbation series (each order in closed form in the modal basis,
 //! no time stepping of the ODE) checks both.
 
-use flexdyn::app::sim::{self, Generated, Run, Settings};
+use flexdyn::app::sim::{self, Run, Settings};
 use flexdyn::app::{Config, ModelKind, SolverKind};
 use flexdyn::runtime::nalgebra::{DMatrix, SVector};
 
 fn run(solver: SolverKind, rtol: f64, atol: f64) -> Run {
-    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
     let s = Settings {
         solver,
         rtol,
@@ -83,13 +83,14 @@ fn midpoint_deflection_converges_as_the_tolerance_tightens() {
     assert!(errs[3] < 1e-9, "{errs:?}");
 }
 
-fn check_mass<const N: usize, const P: usize, M: Generated<N, P>>() {
-    let cfg = Config::defaults(M::KIND).unwrap();
+fn check_mass<const N: usize, const P: usize, M: flexdyn::runtime::GeneratedModel<N, P>>() {
+    let kind = sim::kind_of::<N, P, M>().unwrap();
+    let cfg = Config::defaults(kind).unwrap();
     let (model, _) = sim::build_model::<N, P, M>(&cfg, &std::collections::BTreeMap::new()).unwrap();
     let drive = sim::drive(&cfg).unwrap();
     for k in 0..=10 {
         let t = 1e-4 * k as f64;
-        let p = sim::prescribed_at::<N, P, M>(&drive, M::KIND, t).unwrap();
+        let p = sim::prescribed_at::<N, P, M>(&drive, kind, t).unwrap();
         // A deterministic spread of states of deflection size (micrometres).
         let q = SVector::<f64, N>::from_fn(|i, _| 1e-6 * ((i * 7 + k * 3) as f64).sin());
         let m = model.mass(t, &q, &p);
@@ -98,23 +99,25 @@ fn check_mass<const N: usize, const P: usize, M: Generated<N, P>>() {
         assert!(
             asym <= 1e-14 * scale,
             "{}: asymmetry {asym:e} at t = {t}",
-            M::KIND
+            kind
         );
         let eig = DMatrix::from_column_slice(N, N, m.as_slice()).symmetric_eigenvalues();
         let min = eig.min();
         assert!(
             min > 0.0,
             "{}: smallest eigenvalue {min:e} at t = {t}",
-            M::KIND
+            kind
         );
-        assert!(m.cholesky().is_some(), "{}", M::KIND);
+        assert!(m.cholesky().is_some(), "{}", kind);
     }
 }
 
 #[test]
 fn mass_matrix_is_symmetric_positive_definite_for_every_model() {
-    use flexdyn::models::{compliant_3rpr as a, compliant_3rpr_eb as b, compliant_3rpr_full as c};
-    check_mass::<{ a::N }, { a::P }, a::Model>();
-    check_mass::<{ b::N }, { b::P }, b::Model>();
-    check_mass::<{ c::N }, { c::P }, c::Model>();
+    macro_rules! check {
+        ($($m:ident => $toml:literal),*) => {
+            $(check_mass::<{ flexdyn::models::$m::N }, { flexdyn::models::$m::P }, flexdyn::models::$m::Model>();)*
+        };
+    }
+    flexdyn::models::with_configured_models!(check);
 }

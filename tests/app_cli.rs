@@ -150,7 +150,7 @@ fn sweep_of_the_height_scales_the_first_frequency() {
 #[test]
 fn reproduce_writes_every_figure_and_a_report() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
     let plan = Plan {
         samples: 101,
         sweep_points: 3,

@@ -7,7 +7,7 @@ use indicatif::ProgressBar;
 
 #[test]
 fn a_parallel_sweep_equals_one_simulation_per_value() {
-    let cfg = Config::defaults(ModelKind::EulerBernoulli).unwrap();
+    let cfg = Config::defaults(ModelKind::EULER_BERNOULLI).unwrap();
     let settings = Settings {
         solver: SolverKind::Rkf45,
         rtol: 1e-6,
@@ -37,7 +37,7 @@ fn a_parallel_sweep_equals_one_simulation_per_value() {
 
 #[test]
 fn an_out_of_range_value_fails_before_any_work() {
-    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
     let settings = Settings::from_config(&cfg);
     let e = sweep(
         &cfg,

@@ -68,7 +68,7 @@ fn small_plan() -> Plan {
 }
 
 fn reproduce_in_pool(threads: usize, dir: &Path) {
-    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -100,7 +100,7 @@ fn a_failed_reproduce_leaves_no_partial_or_temporary_file() {
     let dir = tempfile::tempdir().unwrap();
     // One output path is a directory, so writing it must fail.
     std::fs::create_dir(dir.path().join("fig5.csv")).unwrap();
-    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
     let err = reproduce(&cfg, dir.path(), small_plan()).unwrap_err();
     assert!(err.to_string().contains("fig5.csv"), "{err}");
     // Whatever was written is complete; nothing half-written or temporary remains.

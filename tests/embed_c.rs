@@ -359,14 +359,14 @@ fn lumped_model_with_prescribed_motion_matches_rust() {
 #[test]
 fn timoshenko_3rpr_model_with_integrals_from_rust_matches_rust() {
     use flexdyn::app::{Config, ModelKind};
-    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
     let values = cfg.model_params().unwrap();
     let params: Vec<f64> = <rpr::Model as GeneratedModel<{ rpr::N }, { rpr::P }>>::PARAMETERS
         .iter()
         .map(|q| values[q.name])
         .collect();
     let modes = <rpr::Model as GeneratedModel<{ rpr::N }, { rpr::P }>>::MODES;
-    let basis = flexdyn::app::sim::basis(&cfg, ModelKind::Timoshenko, modes).unwrap();
+    let basis = flexdyn::app::sim::basis(&cfg, ModelKind::TIMOSHENKO, modes).unwrap();
     let p = rpr::Params::from_lookup(|n| values.get(n).copied()).unwrap();
     let ints = rpr::Integrals::compute(&p, &basis).unwrap();
     let integrals: Vec<f64> = rpr::Integrals::NAMES

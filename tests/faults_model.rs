@@ -13,7 +13,7 @@ use flexdyn_runtime::ode::{Method, OdeError, Tolerances};
 use flexdyn_runtime::perturbation::{PerturbationError, PerturbationOptions, solve_matrices};
 
 fn defaults() -> Config {
-    Config::defaults(ModelKind::Timoshenko).unwrap()
+    Config::defaults(ModelKind::TIMOSHENKO).unwrap()
 }
 
 #[test]
@@ -40,7 +40,7 @@ fn model_new_rejects_a_non_spd_constant_mass() {
         // The runtime's own error, kept typed through the application layer.
         Err(
             e @ AppError::Model {
-                model: ModelKind::Timoshenko,
+                model: ModelKind::TIMOSHENKO,
                 error: ModelError::Dynamics(DynamicsError::ConstantMassNotPositiveDefinite),
             },
         ) => {
@@ -62,7 +62,7 @@ fn a_non_finite_state_is_reported_with_time_and_coordinate() {
     let (model, _) = build_model::<{ m::N }, { m::P }, m::Model>(&cfg, &BTreeMap::new()).unwrap();
     let drive = flexdyn::app::sim::drive(&cfg).unwrap();
     let prescription = |t: f64| {
-        prescribed_at::<{ m::N }, { m::P }, m::Model>(&drive, ModelKind::Timoshenko, t).unwrap()
+        prescribed_at::<{ m::N }, { m::P }, m::Model>(&drive, ModelKind::TIMOSHENKO, t).unwrap()
     };
     let mut q0 = SVector::<f64, { m::N }>::zeros();
     q0[4] = f64::NAN;
@@ -126,7 +126,7 @@ fn a_failed_solve_keeps_the_runtimes_error_and_its_time() {
     match flexdyn::app::sim::simulate(&cfg, &settings) {
         Err(
             e @ AppError::Model {
-                model: ModelKind::Timoshenko,
+                model: ModelKind::TIMOSHENKO,
                 error:
                     ModelError::Ode {
                         method: Method::Rkf45,

@@ -334,7 +334,7 @@ fn stage_3rpr_matches_the_application_in_fmpy() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("compliant_3rpr.fmu");
     build(&repo().join("models/compliant_3rpr.lag"), &fmu, &[]);
-    let cfg = Config::defaults(ModelKind::Timoshenko).unwrap();
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
     let mut stiff = cfg.clone();
     stiff.set_value("link.G", 2.67e10).unwrap();
     let kag = stiff.model_params().unwrap()["KAG"];

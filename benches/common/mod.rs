@@ -38,12 +38,12 @@ pub fn derive(r: usize) -> Derived {
 
 /// The default configuration of the Timoshenko model (Tables 1, 2; trajectory (5.4)).
 pub fn config() -> Config {
-    Config::defaults(ModelKind::Timoshenko).expect("default configuration")
+    Config::defaults(ModelKind::TIMOSHENKO).expect("default configuration")
 }
 
 /// The Timoshenko basis with `r` modes for the default link.
 pub fn basis(cfg: &Config, r: usize) -> Basis {
-    sim::basis(cfg, ModelKind::Timoshenko, r).expect("basis")
+    sim::basis(cfg, ModelKind::TIMOSHENKO, r).expect("basis")
 }
 
 /// The default drive: trajectory (5.4) through the inverse kinematics.

@@ -52,16 +52,15 @@ impl Recipe {
     pub fn detect(info: &ModelInfo, drive: Option<DriveKind>) -> Result<Self, String> {
         let has = |n: &str| info.params.iter().any(|p| p.name == n);
         let families: Vec<&str> = info.families.iter().map(String::as_str).collect();
-        let recipe = match families.as_slice() {
-            [] => Recipe::Lumped,
-            ["phi", "psi"] if ["L", "rho1", "rhoI", "EI", "KAG"].iter().all(|n| has(n)) => {
-                Recipe::Stage3Rpr {
-                    theory: Theory::Timoshenko,
-                }
-            }
-            ["phi"] if ["L", "rho1", "EI"].iter().all(|n| has(n)) => Recipe::Stage3Rpr {
-                theory: Theory::EulerBernoulli,
-            },
+        // The bases name the theory (the rule the application follows too); the link
+        // parameters the shapes are computed from must be there.
+        let theory = Theory::of_bases(&families).filter(|t| match t {
+            Theory::Timoshenko => ["L", "rho1", "rhoI", "EI", "KAG"].iter().all(|n| has(n)),
+            Theory::EulerBernoulli => ["L", "rho1", "EI"].iter().all(|n| has(n)),
+        });
+        let recipe = match (families.as_slice(), theory) {
+            ([], _) => Recipe::Lumped,
+            (_, Some(theory)) => Recipe::Stage3Rpr { theory },
             _ => {
                 return Err(format!(
                     "model `{}` has basis functions ({}) but flexdyn knows no recipe for their \

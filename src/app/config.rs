@@ -21,66 +21,8 @@ use std::path::Path;
 use flexdyn_runtime::hinge::CircularHinge;
 
 use super::AppError;
+pub use super::models::ModelKind;
 use crate::input;
-
-/// Which generated model a configuration drives.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum ModelKind {
-    /// The paper's equations (3.17) with Timoshenko modes.
-    Timoshenko,
-    /// The Euler–Bernoulli equations (3.20) with Euler–Bernoulli modes.
-    EulerBernoulli,
-    /// (3.17) plus the rotary-inertia terms the paper omits (docs/errata.md §3.7 item 5).
-    Full,
-}
-
-impl ModelKind {
-    /// Every model, in a fixed order.
-    pub const ALL: [ModelKind; 3] = [Self::Timoshenko, Self::EulerBernoulli, Self::Full];
-
-    /// The model's module name in `flexdyn::models`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Timoshenko => "compliant_3rpr",
-            Self::EulerBernoulli => "compliant_3rpr_eb",
-            Self::Full => "compliant_3rpr_full",
-        }
-    }
-
-    /// Parses a model name, suggesting the nearest one when it is unknown.
-    pub fn parse(s: &str) -> Result<Self, AppError> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| AppError::UnknownName {
-                what: "model",
-                name: input::shown(s),
-                suggestion: crate::input::nearest(s, Self::ALL.iter().map(|k| k.name()))
-                    .map(str::to_string),
-                valid: Self::ALL.iter().map(|k| k.name().to_string()).collect(),
-            })
-    }
-
-    /// Whether the model uses Euler–Bernoulli mode shapes (else Timoshenko).
-    pub fn euler_bernoulli_modes(self) -> bool {
-        matches!(self, Self::EulerBernoulli)
-    }
-
-    /// The default configuration text of this model (the TOML file in `models/`).
-    pub fn default_toml(self) -> &'static str {
-        match self {
-            Self::Timoshenko => include_str!("../../models/compliant_3rpr.toml"),
-            Self::EulerBernoulli => include_str!("../../models/compliant_3rpr_eb.toml"),
-            Self::Full => include_str!("../../models/compliant_3rpr_full.toml"),
-        }
-    }
-}
-
-impl fmt::Display for ModelKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
 
 /// The time integrator (or series solver) of a simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -443,7 +385,7 @@ impl Config {
             }
             None => None,
         };
-        let kind = model.or(file_model).unwrap_or(ModelKind::Timoshenko);
+        let kind = model.or(file_model).unwrap_or(ModelKind::TIMOSHENKO);
         let mut c = Self::defaults(kind)?;
         c.apply_table(&table, origin)?;
         c.model = kind;
@@ -778,7 +720,7 @@ mod tests {
     use super::*;
 
     fn base() -> Config {
-        Config::defaults(ModelKind::Timoshenko).unwrap()
+        Config::defaults(ModelKind::TIMOSHENKO).unwrap()
     }
 
     /// Applies `assignment` to the defaults and returns the error text, or "ok" and the
@@ -851,7 +793,7 @@ mod tests {
         assert!((p["rho1"] - 2770.0 * 1.8e-5).abs() < 1e-12);
         assert!((p["EI"] - 7.1e10 * 1.35e-11).abs() < 1e-9);
         assert!((p["KAG"] - 0.83 * 1.8e-5 * 2.6e9).abs() < 1e-6);
-        for m in ModelKind::ALL {
+        for m in ModelKind::all() {
             let d = Config::defaults(m).unwrap();
             assert_eq!(d.model, m);
             assert_eq!(d.model_params().unwrap(), p, "{m}: same physical defaults");
@@ -884,7 +826,7 @@ mod tests {
             None,
         )
         .unwrap();
-        assert_eq!(c.model, ModelKind::EulerBernoulli);
+        assert_eq!(c.model, ModelKind::EULER_BERNOULLI);
         assert_eq!(c.get("link.G"), 2.67e10);
         assert_eq!(c.samples(), 21);
         assert_eq!(c.method, SolverKind::Dop853);

@@ -4,6 +4,7 @@
 //! | module | what it provides |
 //! | --- | --- |
 //! | [`config`] | Tables 1 and 2, geometry, trajectory, solver settings; `--config`/`--set` |
+//! | [`models`] | the models the application runs ([`ModelKind`]): every generated model with a default configuration, listed by the build script |
 //! | [`table`] | column tables and their CSV text |
 //! | [`plot`] | SVG line plots (plotters, no system fonts needed) |
 //! | [`report`] | the HTML report `index.html` |
@@ -17,6 +18,7 @@
 //! [`ModelError`] that says which stage it came from.
 
 pub mod config;
+pub mod models;
 pub mod plot;
 pub mod report;
 pub mod reproduce;

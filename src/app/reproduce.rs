@@ -138,7 +138,7 @@ impl Figures<'_> {
 
 fn fig4(cx: &Figures) -> Result<Figure, AppError> {
     let lengths = linspace(0.03, 0.09, cx.plan.frequency_points);
-    let kinds = [ModelKind::Timoshenko, ModelKind::EulerBernoulli];
+    let kinds = [ModelKind::TIMOSHENKO, ModelKind::EULER_BERNOULLI];
     let rows: Vec<Vec<f64>> = kinds
         .iter()
         .flat_map(|k| lengths.iter().map(move |l| (*k, *l)))
@@ -187,11 +187,11 @@ fn fig4(cx: &Figures) -> Result<Figure, AppError> {
     let slope_eb = log_slope(&lengths, &eb1);
     let slope_tb = log_slope(&lengths, &tb[0]);
     // At the configured link length itself (Table 1), not a grid point.
-    let tb0: Vec<f64> = sim::frequencies(cx.base, ModelKind::Timoshenko, 3)?
+    let tb0: Vec<f64> = sim::frequencies(cx.base, ModelKind::TIMOSHENKO, 3)?
         .into_iter()
         .map(hz)
         .collect();
-    let eb0: Vec<f64> = sim::frequencies(cx.base, ModelKind::EulerBernoulli, 3)?
+    let eb0: Vec<f64> = sim::frequencies(cx.base, ModelKind::EULER_BERNOULLI, 3)?
         .into_iter()
         .map(hz)
         .collect();
@@ -476,9 +476,9 @@ fn fig9(cx: &Figures) -> Result<Figure, AppError> {
         .par_iter()
         .map(|&(k, h)| {
             let kind = if k == 1 {
-                ModelKind::EulerBernoulli
+                ModelKind::EULER_BERNOULLI
             } else {
-                ModelKind::Timoshenko
+                ModelKind::TIMOSHENKO
             };
             let mut c = with_value(&cx.with_model(kind), "link.h", h)?;
             if k == 2 {
@@ -761,7 +761,7 @@ fn fig10(cx: &Figures) -> Result<Figure, AppError> {
 /// the models it compares).
 pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figure>, AppError> {
     let mut base = base.clone();
-    base.model = ModelKind::Timoshenko;
+    base.model = ModelKind::TIMOSHENKO;
     let cx = Figures {
         base: &base,
         plan,

@@ -15,71 +15,31 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use flexdyn_runtime::basis::{Basis, LinkProperties, Normalisation, Theory};
+use flexdyn_runtime::basis::{Basis, LinkProperties, Normalisation};
 use flexdyn_runtime::kinematics::StageGeometry;
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Stats, Tolerances};
 use flexdyn_runtime::perturbation::{PerturbationOptions, solve_dynamics};
 use flexdyn_runtime::trajectory::{Drive, Paper54};
-use flexdyn_runtime::{Dynamics, ModeShapes, Prescribed, Prescription};
+use flexdyn_runtime::{Dynamics, GeneratedModel, ModeShapes, Prescribed, Prescription};
 
 use super::config::{Config, ModelKind, SolverKind};
 use super::table::Table;
 use super::{AppError, ModelError};
 
-/// A generated model that the application can build from a configuration.
-pub trait Generated<const N: usize, const P: usize>: Dynamics<N, P> + Sync + Sized {
-    /// Which model this is.
-    const KIND: ModelKind;
-    /// Builds the model from parameter values by name and a basis.
-    fn build(params: &BTreeMap<&'static str, f64>, shapes: &Basis) -> Result<Self, AppError>;
-}
+/// `simulate_model` of one model type, as a function pointer (see [`SIMULATE`]).
+type SimulateFn = fn(&Config, &Settings, &BTreeMap<&'static str, f64>) -> Result<Run, AppError>;
 
-macro_rules! generated {
-    ($kind:expr, $m:ident) => {
-        impl Generated<{ crate::models::$m::N }, { crate::models::$m::P }>
-            for crate::models::$m::Model
-        {
-            const KIND: ModelKind = $kind;
-            fn build(
-                params: &BTreeMap<&'static str, f64>,
-                shapes: &Basis,
-            ) -> Result<Self, AppError> {
-                use crate::models::$m as m;
-                let p = m::Params::from_lookup(|n| params.get(n).copied())
-                    .map_err(AppError::in_model($kind))?;
-                let i = m::Integrals::compute(&p, shapes).map_err(AppError::in_model($kind))?;
-                m::Model::new(p, i).map_err(AppError::in_model($kind))
-            }
-        }
+macro_rules! simulate_table {
+    ($($m:ident => $toml:literal),* $(,)?) => {
+        &[$(simulate_model::<{ crate::models::$m::N }, { crate::models::$m::P }, crate::models::$m::Model> as SimulateFn),*]
     };
 }
 
-generated!(ModelKind::Timoshenko, compliant_3rpr);
-generated!(ModelKind::EulerBernoulli, compliant_3rpr_eb);
-generated!(ModelKind::Full, compliant_3rpr_full);
-
-/// Runs `$body` with `$m` naming the generated module of `$kind`.
-#[macro_export]
-#[doc(hidden)]
-macro_rules! with_model {
-    ($kind:expr, $m:ident => $body:expr) => {
-        match $kind {
-            $crate::app::ModelKind::Timoshenko => {
-                use $crate::models::compliant_3rpr as $m;
-                $body
-            }
-            $crate::app::ModelKind::EulerBernoulli => {
-                use $crate::models::compliant_3rpr_eb as $m;
-                $body
-            }
-            $crate::app::ModelKind::Full => {
-                use $crate::models::compliant_3rpr_full as $m;
-                $body
-            }
-        }
-    };
-}
+/// [`simulate_model`] of every model the application runs, in the order of
+/// [`ModelKind::all`] (both tables come from the build script's one list, so adding a model
+/// with a default configuration needs no edit here).
+const SIMULATE: &[SimulateFn] = flexdyn_models::with_configured_models!(simulate_table);
 
 /// The link's properties for the runtime's basis, from a configuration.
 pub fn link_properties(cfg: &Config) -> LinkProperties {
@@ -94,15 +54,15 @@ pub fn link_properties(cfg: &Config) -> LinkProperties {
     }
 }
 
-/// The basis of a model kind: Timoshenko modes, or Euler–Bernoulli modes for `_eb`.
+/// The basis of a model kind: link modes of the theory its basis families name.
 pub fn basis(cfg: &Config, kind: ModelKind, modes: usize) -> Result<Basis, AppError> {
-    let theory = if kind.euler_bernoulli_modes() {
-        Theory::EulerBernoulli
-    } else {
-        Theory::Timoshenko
-    };
-    Basis::new(&link_properties(cfg), theory, modes, Normalisation::MaxPhi)
-        .map_err(AppError::in_model(kind))
+    Basis::new(
+        &link_properties(cfg),
+        kind.theory(),
+        modes,
+        Normalisation::MaxPhi,
+    )
+    .map_err(AppError::in_model(kind))
 }
 
 /// The stage geometry and trajectory of a configuration, joined as a drive.
@@ -308,34 +268,39 @@ pub fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
 }
 
-/// Builds a model of kind `M::KIND` from a configuration, with `overrides` replacing model
-/// parameters by name (used to separate the effects of one parameter from the geometry).
-pub fn build_model<const N: usize, const P: usize, M: Generated<N, P>>(
+/// The application's name of a generated model type (an error for a model without a
+/// default configuration, which the application does not run).
+pub fn kind_of<const N: usize, const P: usize, M: GeneratedModel<N, P>>()
+-> Result<ModelKind, AppError> {
+    ModelKind::parse(M::NAME)
+}
+
+/// Builds a model of type `M` from a configuration, with `overrides` replacing model
+/// parameters by name (used to separate the effects of one parameter from the geometry),
+/// through the runtime's [`GeneratedModel`] contract.
+pub fn build_model<const N: usize, const P: usize, M: GeneratedModel<N, P>>(
     cfg: &Config,
     overrides: &BTreeMap<&'static str, f64>,
 ) -> Result<(M, Basis), AppError> {
-    let modes = M::COORDINATES
-        .iter()
-        .filter_map(|n| chain_mode(n))
-        .map(|(_, j)| j)
-        .max()
-        .unwrap_or(1);
-    let shapes = basis(cfg, M::KIND, modes)?;
+    let kind = kind_of::<N, P, M>()?;
+    let shapes = basis(cfg, kind, M::MODES.max(1))?;
     let mut params = cfg.model_params()?;
     for (k, v) in overrides {
         params.insert(k, *v);
     }
-    let model = M::build(&params, &shapes)?;
+    let p = M::params_from_lookup(|n| params.get(n).copied()).map_err(AppError::in_model(kind))?;
+    let i = M::integrals_compute(&p, &shapes).map_err(AppError::in_model(kind))?;
+    let model = M::build(p, i).map_err(AppError::in_model(kind))?;
     Ok((model, shapes))
 }
 
 /// Simulates a configuration with one model type (see [`simulate`] for the dispatch).
-pub fn simulate_model<const N: usize, const P: usize, M: Generated<N, P>>(
+pub fn simulate_model<const N: usize, const P: usize, M: GeneratedModel<N, P> + Sync>(
     cfg: &Config,
     settings: &Settings,
     overrides: &BTreeMap<&'static str, f64>,
 ) -> Result<Run, AppError> {
-    let kind = M::KIND;
+    let kind = kind_of::<N, P, M>()?;
     let drive_err = AppError::in_model::<flexdyn_runtime::trajectory::DriveError>(kind);
     let err = AppError::in_model::<ModelError>(kind);
     let (model, shapes) = build_model::<N, P, M>(cfg, overrides)?;
@@ -458,7 +423,8 @@ pub fn simulate_with_overrides(
     settings: &Settings,
     overrides: &BTreeMap<&'static str, f64>,
 ) -> Result<Run, AppError> {
-    crate::with_model!(cfg.model, m => simulate_model::<{ m::N }, { m::P }, m::Model>(cfg, settings, overrides))
+    // Both tables are expanded from the same list (tested below), so the index is in range.
+    SIMULATE[cfg.model.index()](cfg, settings, overrides)
 }
 
 /// The natural frequencies ω_j (rad/s) of a configuration's link, for `modes` modes.
@@ -470,6 +436,21 @@ pub fn frequencies(cfg: &Config, kind: ModelKind, modes: usize) -> Result<Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_model_the_application_runs_is_simulated_by_its_own_entry() {
+        assert_eq!(SIMULATE.len(), ModelKind::all().count());
+        for kind in ModelKind::all() {
+            let cfg = Config::defaults(kind).unwrap();
+            let settings = Settings {
+                t_end: 1e-4,
+                samples: 2,
+                ..Settings::from_config(&cfg)
+            };
+            let run = simulate(&cfg, &settings).unwrap();
+            assert_eq!(run.model, kind);
+        }
+    }
 
     #[test]
     fn coordinate_names_give_chain_and_mode() {

@@ -360,7 +360,7 @@ mod tests {
 
     #[test]
     fn lengths_keep_the_platform_radius() {
-        let c = Config::defaults(ModelKind::Timoshenko).unwrap();
+        let c = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
         let rp = |c: &Config| c.get("geometry.Rb") - 2.0 * c.get("hinge.Lf") - c.get("link.L");
         for (key, v) in [("L", 0.09), ("L", 0.02), ("Lf", 0.012), ("hinge.Lf", 0.001)] {
             let d = with_value(&c, key, v).unwrap();

@@ -33,7 +33,7 @@ pub fn run(args: Args) -> miette::Result<()> {
         set: args.set,
     };
     let cfg = config.load()?;
-    if args.model.is_some() || cfg.model != ModelKind::Timoshenko {
+    if args.model.is_some() || cfg.model != ModelKind::TIMOSHENKO {
         return Err(miette::miette!(
             help = "drop --model, and `model` from --set and the configuration file; the \
                     physical values of every figure come from the configuration",

@@ -30,7 +30,7 @@ impl ConfigArgs {
         let kind = self.model.as_deref().map(ModelKind::parse).transpose()?;
         let mut cfg = match &self.config {
             Some(path) => Config::from_file(path, kind)?,
-            None => Config::defaults(kind.unwrap_or(ModelKind::Timoshenko))?,
+            None => Config::defaults(kind.unwrap_or(ModelKind::TIMOSHENKO))?,
         };
         for s in &self.set {
             cfg.set(s)?;

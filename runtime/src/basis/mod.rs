@@ -200,6 +200,18 @@ pub enum Theory {
 }
 
 impl Theory {
+    /// The theory whose shapes a model with these basis families (in declaration order)
+    /// reads: `phi, psi` (deflection and cross-section rotation) are Timoshenko modes, `phi`
+    /// alone Euler–Bernoulli modes; `None` for any other set. The one rule that the
+    /// application and the FMU recipe both follow.
+    pub fn of_bases(families: &[&str]) -> Option<Theory> {
+        match families {
+            ["phi", "psi"] => Some(Theory::Timoshenko),
+            ["phi"] => Some(Theory::EulerBernoulli),
+            _ => None,
+        }
+    }
+
     /// The name used on the command line and in JSON output.
     pub fn name(self) -> &'static str {
         match self {
