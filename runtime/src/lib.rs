@@ -13,6 +13,7 @@
 //! | [`hinge`] | circular flexure-hinge compliance: Lobontiu, Paros–Weisbord, exact integrals |
 //! | [`kinematics`] | inverse kinematics of the 3-RPR stage, analytic first and second derivatives |
 //! | [`trajectory`] | platform trajectories, the paper's (5.4) among them |
+//! | [`linearize`] | the state-space model `A, B, C, D` about one point of the motion, and the modes of `A` |
 //! | [`ode`] | RKF45 with error control, and adapters to `ode_solvers` |
 //! | [`perturbation`] | the perturbation series solver for `M q̈ + K0 q = F(t) − ε K(t) q` |
 #![warn(missing_docs)]
@@ -21,6 +22,7 @@ pub mod basis;
 pub mod dynamics;
 pub mod hinge;
 pub mod kinematics;
+pub mod linearize;
 pub mod model;
 pub mod ode;
 pub mod perturbation;

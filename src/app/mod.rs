@@ -8,6 +8,7 @@
 //! | [`table`] | column tables and their CSV text |
 //! | [`plot`] | SVG line plots (plotters, no system fonts needed) |
 //! | [`report`] | the HTML report `index.html` |
+//! | [`linearize`] | a configuration's model linearised about its motion at one time: A, B, C, D and the modes |
 //! | [`sim`] | a configuration → generated model, prescribed motion, solved time series (RKF45, Dopri5, Dop853, perturbation) |
 //! | [`sweep`] | parameter sweeps in parallel, with a progress bar |
 //! | [`reproduce`] | Figures 4–10: data, plots, report |
@@ -18,6 +19,7 @@
 //! [`ModelError`] that says which stage it came from.
 
 pub mod config;
+pub mod linearize;
 pub mod models;
 pub mod plot;
 pub mod report;
@@ -33,6 +35,7 @@ use std::path::PathBuf;
 use crate::output::readable;
 use flexdyn_runtime::basis::BasisError;
 use flexdyn_runtime::hinge::HingeError;
+use flexdyn_runtime::linearize::LinearizeError;
 use flexdyn_runtime::ode::{Method, OdeError};
 use flexdyn_runtime::perturbation::PerturbationError;
 use flexdyn_runtime::quadrature::QuadratureError;
@@ -223,6 +226,9 @@ pub enum ModelError {
         #[source]
         error: OdeError,
     },
+    /// The linearisation or its eigen-analysis failed.
+    #[error("linearize: {0}")]
+    Linearize(#[from] LinearizeError),
     /// The perturbation solver refused the model or failed.
     #[error("perturbation: {0}")]
     Perturbation(#[from] PerturbationError),

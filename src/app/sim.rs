@@ -342,14 +342,8 @@ pub fn simulate_model<const N: usize, const P: usize, M: GeneratedModel<N, P> + 
     };
     let wall_time = started.elapsed().as_secs_f64();
 
-    let l = cfg.get("link.L");
     let modes = shapes.modes();
-    let phi_mid: Vec<f64> = (1..=modes)
-        .map(|j| shapes.shape(0, j, 0, l / 2.0))
-        .collect();
-    let phi_l5: Vec<f64> = (1..=modes)
-        .map(|j| shapes.shape(0, j, 0, l / 5.0))
-        .collect();
+    let (phi_mid, phi_l5) = deflection_shapes(&shapes, cfg.get("link.L"));
     let cm: Vec<Option<(usize, usize)>> = M::COORDINATES.iter().map(|n| chain_mode(n)).collect();
     let mut w_mid: [Vec<f64>; 3] = Default::default();
     let mut w_l5: [Vec<f64>; 3] = Default::default();
@@ -385,6 +379,18 @@ pub fn simulate_model<const N: usize, const P: usize, M: GeneratedModel<N, P> + 
         series,
         wall_time,
     })
+}
+
+/// `φ_j(L/2)` and `φ_j(L/5)` for every mode `j` of `shapes` (index `j − 1`): the weights of
+/// the deflections `W_i(L/2) = Σ_j φ_j(L/2) δ_ij` and `W_i(L/5)` that `simulate` writes and
+/// `linearize` outputs.
+pub fn deflection_shapes(shapes: &Basis, length: f64) -> (Vec<f64>, Vec<f64>) {
+    let at = |x: f64| -> Vec<f64> {
+        (1..=shapes.modes())
+            .map(|j| shapes.shape(0, j, 0, x))
+            .collect()
+    };
+    (at(length / 2.0), at(length / 5.0))
 }
 
 /// Solves `model` by the perturbation series of section 4 at `times`, from rest: the series

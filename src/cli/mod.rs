@@ -9,6 +9,7 @@ mod emit_c;
 mod eval;
 mod fmu;
 mod hinge;
+mod linearize;
 mod modes;
 mod reproduce;
 mod simulate;
@@ -39,6 +40,8 @@ enum Command {
     EmitC(emit_c::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
     Modes(modes::Args),
+    /// Linearise a compliant 3-RPR model about its motion: A, B, C, D and the modes.
+    Linearize(linearize::Args),
     /// Flexure-hinge stiffness by each formula.
     Hinge(hinge::Args),
     /// Simulate a compliant 3-RPR model and write the time series as CSV.
@@ -60,6 +63,7 @@ pub fn run(cli: Cli) -> miette::Result<()> {
         Command::Fmu(args) => fmu::run(args),
         Command::Modes(args) => modes::run(args),
         Command::Hinge(args) => hinge::run(args),
+        Command::Linearize(args) => linearize::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Reproduce(args) => reproduce::run(args),
