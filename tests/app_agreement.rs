@@ -17,6 +17,7 @@ fn run(solver: SolverKind, rtol: f64, atol: f64) -> Run {
         atol,
         t_end: cfg.t_end(),
         samples: 101,
+        rho_inf: 0.8,
     };
     sim::simulate(&cfg, &s).unwrap()
 }

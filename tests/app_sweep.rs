@@ -14,6 +14,7 @@ fn a_parallel_sweep_equals_one_simulation_per_value() {
         atol: 1e-14,
         t_end: cfg.t_end(),
         samples: 51,
+        rho_inf: 0.8,
     };
     let values = [0.002, 0.003, 0.004];
     let table = sweep(

@@ -366,6 +366,7 @@ fn stage_3rpr_matches_the_application_in_fmpy() {
         atol: 1e-17,
         t_end: stop,
         samples,
+        rho_inf: 0.8,
     };
     for (run, c) in [("me", &cfg), ("cs", &cfg), ("stiff", &stiff)] {
         let truth = simulate(c, &settings).unwrap();

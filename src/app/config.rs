@@ -35,11 +35,25 @@ pub enum SolverKind {
     Dopri5,
     /// `ode_solvers`' Dormand–Prince 8(5,3), a high-order cross-check.
     Dop853,
+    /// flexdyn's generalized-α on the second-order form (`solver.rho_inf`).
+    GeneralizedAlpha,
+    /// diffsol's variable-order BDF.
+    Bdf,
+    /// diffsol's ESDIRK3(4).
+    Esdirk34,
 }
 
 impl SolverKind {
     /// Every solver, in a fixed order.
-    pub const ALL: [SolverKind; 4] = [Self::Rkf45, Self::Perturbation, Self::Dopri5, Self::Dop853];
+    pub const ALL: [SolverKind; 7] = [
+        Self::Rkf45,
+        Self::Perturbation,
+        Self::Dopri5,
+        Self::Dop853,
+        Self::GeneralizedAlpha,
+        Self::Bdf,
+        Self::Esdirk34,
+    ];
 
     /// The solver's name on the command line.
     pub fn name(self) -> &'static str {
@@ -48,6 +62,9 @@ impl SolverKind {
             Self::Perturbation => "perturbation",
             Self::Dopri5 => "dopri5",
             Self::Dop853 => "dop853",
+            Self::GeneralizedAlpha => "generalized-alpha",
+            Self::Bdf => "bdf",
+            Self::Esdirk34 => "esdirk34",
         }
     }
 
@@ -301,6 +318,13 @@ pub const SPECS: &[Spec] = &[
             "absolute tolerance on the modal coordinates",
         )
     },
+    opt(range(
+        "solver.rho_inf",
+        "1",
+        0.0,
+        1.0,
+        "spectral radius at infinity of generalized-alpha (default 0.8)",
+    )),
     Spec {
         integer: true,
         min: 2.0,
@@ -321,6 +345,10 @@ pub const SPECS: &[Spec] = &[
         "end of the simulated interval (default trajectory.tf)",
     )),
 ];
+
+/// Generalized-α's spectral radius at infinity when `solver.rho_inf` is not set: it damps
+/// the modes a step does not resolve a little, and keeps second order.
+pub const DEFAULT_RHO_INF: f64 = 0.8;
 
 /// Keys whose values are words, not numbers.
 pub const TEXT_KEYS: &[&str] = &["model", "solver.method"];
@@ -531,6 +559,11 @@ impl Config {
     pub fn t_end(&self) -> f64 {
         self.get_opt("solver.t_end")
             .unwrap_or_else(|| self.get("trajectory.tf"))
+    }
+
+    /// Spectral radius at infinity of generalized-α: `solver.rho_inf`, else 0.8.
+    pub fn rho_inf(&self) -> f64 {
+        self.get_opt("solver.rho_inf").unwrap_or(DEFAULT_RHO_INF)
     }
 
     /// Number of output samples.

@@ -9,7 +9,7 @@
 //! | [`plot`] | SVG line plots (plotters, no system fonts needed) |
 //! | [`report`] | the HTML report `index.html` |
 //! | [`linearize`] | a configuration's model linearised about its motion at one time: A, B, C, D and the modes |
-//! | [`sim`] | a configuration → generated model, prescribed motion, solved time series (RKF45, Dopri5, Dop853, perturbation) |
+//! | [`sim`] | a configuration → generated model, prescribed motion, solved time series (RKF45, Dopri5, Dop853, generalized-α, BDF, ESDIRK34, perturbation) |
 //! | [`sweep`] | parameter sweeps in parallel, with a progress bar |
 //! | [`reproduce`] | Figures 4–10: data, plots, report |
 //!

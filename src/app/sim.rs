@@ -18,7 +18,7 @@ use std::time::Instant;
 use flexdyn_runtime::basis::{Basis, LinkProperties, Normalisation};
 use flexdyn_runtime::kinematics::StageGeometry;
 use flexdyn_runtime::nalgebra::SVector;
-use flexdyn_runtime::ode::{Method, Stats, Tolerances};
+use flexdyn_runtime::ode::{GeneralizedAlphaOptions, Method, Stats, Tolerances, generalized_alpha};
 use flexdyn_runtime::perturbation::{PerturbationOptions, solve_dynamics};
 use flexdyn_runtime::trajectory::{Drive, Paper54};
 use flexdyn_runtime::{Dynamics, GeneratedModel, ModeShapes, Prescribed, Prescription};
@@ -121,6 +121,8 @@ pub struct Settings {
     pub t_end: f64,
     /// Number of output samples over `[0, t_end]`.
     pub samples: usize,
+    /// Spectral radius at infinity of generalized-α, in [0, 1].
+    pub rho_inf: f64,
 }
 
 impl Settings {
@@ -132,6 +134,7 @@ impl Settings {
             atol: cfg.get("solver.atol"),
             t_end: cfg.t_end(),
             samples: cfg.samples(),
+            rho_inf: cfg.rho_inf(),
         }
     }
 
@@ -237,6 +240,9 @@ impl Run {
                 "accepted_steps": s.accepted,
                 "rejected_steps": s.rejected,
                 "evaluations": s.evaluations,
+                "jacobian_evaluations": s.jacobian_evaluations,
+                "newton_iterations": s.newton_iterations,
+                "factorizations": s.factorizations,
             })
         });
         let series = self.series.as_ref().map(|s| {
@@ -317,10 +323,27 @@ pub fn simulate_model<const N: usize, const P: usize, M: GeneratedModel<N, P> + 
     let q0 = SVector::<f64, N>::zeros();
     let started = Instant::now();
     let (qs, stats, series) = match settings.solver {
-        SolverKind::Rkf45 | SolverKind::Dopri5 | SolverKind::Dop853 => {
+        SolverKind::GeneralizedAlpha => {
+            let options = GeneralizedAlphaOptions {
+                tolerances: Tolerances::new(settings.rtol, settings.atol),
+                rho_inf: settings.rho_inf,
+                ..GeneralizedAlphaOptions::default()
+            };
+            let method = Method::GeneralizedAlpha;
+            let sol = generalized_alpha(&model, &prescription, &q0, &q0, &times, &options)
+                .map_err(|error| err(ModelError::Ode { method, error }))?;
+            (sol.q, Some(sol.stats), None)
+        }
+        SolverKind::Rkf45
+        | SolverKind::Dopri5
+        | SolverKind::Dop853
+        | SolverKind::Bdf
+        | SolverKind::Esdirk34 => {
             let method = match settings.solver {
                 SolverKind::Dopri5 => Method::Dopri5,
                 SolverKind::Dop853 => Method::Dop853,
+                SolverKind::Bdf => Method::Bdf,
+                SolverKind::Esdirk34 => Method::Esdirk34,
                 _ => Method::Rkf45,
             };
             let sol = flexdyn_runtime::ode::simulate(
@@ -473,6 +496,7 @@ mod tests {
             atol: 1e-12,
             t_end: 1e-3,
             samples: 11,
+            rho_inf: 0.8,
         };
         let t = s.times();
         assert_eq!(t.len(), 11);

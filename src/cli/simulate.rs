@@ -44,7 +44,8 @@ impl ConfigArgs {
 pub struct Args {
     #[command(flatten)]
     config: ConfigArgs,
-    /// rkf45, perturbation, dopri5 or dop853 (default: the configuration's solver.method).
+    /// rkf45, perturbation, dopri5, dop853, generalized-alpha, bdf or esdirk34 (default: the
+    /// configuration's solver.method).
     #[arg(long)]
     solver: Option<String>,
     /// Relative tolerance (default: solver.rtol).
@@ -56,6 +57,10 @@ pub struct Args {
     /// End time, s (default: the trajectory's t_f).
     #[arg(long = "t-end", allow_hyphen_values = true)]
     t_end: Option<f64>,
+    /// Spectral radius at infinity of generalized-alpha, in [0, 1] (default: solver.rho_inf,
+    /// 0.8).
+    #[arg(long = "rho-inf", allow_hyphen_values = true)]
+    rho_inf: Option<f64>,
     /// Number of uniformly spaced output times (default: solver.samples, 1001).
     #[arg(long, allow_hyphen_values = true)]
     samples: Option<f64>,
@@ -78,6 +83,7 @@ pub fn run(args: Args) -> miette::Result<()> {
         ("solver.atol", args.atol),
         ("solver.t_end", args.t_end),
         ("solver.samples", args.samples),
+        ("solver.rho_inf", args.rho_inf),
     ] {
         if let Some(v) = v {
             cfg.set_value(key, v)?;
