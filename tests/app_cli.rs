@@ -160,7 +160,9 @@ fn reproduce_writes_every_figure_and_a_report() {
     let ids: Vec<&str> = reports.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(
         ids,
-        ["fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10"]
+        [
+            "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "figspin"
+        ]
     );
     let html = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
     for id in &ids {
@@ -184,6 +186,14 @@ fn reproduce_writes_every_figure_and_a_report() {
     assert!(
         fig10.measured.iter().any(|m| m.contains("does not enter")),
         "{fig10:?}"
+    );
+    // The spinning-link figure checks (3.24) against the linearised frequencies.
+    let spin = &reports[7];
+    assert!(
+        spin.measured
+            .iter()
+            .any(|m| m.contains("(3.24) with the corrected β_jL holds for the Euler–Bernoulli")),
+        "{spin:?}"
     );
 }
 

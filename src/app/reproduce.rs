@@ -9,6 +9,7 @@ use indicatif::ProgressBar;
 use rayon::prelude::*;
 
 use super::config::{Config, ModelKind, SolverKind};
+use super::linearize;
 use super::plot::{Mark, Plot, Series};
 use super::report::{FigureReport, Verdict};
 use super::sim::{self, Run, Settings, max_abs};
@@ -41,8 +42,8 @@ impl Default for Plan {
 impl Plan {
     fn jobs(&self) -> u64 {
         // fig4: 2 theories × points; fig5–7: 2 runs; fig8: points; fig9: 3 × points;
-        // fig10: 2 × points + 1; assembling the report: 1.
-        (2 * self.frequency_points + 6 * self.sweep_points + 4) as u64
+        // fig10: 2 × points + 1; figspin: 2 × (points + 1); assembling the report: 1.
+        (4 * self.frequency_points + 6 * self.sweep_points + 6) as u64
     }
 }
 
@@ -757,6 +758,153 @@ fn fig10(cx: &Figures) -> Result<Figure, AppError> {
     })
 }
 
+/// Frequencies of the links spinning at a constant rate β̇ (every `beta_i_dot`, from the pose
+/// at t = 0), by `linearize`, for the Euler–Bernoulli and Timoshenko models, against (3.24)
+/// `ω² = ω₀² − β̇²` (with the corrected β_jL, docs/errata.md §3.23); and each model's critical
+/// speed, where the first frequency reaches zero.
+fn fig_spin(cx: &Figures) -> Result<Figure, AppError> {
+    let kinds = [ModelKind::EULER_BERNOULLI, ModelKind::TIMOSHENKO];
+    let points = cx.plan.frequency_points.max(2);
+    let mut table = Table::new();
+    let mut series = Vec::new();
+    let mut measured = Vec::new();
+    let mut eb_dev = f64::NAN;
+    let mut eb_crit_ratio = f64::NAN;
+    let mut all_fall = true;
+    // Whether the Timoshenko frequencies lie above (3.24) at every spinning point, and its
+    // critical speed above ω₀1.
+    let mut tbt_slower = true;
+    let mut tbt_crit_above = false;
+    for (ki, &kind) in kinds.iter().enumerate() {
+        let cfg = cx.with_model(kind);
+        let crit = linearize::critical_spin(&cfg)?;
+        cx.bar.inc(1);
+        let (rest, _) = linearize::spinning(&cfg, 0.0)?;
+        // All three links spin alike: every frequency comes three times; keep one of each.
+        let w0: Vec<f64> = rest.iter().step_by(3).map(|m| m.omega_rad_s).collect();
+        let top = 0.98 * crit.unwrap_or(w0[0]);
+        let rates = linspace(0.0, top, points);
+        let rows: Vec<Vec<f64>> = rates
+            .par_iter()
+            .map(|&r| {
+                let (m, _) = linearize::spinning(&cfg, r)?;
+                cx.bar.inc(1);
+                Ok(m.iter().step_by(3).map(|m| m.omega_rad_s).collect())
+            })
+            .collect::<Result<_, AppError>>()?;
+        let name = if ki == 0 { "ebbt" } else { "tbt" };
+        let label = if ki == 0 {
+            "Euler–Bernoulli"
+        } else {
+            "Timoshenko"
+        };
+        if ki == 0 {
+            table.push("beta_dot_rad_s", rates.clone())?;
+        } else {
+            table.push("beta_dot_tbt_rad_s", rates.clone())?;
+        }
+        let mut dev_max: f64 = 0.0;
+        for (j, &w0j) in w0.iter().enumerate() {
+            let w: Vec<f64> = rows.iter().map(|r| r[j]).collect();
+            all_fall &= monotonic(&w) == -1;
+            let formula: Vec<f64> = rates
+                .iter()
+                .map(|r| (w0j * w0j - r * r).max(0.0).sqrt())
+                .collect();
+            for (a, r) in w.iter().zip(&rates) {
+                dev_max = dev_max.max((a * a - (w0j * w0j - r * r)).abs() / (w0j * w0j));
+                if ki == 1 && *r > 0.0 {
+                    tbt_slower &= a * a > w0j * w0j - r * r;
+                }
+            }
+            table.push(
+                format!("f{}_{name}_hz", j + 1),
+                w.iter().map(|x| hz(*x)).collect(),
+            )?;
+            table.push(
+                format!("f{}_{name}_3_24_hz", j + 1),
+                formula.iter().map(|x| hz(*x)).collect(),
+            )?;
+            let x: Vec<f64> = rates.iter().map(|r| r / 1e3).collect();
+            series.push(Series::line(
+                format!("mode {} {label}", j + 1),
+                x.clone(),
+                w.iter().map(|x| hz(*x) / 1e3).collect(),
+            ));
+            if j == 0 {
+                series.push(
+                    Series::line(
+                        format!("mode 1 {label}, (3.24)"),
+                        x,
+                        formula.iter().map(|x| hz(*x) / 1e3).collect(),
+                    )
+                    .with_mark(Mark::Dashed),
+                );
+            }
+        }
+        match crit {
+            Some(c) => {
+                let ratio = c / w0[0];
+                if ki == 0 {
+                    eb_crit_ratio = ratio;
+                    eb_dev = dev_max;
+                } else {
+                    tbt_crit_above = ratio > 1.0;
+                }
+                measured.push(format!(
+                    "{label}: the first frequency reaches zero at β̇_c = {c:.1} rad/s = {ratio:.6} ω₀1 (ω₀1 = {:.1} rad/s); over β̇ = 0 … {:.0} rad/s the largest |ω² − (ω₀² − β̇²)| of modes 1–{} is {dev_max:.2e} ω₀².",
+                    w0[0],
+                    top,
+                    w0.len()
+                ));
+            }
+            None => measured.push(format!(
+                "{label}: no critical speed below 100 ω₀1 (ω₀1 = {:.1} rad/s).",
+                w0[0]
+            )),
+        }
+    }
+    measured.insert(
+        0,
+        format!(
+            "Every frequency falls as the spin rate rises: {} (modes 1–3, both models).",
+            if all_fall { "yes" } else { "no" }
+        ),
+    );
+    let holds = eb_dev < 1e-6 && (eb_crit_ratio - 1.0).abs() < 1e-6;
+    measured.push(format!(
+        "(3.24) with the corrected β_jL {} the Euler–Bernoulli model (to {eb_dev:.1e} of ω₀²; its critical speed is ω₀1 to {:.1e}).",
+        if holds { "holds for" } else { "does not hold for" },
+        (eb_crit_ratio - 1.0).abs()
+    ));
+    measured.push(if tbt_slower && tbt_crit_above {
+        "The Timoshenko frequencies lie above (3.24) at every spinning point and its critical speed above ω₀1: the rotary inertia adds to the mass but not to the centrifugal softening ρA β̇² W² (the derivation in docs/cli/linearize.md).".to_string()
+    } else {
+        "The Timoshenko frequencies do not lie above (3.24) everywhere, against the derivation in docs/cli/linearize.md.".to_string()
+    });
+    Ok(Figure {
+        report: FigureReport {
+            id: "figspin".into(),
+            title: "Natural frequency versus spin rate (3.21)–(3.24)".into(),
+            caption: "Frequencies of modes 1–3 of links spinning at a constant rate β̇ (hinge at rest), from the eigenvalues of flexdyn linearize's A at the pose of t = 0, for the Euler–Bernoulli model (3.20) and the Timoshenko model (3.17); dashed: (3.24), ω² = ω₀² − β̇², for mode 1.".into(),
+            claim: "The link's natural frequency decreases with its angular velocity and reaches zero at the critical value β̇_c = √(EI q²/Q¹); (3.24): ω² = EI(β_jL)⁴/(ρAL⁴) − β̇² (with the corrected β_jL).".into(),
+            measured,
+            verdict: if holds && all_fall {
+                Verdict::Confirmed
+            } else {
+                Verdict::NotConfirmed
+            },
+        },
+        table,
+        plots: vec![Plot {
+            title: "Fig. (3.24) — natural frequency vs spin rate".into(),
+            x_label: "spin rate β̇ [krad/s]".into(),
+            y_label: "natural frequency [kHz]".into(),
+            series,
+        }],
+    })
+}
+
 /// Computes every figure from a base configuration (its model is ignored: each figure picks
 /// the models it compares).
 pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figure>, AppError> {
@@ -790,6 +938,7 @@ pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figur
     out.push(fig6(&cx, &rk, &pt)?);
     out.push(modes_figure(&rk, true, rtol)?);
     out.extend(sweeps);
+    out.push(fig_spin(&cx)?);
     bar.inc(1);
     Ok(out)
 }
