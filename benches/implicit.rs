@@ -3,8 +3,8 @@
 //! Dop853 and the perturbation series at the same tolerance, each with its error against
 //! Dop853 at rtol 1e-13 and its statistics (printed once, outside the timing loop); and the
 //! cost of one tangent (the Jacobian the implicit solvers and `linearize` use) against one
-//! right-hand side. The tangents are whatever `Dynamics::tangent` of the generated model is
-//! (central differences of the right-hand side until the generator emits Jacobians).
+//! right-hand side. The tangents are the generated model's symbolic `Dynamics::tangent`
+//! (`benches/tangent.rs` times it against the finite-difference one, also at larger r).
 
 mod common;
 

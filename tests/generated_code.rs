@@ -70,6 +70,8 @@ fn generated_code_has_no_unsafe_and_no_heap_types_in_the_hot_path() {
             "pub fn mass_matrix(",
             "pub fn coupling(",
             "pub fn energy(",
+            "pub fn tangent(",
+            "pub fn prescribed_tangent(",
         ] {
             let start = code.find(f).unwrap_or_else(|| panic!("{name}: no {f}"));
             let body = &code[start..];

@@ -1,6 +1,9 @@
 //! The generated code and the generator's interpreter agree, for every model in `models/`, at
 //! random points: the mass matrix, the right-hand side, the accelerations and the energies, to
-//! 1e-12 relative (in the max norm of each quantity).
+//! 1e-12 relative (in the max norm of each quantity); and the generated Jacobians
+//! (`Dynamics::tangent`, `Dynamics::prescribed_tangent`) agree with the interpreter's to
+//! 1e-10 and with Ridders-extrapolated central differences of the generated `mass` and `rhs`
+//! to 1e-8 relative.
 //!
 //! The two are independent evaluations of the same classified equations: the interpreter walks
 //! the symbolic DAG with exact-rational coefficients rounded once; the generated code is the
@@ -15,6 +18,11 @@ use flexdyn_codegen::Derived;
 
 const POINTS: usize = 25;
 const TOL: f64 = 1e-12;
+/// Generated against interpreted Jacobians: both exact, but an entry is a longer sum than a
+/// piece of the right-hand side, so rounding differs more.
+const JAC_TOL: f64 = 1e-10;
+/// Generated Jacobians against difference quotients.
+const FD_TOL: f64 = 1e-8;
 
 /// A small deterministic generator (SplitMix64), so failures reproduce.
 struct Rng(u64);
@@ -65,7 +73,77 @@ fn random_point(d: &Derived, rng: &mut Rng) -> BTreeMap<String, f64> {
     v
 }
 
+/// The derivative of `f` at 0 by Ridders' method: central differences at steps `h0 / 1.4^k`
+/// extrapolated to zero step in a Neville tableau; the estimate with the smallest estimated
+/// error, with that estimate (elementwise in the max norm).
+fn ridders(f: &dyn Fn(f64) -> Vec<f64>, h0: f64) -> (Vec<f64>, f64) {
+    const SHRINK: f64 = 1.4;
+    let dist = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+    };
+    let central = |h: f64| -> Vec<f64> {
+        let (p, m) = (f(h), f(-h));
+        p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect()
+    };
+    let mut h = h0;
+    let mut table: Vec<Vec<Vec<f64>>> = vec![vec![central(h)]];
+    let (mut best, mut best_err) = (table[0][0].clone(), f64::INFINITY);
+    for i in 1..10 {
+        h /= SHRINK;
+        let mut row = vec![central(h)];
+        let mut fac = SHRINK * SHRINK;
+        for j in 1..=i {
+            let (prev, cur) = (&table[i - 1][j - 1], &row[j - 1]);
+            let next: Vec<f64> = cur
+                .iter()
+                .zip(prev)
+                .map(|(c, p)| (c * fac - p) / (fac - 1.0))
+                .collect();
+            fac *= SHRINK * SHRINK;
+            let err = dist(&next, cur).max(dist(&next, prev));
+            if err <= best_err {
+                best_err = err;
+                best = next.clone();
+            }
+            row.push(next);
+        }
+        let stalled = dist(&row[i], &table[i - 1][i - 1]) >= 2.0 * best_err;
+        table.push(row);
+        if stalled {
+            break;
+        }
+    }
+    (best, best_err)
+}
+
+/// `a` against the difference quotients `b` (column-major, as nalgebra stores them), to
+/// [`FD_TOL`] of the larger max norm (floor 1e-9), widened only by the quotients' own
+/// error (ten times Ridders' estimate, which is an order of magnitude: the 3-RPR residual at
+/// these unphysically large modal coordinates is a difference of terms of order 1e4 whose
+/// rounding, ~1e-12 / h, is the quotients' error, not the Jacobians').
+fn close_fd(what: &str, model: &str, a: &[f64], b: &[f64], fd_err: f64) {
+    let scale = a
+        .iter()
+        .chain(b)
+        .fold(0.0_f64, |m, x| m.max(x.abs()))
+        .max(1e-9);
+    let err = a
+        .iter()
+        .zip(b)
+        .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(
+        err <= FD_TOL * scale + 10.0 * fd_err,
+        "{model}: {what} differs from the difference quotients by {err:e} (scale {scale:e}, quotient error {fd_err:e})\n generated {a:?}\n quotients {b:?}"
+    );
+}
+
 fn close_vec(what: &str, model: &str, a: &[f64], b: &[f64]) {
+    close_vec_tol(what, model, a, b, TOL)
+}
+
+fn close_vec_tol(what: &str, model: &str, a: &[f64], b: &[f64], tol: f64) {
     assert_eq!(a.len(), b.len());
     let scale = b.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     let err = a
@@ -73,7 +151,7 @@ fn close_vec(what: &str, model: &str, a: &[f64], b: &[f64]) {
         .zip(b)
         .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
     assert!(
-        err <= TOL * scale.max(f64::MIN_POSITIVE),
+        err <= tol * scale.max(f64::MIN_POSITIVE),
         "{model}: {what} differs by {err:e} (scale {scale:e})\n generated   {a:?}\n interpreter {b:?}"
     );
 }
@@ -141,6 +219,7 @@ macro_rules! compare {
                     .copied()
                     .unwrap_or(f64::NAN)
             };
+            jacobians_agree(name, &d, &values, &ev, &model, t, &q, &qd, &p);
             let (kin, pot) = Dynamics::energy(&model, t, &q, &qd, &p);
             close_vec(
                 "energy",
@@ -157,6 +236,107 @@ macro_rules! compare {
             "{name}: the mass matrix was singular at most random points"
         );
     }};
+}
+
+/// The generated tangents at `q̈` = the interpreter's accelerations, against the
+/// interpreter's (`flexdyn eval --jacobian`) and against difference quotients of the
+/// generated `R = M q̈ − rhs` (`q̈` held).
+#[allow(clippy::too_many_arguments)]
+fn jacobians_agree<M: Dynamics<N, P>, const N: usize, const P: usize>(
+    name: &str,
+    d: &Derived,
+    values: &BTreeMap<String, f64>,
+    ev: &flexdyn_codegen::interp::Evaluation,
+    model: &M,
+    t: f64,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    p: &Prescribed<P>,
+) {
+    assert!(
+        M::EXACT_TANGENT,
+        "{name}: the generated tangent is not marked exact"
+    );
+    let qdd = SVector::<f64, N>::from_fn(|k, _| ev.qddot[k]);
+    let tan = model.tangent(t, q, qd, &qdd, p);
+    let pt = model.prescribed_tangent(t, q, qd, &qdd, p);
+    let jac = flexdyn_codegen::interp::jacobian(d, values, ev).expect("interpreter Jacobian");
+    close_vec_tol(
+        "∂R/∂q",
+        name,
+        tan.stiffness.as_slice(),
+        jac.dr_dq.as_slice(),
+        JAC_TOL,
+    );
+    close_vec_tol(
+        "∂R/∂q̇",
+        name,
+        tan.damping.as_slice(),
+        jac.dr_dqdot.as_slice(),
+        JAC_TOL,
+    );
+    let mine = [&pt.value, &pt.rate, &pt.accel];
+    for (k, what) in ["∂R/∂p", "∂R/∂ṗ", "∂R/∂p̈"].into_iter().enumerate() {
+        close_vec_tol(
+            what,
+            name,
+            mine[k].as_slice(),
+            jac.dr_dprescribed[k].as_slice(),
+            JAC_TOL,
+        );
+    }
+    let residual = |q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>| {
+        model.mass(t, q, p) * qdd - model.rhs(t, q, qd, p)
+    };
+    let step = |x: f64| 0.1 * x.abs().max(1.0);
+    // Column by column: ∂R/∂q, ∂R/∂q̇.
+    let mut fd_q = Vec::new();
+    let mut fd_qd = Vec::new();
+    let mut err: f64 = 0.0;
+    for j in 0..N {
+        let f = |h: f64| {
+            let mut x = *q;
+            x[j] += h;
+            residual(&x, qd, p).as_slice().to_vec()
+        };
+        let (col, e) = ridders(&f, step(q[j]));
+        fd_q.extend(col);
+        err = err.max(e);
+    }
+    close_fd("∂R/∂q", name, tan.stiffness.as_slice(), &fd_q, err);
+    err = 0.0;
+    for j in 0..N {
+        let f = |h: f64| {
+            let mut x = *qd;
+            x[j] += h;
+            residual(q, &x, p).as_slice().to_vec()
+        };
+        let (col, e) = ridders(&f, step(qd[j]));
+        fd_qd.extend(col);
+        err = err.max(e);
+    }
+    close_fd("∂R/∂q̇", name, tan.damping.as_slice(), &fd_qd, err);
+    for (k, what) in ["∂R/∂p", "∂R/∂ṗ", "∂R/∂p̈"].into_iter().enumerate() {
+        let mut fd = Vec::new();
+        err = 0.0;
+        for j in 0..P {
+            let slot = |pp: &mut Prescribed<P>, h: f64| match k {
+                0 => pp.value[j] += h,
+                1 => pp.rate[j] += h,
+                _ => pp.accel[j] += h,
+            };
+            let x0 = [p.value[j], p.rate[j], p.accel[j]][k];
+            let f = |h: f64| {
+                let mut pp = *p;
+                slot(&mut pp, h);
+                residual(q, qd, &pp).as_slice().to_vec()
+            };
+            let (col, e) = ridders(&f, step(x0));
+            fd.extend(col);
+            err = err.max(e);
+        }
+        close_fd(what, name, mine[k].as_slice(), &fd, err);
+    }
 }
 
 #[test]

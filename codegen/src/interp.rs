@@ -12,7 +12,7 @@
 //! | `i_phi_1_phi_2` | modal integrals, by table name |
 //!
 //! The result holds every classified piece as numbers, the mass matrix, the right-hand side
-//! `f` of `M q̈ = f` and the accelerations `q̈`.
+//! `f` of `M q̈ = f` and the accelerations `q̈`; [`jacobian`] adds their derivatives.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -226,5 +226,114 @@ pub fn evaluate(d: &Derived, values: &BTreeMap<String, f64>) -> Result<Evaluatio
         rhs,
         qddot,
         solver,
+    })
+}
+
+/// The Jacobians of a model at one point, as numbers: the derivatives of the residual
+/// `R = M q̈ − f` (evaluated at the accelerations `q̈` of the same point) and of the
+/// accelerations `q̈ = M⁻¹ f` themselves, `∂q̈/∂x = −M⁻¹ ∂R/∂x`. Rows are coordinates;
+/// columns coordinates (`…_dq`, `…_dqdot`) or prescribed coordinates.
+#[derive(Clone, Debug)]
+pub struct JacobianEvaluation {
+    /// `∂R/∂q`, the tangent stiffness, with `∂(M q̈)/∂q`.
+    pub dr_dq: DMatrix<f64>,
+    /// `∂R/∂q̇`, the tangent damping.
+    pub dr_dqdot: DMatrix<f64>,
+    /// `∂R/∂p`, `∂R/∂ṗ`, `∂R/∂p̈` (N × P each).
+    pub dr_dprescribed: [DMatrix<f64>; 3],
+    /// `∂q̈/∂q`.
+    pub dqddot_dq: DMatrix<f64>,
+    /// `∂q̈/∂q̇`.
+    pub dqddot_dqdot: DMatrix<f64>,
+    /// `∂q̈/∂p`, `∂q̈/∂ṗ`, `∂q̈/∂p̈` (N × P each).
+    pub dqddot_dprescribed: [DMatrix<f64>; 3],
+}
+
+impl JacobianEvaluation {
+    /// A JSON form: `{ "dqddot_dq": rows, "dqddot_dqdot": rows, "dqddot_dprescribed":
+    /// { "value": rows, "rate": rows, "accel": rows } }`.
+    pub fn to_json(&self) -> serde_json::Value {
+        // `+ 0.0` turns the `−0.0` of `−M⁻¹ 0` into `0`.
+        let m = |a: &DMatrix<f64>| -> Vec<Vec<f64>> {
+            (0..a.nrows())
+                .map(|i| (0..a.ncols()).map(|j| a[(i, j)] + 0.0).collect())
+                .collect()
+        };
+        let [value, rate, accel] = &self.dqddot_dprescribed;
+        serde_json::json!({
+            "dqddot_dq": m(&self.dqddot_dq),
+            "dqddot_dqdot": m(&self.dqddot_dqdot),
+            "dqddot_dprescribed": {
+                "value": m(value),
+                "rate": m(rate),
+                "accel": m(accel),
+            },
+        })
+    }
+}
+
+/// Evaluates the symbolic Jacobians of `d` ([`crate::jacobian`]) at `values`, with the
+/// accelerations of `ev` (the evaluation at the same values) where `∂(M q̈)/∂·` needs them.
+pub fn jacobian(
+    d: &Derived,
+    values: &BTreeMap<String, f64>,
+    ev: &Evaluation,
+) -> Result<JacobianEvaluation, InterpError> {
+    let lookup = |a: Atom| match a {
+        Atom::Coord { index, order: 2 } => ev.qddot[index as usize],
+        _ => values.get(&value_name(d, a)).copied().unwrap_or(f64::NAN),
+    };
+    let n = d.coords.len();
+    let np = d.prescribed.len();
+    let eval = |rows: &[Vec<ExprId>], cols: usize, piece: &'static str| {
+        let mut out = DMatrix::zeros(n, cols);
+        for (k, row) in rows.iter().enumerate() {
+            for (j, &e) in row.iter().enumerate() {
+                if d.ctx.is_zero(e) {
+                    continue;
+                }
+                let v = d.ctx.eval(e, &lookup);
+                if !v.is_finite() {
+                    return Err(InterpError::NotFinite {
+                        piece,
+                        coord: d.coords[k].name.clone(),
+                        value: v,
+                    });
+                }
+                out[(k, j)] = v;
+            }
+        }
+        Ok(out)
+    };
+    let j = &d.jacobians;
+    let dr_dq = eval(&j.dq, n, "tangent stiffness")?;
+    let dr_dqdot = eval(&j.dqd, n, "tangent damping")?;
+    let dr_dprescribed = [
+        eval(&j.value, np, "derivative in the prescribed values")?,
+        eval(&j.rate, np, "derivative in the prescribed rates")?,
+        eval(&j.accel, np, "derivative in the prescribed accelerations")?,
+    ];
+    // −M⁻¹ X, with the factorisation `evaluate` used.
+    let solve = |x: &DMatrix<f64>| -> Result<DMatrix<f64>, InterpError> {
+        let s = match ev.solver {
+            Solver::Cholesky => ev.mass.clone().cholesky().map(|c| c.solve(x)),
+            Solver::Lu => ev.mass.clone().lu().solve(x),
+        };
+        match s {
+            Some(s) if s.iter().all(|v| v.is_finite()) => Ok(-s),
+            _ => Err(InterpError::Singular),
+        }
+    };
+    Ok(JacobianEvaluation {
+        dqddot_dq: solve(&dr_dq)?,
+        dqddot_dqdot: solve(&dr_dqdot)?,
+        dqddot_dprescribed: [
+            solve(&dr_dprescribed[0])?,
+            solve(&dr_dprescribed[1])?,
+            solve(&dr_dprescribed[2])?,
+        ],
+        dr_dq,
+        dr_dqdot,
+        dr_dprescribed,
     })
 }

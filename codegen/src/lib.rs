@@ -16,7 +16,8 @@
 //! the tests and benches), [`check`], [`parse`], [`read_model`], with [`GenerateOptions`].
 //! Their results are [`RustModule`], [`Derived`] (the classified equations) and [`Failure`]
 //! (the rendered diagnostics). Beside them, public modules for what reads a [`Derived`]:
-//! [`classify`] (its types and renderings), [`interp`] (evaluation), [`emit`] (Rust from a
+//! [`classify`] (its types and renderings), [`interp`] (evaluation), [`jacobian`] (the
+//! symbolic Jacobians a [`Derived`] holds), [`emit`] (Rust from a
 //! `Derived`), [`sym`] (the expression arena `Derived` points into), [`diagnostics`], and
 //! the front end's [`syntax`] and [`check`](mod@check) for the tests of those passes. The
 //! passes in between (lowering, Lagrange's equations) and the pipeline itself are private.
@@ -27,6 +28,7 @@ pub mod classify;
 pub mod diagnostics;
 pub mod emit;
 pub mod interp;
+pub mod jacobian;
 mod lagrange;
 mod lower;
 mod pipeline;

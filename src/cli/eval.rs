@@ -1,5 +1,7 @@
-//! `flexdyn eval FILE --set NAME=VALUE … [--json]`: the mass matrix, the right-hand side and
-//! the accelerations at one point, through the generator's interpreter (no rebuild).
+//! `flexdyn eval FILE --set NAME=VALUE … [--jacobian] [--json]`: the mass matrix, the
+//! right-hand side and the accelerations at one point, and with `--jacobian` their
+//! derivatives with respect to the state and the prescribed motion, through the generator's
+//! interpreter (no rebuild).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -19,6 +21,10 @@ pub struct Args {
     /// each value.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
+    /// Also print the Jacobians of the accelerations: ∂q̈/∂q, ∂q̈/∂q̇ and ∂q̈ with respect to
+    /// each prescribed value, rate and acceleration, from the symbolic derivatives.
+    #[arg(long)]
+    pub jacobian: bool,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -70,8 +76,19 @@ pub fn run(args: Args) -> miette::Result<()> {
     }
     // Values the equations do not need default to nothing; those they need must be given.
     let ev = flexdyn_codegen::interp::evaluate(&d, &values).map_err(|e| miette::miette!("{e}"))?;
+    let jac = if args.jacobian {
+        Some(
+            flexdyn_codegen::interp::jacobian(&d, &values, &ev)
+                .map_err(|e| miette::miette!("{e}"))?,
+        )
+    } else {
+        None
+    };
     if args.json {
         let mut json = ev.to_json();
+        if let Some(jac) = &jac {
+            json["jacobian"] = jac.to_json();
+        }
         json["model"] = serde_json::json!(d.name);
         json["coordinates"] =
             serde_json::json!(d.coords.iter().map(|c| &c.name).collect::<Vec<_>>());
@@ -104,6 +121,56 @@ pub fn run(args: Args) -> miette::Result<()> {
             ev.rhs[i], ev.qddot[i]
         );
     }
+    if let Some(jac) = &jac {
+        let pnames: Vec<&str> = d.prescribed.iter().map(|c| c.name.as_str()).collect();
+        let qd_names: Vec<String> = names.iter().map(|n| format!("{n}_dot")).collect();
+        let qd_names: Vec<&str> = qd_names.iter().map(String::as_str).collect();
+        out += &table("∂q̈/∂q", &names, &names, &jac.dqddot_dq);
+        out += &table("∂q̈/∂q̇", &names, &qd_names, &jac.dqddot_dqdot);
+        if !pnames.is_empty() {
+            let [value, rate, accel] = &jac.dqddot_dprescribed;
+            let with = |suffix: &str| -> Vec<String> {
+                pnames.iter().map(|n| format!("{n}{suffix}")).collect()
+            };
+            let (r, a) = (with("_dot"), with("_ddot"));
+            let r: Vec<&str> = r.iter().map(String::as_str).collect();
+            let a: Vec<&str> = a.iter().map(String::as_str).collect();
+            out += &table("∂q̈/∂(prescribed values)", &names, &pnames, value);
+            out += &table("∂q̈/∂(prescribed rates)", &names, &r, rate);
+            out += &table("∂q̈/∂(prescribed accelerations)", &names, &a, accel);
+        }
+    }
     flexdyn::output::print(out)?;
     Ok(())
+}
+
+/// A matrix as a table: a title, a header of column names, one line per row name. Exact
+/// zeros (structural or not) print as `0`, so the pattern is visible.
+fn table(title: &str, rows: &[&str], cols: &[&str], m: &nalgebra::DMatrix<f64>) -> String {
+    let rw = rows.iter().map(|n| n.chars().count()).max().unwrap_or(1);
+    let cw = cols
+        .iter()
+        .map(|n| n.chars().count())
+        .max()
+        .unwrap_or(1)
+        .max(13);
+    let mut out = format!("\n{title} (row: q̈ of; column: with respect to):\n");
+    out += &format!("  {:<rw$}", "");
+    for c in cols {
+        out += &format!(" {c:>cw$}");
+    }
+    out += "\n";
+    for (i, r) in rows.iter().enumerate() {
+        out += &format!("  {r:<rw$}");
+        for j in 0..cols.len() {
+            let v = m[(i, j)];
+            if v == 0.0 {
+                out += &format!(" {:>cw$}", "0");
+            } else {
+                out += &format!(" {v:>cw$.6e}");
+            }
+        }
+        out += "\n";
+    }
+    out
 }

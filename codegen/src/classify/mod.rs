@@ -83,6 +83,9 @@ pub struct Derived {
     pub linear_parametric: bool,
     /// Why the two flags above are what they are, in one or two sentences.
     pub form_reason: String,
+    /// The derivatives of every residual with respect to the coordinates, velocities and
+    /// prescribed values, rates and accelerations ([`crate::jacobian`]).
+    pub jacobians: crate::jacobian::Jacobians,
 }
 
 /// Classifies the residuals of [`crate::lagrange::lagrange`] (see the module docs).
@@ -203,6 +206,7 @@ pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
     }
     let (mass_constant, linear_parametric, form_reason) =
         model_form(&mut ctx, &equations, &lowered.coords);
+    let jacobians = crate::jacobian::jacobians(&mut ctx, &equations, n, np);
     Ok(Derived {
         ctx,
         name: lowered.name,
@@ -219,6 +223,7 @@ pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
         mass_constant,
         linear_parametric,
         form_reason,
+        jacobians,
     })
 }
 

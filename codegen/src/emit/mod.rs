@@ -17,6 +17,7 @@
 mod ast;
 pub mod contract;
 mod cse;
+mod tangent;
 
 use std::fmt::Write as _;
 
@@ -140,6 +141,9 @@ struct Emitter<'d> {
     exprs: Vec<Expr>,
     /// Fields of structs, by the struct's name, spliced likewise.
     struct_fields: Vec<(String, syn::Fields)>,
+    /// Whether the body being rendered takes the accelerations as an argument `qdd` (the
+    /// tangents); elsewhere an acceleration is an internal error.
+    qdd_argument: bool,
     err: Option<String>,
 }
 
@@ -192,6 +196,7 @@ impl<'d> Emitter<'d> {
             bodies: Vec::new(),
             exprs: Vec::new(),
             struct_fields: Vec::new(),
+            qdd_argument: false,
             err: None,
         }
     }
@@ -232,6 +237,7 @@ impl<'d> Emitter<'d> {
                 match order {
                     0 => ast::index(ast::var("q"), i),
                     1 => ast::index(ast::var("qd"), i),
+                    2 if self.qdd_argument => ast::index(ast::var("qdd"), i),
                     _ => {
                         self.fail("an acceleration outside the mass matrix");
                         zero()
@@ -592,6 +598,8 @@ impl<'d> Emitter<'d> {
             |e: &Equation| e.forcing,
         );
         let rhs_fn = self.rhs_fn();
+        let tangent_fn = self.tangent_fn();
+        let prescribed_tangent_fn = self.prescribed_tangent_fn();
         let energy_fn = self.energy_fn();
         let excitation_fn = if linear {
             self.excitation_fn()
@@ -704,6 +712,8 @@ impl<'d> Emitter<'d> {
                 pub fn accelerations(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> Result<SVector<f64, N>, DynamicsError> {
                     #accel_body
                 }
+                #tangent_fn
+                #prescribed_tangent_fn
                 #energy_fn
             }
 
@@ -786,6 +796,7 @@ impl<'d> Emitter<'d> {
         let lin_reason_doc = doc(&lin_reason_doc);
         let [use_value, use_rate, use_accel] = self.prescribed_use(mass_const);
         let use_doc = doc(&use_doc(&presc_names, [&use_value, &use_rate, &use_accel]));
+        let tangent_methods = tangent::dynamics_methods();
         if let Some(detail) = self.err.take() {
             return Err(EmitError {
                 model: d.name.clone(),
@@ -848,6 +859,7 @@ impl<'d> Emitter<'d> {
                 fn energy(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> (f64, f64) {
                     Model::energy(self, t, q, qd, p)
                 }
+                #tangent_methods
                 #lin_method
             }
 
