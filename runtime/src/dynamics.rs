@@ -189,8 +189,8 @@ pub trait Dynamics<const N: usize, const P: usize> {
     /// `∂R/∂q` (with `∂(M q̈)/∂q` for a state-dependent mass) and `∂R/∂q̇`, which the implicit
     /// integrators' Newton iterations use.
     ///
-    /// The default is [`finite_difference_tangent`], the fallback until the generator emits
-    /// symbolic Jacobians; a model with exact ones overrides this and sets
+    /// The default is [`finite_difference_tangent`], the fallback for hand-written models;
+    /// generated models override it with their symbolic Jacobians and set
     /// [`EXACT_TANGENT`](Dynamics::EXACT_TANGENT).
     fn tangent(
         &self,

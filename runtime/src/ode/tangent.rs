@@ -9,7 +9,8 @@
 //! by Newton's method, which needs its tangent matrices: `∂R/∂q̈ = M`, the tangent damping
 //! `∂R/∂q̇ = −∂rhs/∂q̇`, and the tangent stiffness `∂R/∂q = ∂(M q̈)/∂q − ∂rhs/∂q`, whose first
 //! term is non-zero when the mass depends on the state. [`Dynamics::tangent`] gives them;
-//! until the generator emits symbolic Jacobians its default is [`finite_difference_tangent`],
+//! for a hand-written model its default is [`finite_difference_tangent`] (generated models
+//! override it with their symbolic Jacobians),
 //! so every model already runs under the implicit solvers. A model that overrides
 //! `tangent` with exact matrices sets [`Dynamics::EXACT_TANGENT`] so the solvers do not count
 //! the finite-difference evaluations.
@@ -80,7 +81,8 @@ impl<const N: usize, const P: usize> PrescribedTangent<N, P> {
 pub const FD_RELATIVE_STEP: f64 = 6.055_454_452_393_343e-6;
 
 /// The tangent matrices by central differences of [`Dynamics::mass`] and [`Dynamics::rhs`]:
-/// the fallback of [`Dynamics::tangent`] until the generator emits exact Jacobians.
+/// the fallback of [`Dynamics::tangent`] for models without exact Jacobians (generated
+/// models have them).
 ///
 /// Column `j` of `∂R/∂q` is `(R(q + h e_j) − R(q − h e_j)) / 2h` with `q̈`, `q̇`, `t` held;
 /// likewise for `q̇` (the mass does not depend on `q̇`, so only `rhs` is differenced there).
