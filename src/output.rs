@@ -221,6 +221,12 @@ mod tests {
         v
     }
 
+    /// No temporary under `dir` is still registered. Only this test's folder is looked at:
+    /// the registry is global and the other tests of this binary write in parallel.
+    fn none_in_flight(dir: &Path) -> bool {
+        !in_flight().iter().any(|p| p.starts_with(dir))
+    }
+
     #[test]
     fn writes_and_replaces_whole_files() {
         let dir = tempfile::tempdir().unwrap();
@@ -234,7 +240,7 @@ mod tests {
         .unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"two\nlines\n");
         assert_eq!(names(dir.path()), ["a.csv"]);
-        assert!(in_flight().is_empty());
+        assert!(none_in_flight(dir.path()));
     }
 
     #[test]
@@ -254,7 +260,7 @@ mod tests {
         );
         assert_eq!(fs::read(&p).unwrap(), b"old");
         assert_eq!(names(dir.path()), ["a.csv"]);
-        assert!(in_flight().is_empty());
+        assert!(none_in_flight(dir.path()));
     }
 
     #[test]
