@@ -121,6 +121,7 @@ pub fn value_name(d: &Derived, a: Atom) -> String {
         Atom::Coord { index, order } => get(&d.coords, index) + &suffix(order),
         Atom::Prescribed { index, order } => get(&d.prescribed, index) + &suffix(order),
         Atom::Time => "t".to_string(),
+        Atom::Input(i) => get(&d.inputs, i),
         Atom::Var(i) => format!("?var{i}"),
         Atom::ModalIntegral(i) => d
             .integrals

@@ -25,6 +25,8 @@ pub struct Equations {
     pub potential: ExprId,
     /// The generalized forces, linearised.
     pub forces: Vec<ExprId>,
+    /// The constraints φ, linearised, in the order of `lowered.constraints`.
+    pub constraints: Vec<ExprId>,
     /// One expanded residual per coordinate.
     pub residuals: Vec<ExprId>,
     /// The modal-integral table.
@@ -46,6 +48,13 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<Diagnostic>> {
         forces.push(
             lin.linearize(ctx, f)
                 .map_err(|e| vec![sym_error(e, span)])?,
+        );
+    }
+    let mut constraints = Vec::with_capacity(lowered.constraints.len());
+    for (_, phi, span) in &lowered.constraints {
+        constraints.push(
+            lin.linearize(ctx, *phi)
+                .map_err(|e| vec![sym_error(e, *span)])?,
         );
     }
     for (e, span, what) in [
@@ -119,13 +128,14 @@ pub fn lagrange(mut lowered: Lowered) -> Result<Equations, Vec<Diagnostic>> {
         kinetic,
         potential,
         forces,
+        constraints,
         residuals,
         integrals: lin.integrals,
     })
 }
 
 /// Turns an engine error into a diagnostic at `span`.
-fn sym_error(e: SymError, span: Span) -> Diagnostic {
+pub(crate) fn sym_error(e: SymError, span: Span) -> Diagnostic {
     let message = e.to_string();
     match e {
         SymError::TooLarge { .. } => messages::too_large(message, span),

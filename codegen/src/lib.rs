@@ -25,6 +25,7 @@
 
 pub mod check;
 pub mod classify;
+pub mod constraints;
 pub mod diagnostics;
 pub mod emit;
 pub mod interp;

@@ -38,6 +38,11 @@ pub struct Lowered {
     pub prescribed: Vec<TableEntry>,
     /// Basis families, by family number.
     pub bases: Vec<TableEntry>,
+    /// Inputs, numbered as `Atom::Input`.
+    pub inputs: Vec<TableEntry>,
+    /// The holonomic constraints φ = 0, one per instance, in statement order (indexed ones
+    /// row-major), each with the flat name (`loop_x_1`) and where it is written.
+    pub constraints: Vec<(TableEntry, ExprId, Span)>,
     /// The kinetic energy as written (integrals not yet linearised).
     pub kinetic: ExprId,
     /// The potential energy as written (0 if the model has none).
@@ -66,6 +71,7 @@ enum TableKind {
     Param,
     Coord,
     Prescribed,
+    Input,
 }
 
 /// Bindings in scope while lowering an expression.
@@ -118,6 +124,7 @@ struct Tables {
     coords: Vec<TableEntry>,
     prescribed: Vec<TableEntry>,
     bases: Vec<TableEntry>,
+    inputs: Vec<TableEntry>,
 }
 
 /// A lowerer with every declared name numbered, and the tables it numbered them in.
@@ -134,13 +141,14 @@ fn declare<'a>(
         depth: 0,
     };
     let mut errors = Vec::new();
-    let (mut params, mut coords, mut prescribed, mut bases) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut params, mut coords, mut prescribed, mut bases, mut inputs) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for item in &checked.ast.items {
         let (decls, kind, list) = match item {
             ast::Item::Param(d) => (d, TableKind::Param, &mut params),
             ast::Item::Coord(d) => (d, TableKind::Coord, &mut coords),
             ast::Item::Prescribed(d) => (d, TableKind::Prescribed, &mut prescribed),
+            ast::Item::Input(d) => (d, TableKind::Input, &mut inputs),
             ast::Item::Basis { decls, var, .. } => {
                 let next = lw.vars.len() as u32;
                 let v = *lw.vars.entry(var.name.clone()).or_insert(next);
@@ -191,6 +199,7 @@ fn declare<'a>(
                     TableKind::Param => names.params.push(name),
                     TableKind::Coord => names.coords.push(name),
                     TableKind::Prescribed => names.prescribed.push(name),
+                    TableKind::Input => names.inputs.push(name),
                 }
             }
             lw.tables
@@ -207,6 +216,7 @@ fn declare<'a>(
             coords,
             prescribed,
             bases,
+            inputs,
         },
     ))
 }
@@ -219,7 +229,9 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<Diagnosti
         coords,
         prescribed,
         bases,
+        inputs,
     } = tables;
+    let mut constraints = Vec::new();
     let mut errors = Vec::new();
     let mut kinetic = None;
     let mut potential = None;
@@ -242,6 +254,16 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<Diagnosti
                 span,
             } => {
                 if let Err(e) = lw.force(target, value, *span, &mut forces, &mut force_spans) {
+                    errors.push(*e);
+                }
+            }
+            ast::Item::Constraint {
+                name,
+                indices,
+                value,
+                span,
+            } => {
+                if let Err(e) = lw.constraint(name, indices, value, *span, &mut constraints) {
                     errors.push(*e);
                 }
             }
@@ -270,6 +292,8 @@ pub fn lower(checked: &Checked, opts: &Options) -> Result<Lowered, Vec<Diagnosti
         coords,
         prescribed,
         bases,
+        inputs,
+        constraints,
         kinetic,
         potential,
         forces,
@@ -389,6 +413,45 @@ impl Lowerer<'_> {
             let f = self.expr(value, &env)?;
             forces[k as usize] = self.ctx.add2(forces[k as usize], f);
             spans[k as usize].get_or_insert(span);
+        }
+        Ok(())
+    }
+
+    /// The instances of `constraint name[i, …] = value`: one expression per value of the
+    /// index names, row-major.
+    fn constraint(
+        &mut self,
+        name: &ast::Ident,
+        indices: &[ast::Ident],
+        value: &Expr,
+        span: Span,
+        out: &mut Vec<(TableEntry, ExprId, Span)>,
+    ) -> Res<()> {
+        let mut dims = Vec::new();
+        for i in indices {
+            match self.checked.indices.get(&i.name) {
+                Some(r) => dims.push((i.name.clone(), *r)),
+                None => return Err(self.unknown(&i.name, i.span)),
+            }
+        }
+        for vals in product(&dims) {
+            let mut env = Env::default();
+            for ((n, _), v) in dims.iter().zip(&vals) {
+                env.idx.insert(n.clone(), *v);
+            }
+            let phi = self.expr(value, &env)?;
+            let flat = Name::new(&name.name, &vals);
+            out.push((
+                TableEntry {
+                    name: flat.flat,
+                    base: name.name.clone(),
+                    indices: vals,
+                    unit: None,
+                    doc: None,
+                },
+                phi,
+                span,
+            ));
         }
         Ok(())
     }
@@ -575,6 +638,7 @@ impl Lowerer<'_> {
                 TableKind::Param => Atom::Param(k),
                 TableKind::Coord => Atom::Coord { index: k, order: 0 },
                 TableKind::Prescribed => Atom::Prescribed { index: k, order: 0 },
+                TableKind::Input => Atom::Input(k),
             };
             return Ok(self.ctx.atom(a));
         }

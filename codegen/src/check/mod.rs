@@ -169,4 +169,8 @@ pub enum SymbolKind {
         /// The defining expression.
         value: ast::Expr,
     },
+    /// A value supplied at run time (`input`), usable in forces only.
+    Input,
+    /// The name of a holonomic constraint (`constraint name = …`); not a value.
+    Constraint,
 }

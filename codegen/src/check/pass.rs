@@ -50,12 +50,19 @@ struct Info {
     time: bool,
     /// Basis variables whose bases (or fields of bases) it contains.
     bases: BTreeSet<String>,
+    /// Contains a time derivative `der(…)` (directly or through a field): a velocity, in a
+    /// constraint.
+    velocity: bool,
+    /// Contains an input.
+    input: bool,
 }
 
 impl Info {
     fn merge(mut self, other: Info) -> Info {
         self.time |= other.time;
         self.bases.extend(other.bases);
+        self.velocity |= other.velocity;
+        self.input |= other.input;
         self
     }
 }
@@ -67,6 +74,7 @@ enum Ctx {
     Potential,
     Force,
     Field,
+    Constraint,
 }
 
 #[derive(Clone, Debug)]
@@ -142,6 +150,20 @@ fn kind_name(kind: &SymbolKind) -> &'static str {
         SymbolKind::Basis { .. } => "a basis",
         SymbolKind::Var { .. } => "a basis variable",
         SymbolKind::Field { .. } => "a field",
+        SymbolKind::Input => "an input",
+        SymbolKind::Constraint => "a constraint",
+    }
+}
+
+/// The declaration a `constraint` statement makes: its name with its index names.
+fn constraint_decl(name: &Ident, indices: &[Ident], span: Span) -> Decl {
+    Decl {
+        name: name.clone(),
+        indices: indices.to_vec(),
+        args: Vec::new(),
+        unit: None,
+        doc: None,
+        span,
     }
 }
 
@@ -255,6 +277,8 @@ impl<'a> Pass<'a> {
             SymbolKind::Basis { .. } => "basis",
             SymbolKind::Var { .. } => "var",
             SymbolKind::Field { .. } => "field",
+            SymbolKind::Input => "input",
+            SymbolKind::Constraint => "constraint",
         };
         let n = order.entry(key).or_insert(0);
         let sym = Symbol {
@@ -367,6 +391,20 @@ impl<'a> Pass<'a> {
                         },
                         &mut order,
                     );
+                }
+                Item::Input(ds) => {
+                    for d in ds {
+                        self.add_symbol(d, SymbolKind::Input, &mut order);
+                    }
+                }
+                Item::Constraint {
+                    name,
+                    indices,
+                    span,
+                    ..
+                } => {
+                    let decl = constraint_decl(name, indices, *span);
+                    self.add_symbol(&decl, SymbolKind::Constraint, &mut order);
                 }
                 Item::Kinetic { .. } | Item::Potential { .. } | Item::Force { .. } => {}
             }
@@ -604,9 +642,10 @@ impl<'a> Pass<'a> {
         let mut has_coord = false;
         for item in &model.items {
             match item {
-                Item::Param(ds) | Item::Coord(ds) | Item::Prescribed(ds) => {
+                Item::Param(ds) | Item::Coord(ds) | Item::Prescribed(ds) | Item::Input(ds) => {
                     let what = match item {
                         Item::Param(_) => "a parameter",
+                        Item::Input(_) => "an input",
                         Item::Coord(_) => {
                             has_coord = true;
                             "a coordinate"
@@ -651,6 +690,12 @@ impl<'a> Pass<'a> {
                         }
                     }
                 }
+                Item::Constraint {
+                    name,
+                    indices,
+                    span,
+                    ..
+                } => self.check_decl_indices(&constraint_decl(name, indices, *span)),
                 Item::Field { decl, .. } => {
                     self.check_decl_indices(decl);
                     if let Some(u) = &decl.unit {
@@ -976,6 +1021,20 @@ impl<'a> Pass<'a> {
                     };
                     self.expr(value, &mut scope);
                 }
+                Item::Constraint { indices, value, .. } => {
+                    let bound = indices
+                        .iter()
+                        .filter_map(|i| Some((i.name.clone(), *self.indices.get(&i.name)?)))
+                        .collect();
+                    let mut scope = Scope {
+                        ctx: Ctx::Constraint,
+                        bound,
+                        vars: Vec::new(),
+                        integrals: Vec::new(),
+                        terms: 1,
+                    };
+                    self.expr(value, &mut scope);
+                }
                 _ => {}
             }
         }
@@ -1117,6 +1176,11 @@ impl<'a> Pass<'a> {
                 "this field",
                 "add it to the field's indices, as in `field W[i](x) = …`, or sum over it with `sum(i, …)`",
             ),
+            Ctx::Constraint => msg::unbound_index(
+                n,
+                "a constraint",
+                "bind it in the constraint's name, as in `constraint loop_x[i] = …`, or sum over it with `sum(i, …)`",
+            ),
         };
         self.diags.push(d);
     }
@@ -1202,7 +1266,21 @@ impl<'a> Pass<'a> {
             }
             SymbolKind::Field { .. } => {
                 self.use_indices(e.span, &sym, indices, scope);
-                self.field_info.get(n).cloned().unwrap_or_default()
+                self.field_use(n, e.span, scope)
+            }
+            SymbolKind::Input => {
+                self.use_indices(e.span, &sym, indices, scope);
+                if scope.ctx != Ctx::Force {
+                    self.diags.push(msg::input_outside_force(name, sym.span));
+                }
+                Info {
+                    input: true,
+                    ..Info::default()
+                }
+            }
+            SymbolKind::Constraint => {
+                self.diags.push(msg::constraint_as_value(name, sym.span));
+                Info::default()
             }
             SymbolKind::Var { .. } => {
                 if !indices.is_empty() {
@@ -1215,6 +1293,17 @@ impl<'a> Pass<'a> {
                 Info::default()
             }
         }
+    }
+
+    /// What a use of the field `n` depends on; a field with a velocity in it is reported
+    /// when used in a constraint.
+    fn field_use(&mut self, n: &str, span: Span, scope: &Scope<'a>) -> Info {
+        let info = self.field_info.get(n).cloned().unwrap_or_default();
+        if scope.ctx == Ctx::Constraint && info.velocity {
+            let decl = self.symbols.get(n).map(|s| s.span);
+            self.diags.push(msg::non_holonomic(span, decl));
+        }
+        info
     }
 
     fn suggest(&self, n: &str) -> Option<String> {
@@ -1320,10 +1409,18 @@ impl<'a> Pass<'a> {
                         }
                     }
                     let info = self.expr(&args[0], scope);
-                    if !info.time {
+                    if scope.ctx == Ctx::Constraint {
+                        self.diags.push(msg::non_holonomic(e.span, None));
+                    } else if info.input {
+                        self.diags.push(msg::input_derivative(args[0].span));
+                    } else if !info.time {
                         self.diags.push(msg::constant_derivative(args[0].span));
                     }
-                    Info { time: true, ..info }
+                    Info {
+                        time: true,
+                        velocity: true,
+                        ..info
+                    }
                 }
                 "diff" => {
                     if !self.arity(e, func, args, &[2], "`diff(e, x)`, the derivative ∂e/∂x") {
@@ -1365,15 +1462,15 @@ impl<'a> Pass<'a> {
                 self.use_indices(e.span, &sym, indices, scope);
                 self.function_args(e, &sym, args, std::slice::from_ref(var), scope);
                 Info {
-                    time: false,
                     bases: BTreeSet::from([var.clone()]),
+                    ..Info::default()
                 }
             }
             SymbolKind::Field { .. } if !sym.args.is_empty() => {
                 self.use_indices(e.span, &sym, indices, scope);
                 let vars = sym.args.clone();
                 self.function_args(e, &sym, args, &vars, scope);
-                self.field_info.get(f).cloned().unwrap_or_default()
+                self.field_use(f, e.span, scope)
             }
             _ => {
                 self.diags

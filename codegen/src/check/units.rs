@@ -256,10 +256,12 @@ pub fn undeclared(checked: &Checked) -> Vec<String> {
         .symbols
         .values()
         .filter(|s| match &s.kind {
-            SymbolKind::Param | SymbolKind::Coord | SymbolKind::Prescribed => s.unit.is_none(),
+            SymbolKind::Param | SymbolKind::Coord | SymbolKind::Prescribed | SymbolKind::Input => {
+                s.unit.is_none()
+            }
             SymbolKind::Basis { .. } => s.unit.is_none(),
             SymbolKind::Var { .. } => matches!(c.vars.get(&s.name), Some(D::Unknown) | None),
-            SymbolKind::Field { .. } => false,
+            SymbolKind::Field { .. } | SymbolKind::Constraint => false,
         })
         .map(|s| (s.span, s.name.clone()))
         .collect();
@@ -325,6 +327,10 @@ pub(crate) fn check(checked: &Checked) -> Vec<Diagnostic> {
                         c.dim(value);
                     }
                 }
+            }
+            // A constraint may have any dimension, but one: its terms must agree.
+            Item::Constraint { value, .. } => {
+                c.dim(value);
             }
             _ => {}
         }

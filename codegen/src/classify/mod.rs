@@ -19,6 +19,7 @@
 use num_rational::BigRational;
 use num_traits::One;
 
+use crate::constraints::Constraint;
 use crate::diagnostics::{Diagnostic, messages};
 use crate::lagrange::Equations;
 pub use crate::tables::TableEntry;
@@ -65,6 +66,11 @@ pub struct Derived {
     pub prescribed: Vec<TableEntry>,
     /// Basis families, in declaration order (the family number).
     pub bases: Vec<TableEntry>,
+    /// Run-time inputs, in declaration order (indexed ones row-major); `Atom::Input(i)` is
+    /// `inputs[i]`.
+    pub inputs: Vec<TableEntry>,
+    /// The holonomic constraints with their Jacobian rows, ν and γ (empty: an open chain).
+    pub constraints: Vec<Constraint>,
     /// The modal-integral table, deduplicated, in a deterministic order;
     /// `Atom::ModalIntegral(i)` is `integrals[i]`.
     pub integrals: Vec<ModalIntegral>,
@@ -95,6 +101,7 @@ pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
         kinetic,
         potential,
         forces,
+        constraints,
         residuals,
         integrals,
     } = eqs;
@@ -158,6 +165,11 @@ pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
                 coupling[index as usize].push_one(&mut ctx, rest);
                 continue;
             }
+            // Inputs change from one evaluation to the next: never a stiffness, always F.
+            if atoms.iter().any(|a| matches!(a, Atom::Input(_))) {
+                forcing.push(&mut ctx, t, &m1);
+                continue;
+            }
             let qs: Vec<Atom> = atoms
                 .iter()
                 .copied()
@@ -204,9 +216,27 @@ pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
             forcing,
         });
     }
-    let (mass_constant, linear_parametric, form_reason) =
+    let phis: Vec<_> = lowered
+        .constraints
+        .iter()
+        .zip(&constraints)
+        .map(|((entry, _, span), &phi)| (entry.clone(), phi, *span))
+        .collect();
+    let constraints = crate::constraints::derive(&mut ctx, n, &phis, &lowered.coords)?;
+    if constraints.is_empty() {
+        no_inertia(&ctx, &equations, &lowered.coords, lowered.kinetic_span)?;
+    }
+    let (mass_constant, mut linear_parametric, mut form_reason) =
         model_form(&mut ctx, &equations, &lowered.coords);
     let jacobians = crate::jacobian::jacobians(&mut ctx, &equations, n, np);
+    if linear_parametric && !(constraints.is_empty() && lowered.inputs.is_empty()) {
+        linear_parametric = false;
+        form_reason = if constraints.is_empty() {
+            "not linear-parametric: the forces depend on run-time inputs".to_string()
+        } else {
+            "not linear-parametric: the model has constraints".to_string()
+        };
+    }
     Ok(Derived {
         ctx,
         name: lowered.name,
@@ -215,6 +245,8 @@ pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
         coords: lowered.coords,
         prescribed: lowered.prescribed,
         bases: lowered.bases,
+        inputs: lowered.inputs,
+        constraints,
         integrals,
         kinetic,
         potential,
@@ -225,6 +257,26 @@ pub(crate) fn classify(eqs: Equations) -> Result<Derived, Vec<Diagnostic>> {
         form_reason,
         jacobians,
     })
+}
+
+/// In a model without constraints every coordinate needs inertia: a mass row that is
+/// identically zero makes M singular for every state.
+fn no_inertia(
+    ctx: &Ctx,
+    eqs: &[Equation],
+    coords: &[TableEntry],
+    kinetic_span: crate::diagnostics::Span,
+) -> Result<(), Vec<Diagnostic>> {
+    let errors: Vec<Diagnostic> = eqs
+        .iter()
+        .filter(|eq| eq.mass.iter().all(|&m| ctx.is_zero(m)))
+        .map(|eq| messages::no_inertia(&coords[eq.coord].name, kinetic_span))
+        .collect();
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors)
+    }
 }
 
 /// The total degree of a term in velocities (q̇ and ṗ) appearing as direct factors.

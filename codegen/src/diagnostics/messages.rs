@@ -188,12 +188,30 @@ pub const CODES: &[(&str, &str)] = &[
         "field-dimension",
         "a field whose definition does not have its declared unit",
     ),
+    (
+        "non-holonomic",
+        "a constraint with velocities (non-holonomic constraints are not supported)",
+    ),
+    (
+        "input-outside-force",
+        "an input used outside a `force` expression",
+    ),
+    ("input-derivative", "a time derivative of an input"),
+    ("constraint-as-value", "a constraint's name used as a value"),
     // The derive phase (`lower`, `lagrange`, `classify`); its constructors are at the end.
     (
         "not-quadratic",
         "energies that Lagrange's equations or the classification cannot use",
     ),
     ("too-large", "an expansion beyond `Options::max_terms`"),
+    (
+        "no-inertia",
+        "a coordinate without inertia in a model without constraints",
+    ),
+    (
+        "constraint-without-coordinates",
+        "a constraint that does not depend on any coordinate",
+    ),
     (
         "not-integrable",
         "an integrand that is not a polynomial in the basis functions",
@@ -1022,6 +1040,86 @@ pub(crate) fn derivative_order(span: Span) -> Diagnostic {
         "not an order",
     )
     .with_help("write e.g. `der(q, 2)` for the second time derivative")
+}
+
+pub(crate) fn non_holonomic(span: Span, field: Option<Span>) -> Diagnostic {
+    let d = Diagnostic::error(
+        "non-holonomic",
+        "a constraint must not depend on velocities: non-holonomic constraints are not supported",
+        span,
+        if field.is_some() {
+            "this field contains a time derivative"
+        } else {
+            "a velocity"
+        },
+    )
+    .with_help("write the constraint on positions, `constraint c = f(q, t)` with no `der`; a velocity constraint that integrates to one on positions can be written as that position constraint");
+    match field {
+        Some(decl) => d.with_note(decl, "the field is declared here"),
+        None => d,
+    }
+}
+
+pub(crate) fn input_outside_force(id: &impl Named, decl: Span) -> Diagnostic {
+    Diagnostic::error(
+        "input-outside-force",
+        format!(
+            "the input `{}` is used outside a `force` expression",
+            id.name()
+        ),
+        id.span(),
+        "an input",
+    )
+    .with_help("inputs are values supplied at run time and enter the equations only as generalized forces: write `force q = …` with the input there; a known function of time that enters an energy is a `prescribed` coordinate")
+    .with_note(decl, "declared here")
+}
+
+pub(crate) fn input_derivative(span: Span) -> Diagnostic {
+    Diagnostic::error(
+        "input-derivative",
+        "time derivative of an input",
+        span,
+        "an input",
+    )
+    .with_help("an input is a value supplied at each evaluation, without derivatives; declare a second input for its rate if the force needs one")
+}
+
+pub(crate) fn constraint_as_value(id: &impl Named, decl: Span) -> Diagnostic {
+    Diagnostic::error(
+        "constraint-as-value",
+        format!(
+            "`{}` is the name of a constraint, which is not a value",
+            id.name()
+        ),
+        id.span(),
+        "a constraint",
+    )
+    .with_help("a constraint's name labels its multiplier and residual in the output; use the expression it constrains, or a `field` of it")
+    .with_note(decl, "the constraint is declared here")
+}
+
+pub(crate) fn no_inertia(coord: &str, kinetic: Span) -> Diagnostic {
+    Diagnostic::error(
+        "no-inertia",
+        format!("the coordinate `{coord}` has no inertia: its row of the mass matrix is identically zero, so the equations cannot be solved for its acceleration"),
+        kinetic,
+        "the kinetic energy does not contain its velocity",
+    )
+    .with_help(format!("give `{coord}` a kinetic energy term with `der({coord})`, or determine it by a `constraint`, or make it a `prescribed` coordinate if its motion is known"))
+}
+
+pub(crate) fn constraint_without_coordinates(
+    name: &str,
+    span: Span,
+    coords: &[&str],
+) -> Diagnostic {
+    Diagnostic::error(
+        "constraint-without-coordinates",
+        format!("the constraint `{name}` does not depend on any coordinate, so it cannot be enforced (its row of the constraint Jacobian is zero)"),
+        span,
+        "free of the coordinates",
+    )
+    .with_help(format!("a constraint relates coordinates ({}); a condition on parameters, prescribed coordinates or t alone holds or fails regardless of the motion", coords.join(", ")))
 }
 
 pub(crate) fn constant_derivative(span: Span) -> Diagnostic {

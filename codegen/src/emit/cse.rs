@@ -24,6 +24,8 @@ pub struct Deps {
     pub prescribed: bool,
     /// Depends on the time explicitly.
     pub time: bool,
+    /// Depends on a run-time input.
+    pub input: bool,
     /// Contains something that cannot be emitted (a basis, an integral, a variable).
     pub symbolic: bool,
 }
@@ -36,13 +38,20 @@ impl Deps {
             qdd: self.qdd || o.qdd,
             prescribed: self.prescribed || o.prescribed,
             time: self.time || o.time,
+            input: self.input || o.input,
             symbolic: self.symbolic || o.symbolic,
         }
     }
 
     /// Free of state, time and prescribed motion: a per-parameter-set constant.
     pub fn is_constant(self) -> bool {
-        !(self.q || self.qd || self.qdd || self.prescribed || self.time || self.symbolic)
+        !(self.q
+            || self.qd
+            || self.qdd
+            || self.prescribed
+            || self.time
+            || self.input
+            || self.symbolic)
     }
 
     /// Free of `q`, `q̇` and `q̈`.
@@ -84,6 +93,10 @@ impl Analysis {
                 },
                 Atom::Time => Deps {
                     time: true,
+                    ..Deps::default()
+                },
+                Atom::Input(_) => Deps {
+                    input: true,
                     ..Deps::default()
                 },
                 Atom::Var(_) => Deps {

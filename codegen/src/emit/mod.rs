@@ -63,6 +63,12 @@ pub const GENERATOR: &str = concat!("flexdyn-codegen ", env!("CARGO_PKG_VERSION"
 /// prints a file item by item, so the parts joined are the whole file's text (tested). The
 /// worker also writes `Model`'s doc text (the equations) and sends it over.
 pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
+    if !d.constraints.is_empty() || !d.inputs.is_empty() {
+        return Err(EmitError {
+            model: d.name.clone(),
+            detail: "models with constraints or inputs are derived (`flexdyn derive`) but not yet emitted as Rust".into(),
+        });
+    }
     let (frame, model) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::channel();
         let worker = std::thread::Builder::new()
@@ -258,6 +264,15 @@ impl<'d> Emitter<'d> {
                 ast::index(ast::field(ast::var("p"), part), i)
             }
             Atom::Time => ast::var("t"),
+            Atom::Input(i) => {
+                if mode == Mode::Ctor {
+                    self.fail("an input in a constant");
+                }
+                ast::index(
+                    ast::field(ast::var("self"), "inputs"),
+                    ast::usize_lit(i as usize),
+                )
+            }
             Atom::Var(_) => {
                 self.fail("an integration variable left after linearisation");
                 zero()

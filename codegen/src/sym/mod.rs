@@ -144,6 +144,9 @@ pub enum Atom {
     Var(u32),
     /// A modal integral: index into `Derived::integrals` (after linearisation).
     ModalIntegral(u32),
+    /// A run-time input (`input F [N]`): index into `Derived::inputs`. It changes from one
+    /// evaluation to the next but has no time derivative (inputs appear in forces only).
+    Input(u32),
 }
 
 impl Atom {
@@ -329,7 +332,7 @@ impl Name {
 }
 
 /// The names the printers use for atoms and basis families; missing entries print as
-/// `p0`, `q0`, `u0`, `x0`, `b0`, `I0`.
+/// `p0`, `q0`, `u0`, `x0`, `b0`, `I0`, `in0`.
 #[derive(Clone, Debug, Default)]
 pub struct Names {
     /// Parameters, by `Atom::Param` index.
@@ -344,6 +347,8 @@ pub struct Names {
     pub bases: Vec<String>,
     /// Modal integrals, by `Atom::ModalIntegral` index.
     pub integrals: Vec<String>,
+    /// Inputs, by `Atom::Input` index.
+    pub inputs: Vec<Name>,
 }
 
 /// The arena: interns nodes, owns the caches, and carries the names for printing.

@@ -21,6 +21,7 @@ fn atom_key(a: Atom) -> (u8, u32, u8) {
         Atom::Time => (3, 0, 0),
         Atom::Var(i) => (4, i, 0),
         Atom::ModalIntegral(i) => (5, i, 0),
+        Atom::Input(i) => (6, i, 0),
     }
 }
 

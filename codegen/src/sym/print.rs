@@ -80,6 +80,7 @@ impl Ctx {
             Atom::Param(i) => get(&self.names.params, i, "p"),
             Atom::Coord { index, .. } => get(&self.names.coords, index, "q"),
             Atom::Prescribed { index, .. } => get(&self.names.prescribed, index, "u"),
+            Atom::Input(i) => get(&self.names.inputs, i, "in"),
             Atom::Time => "t".to_string(),
             Atom::Var(i) => self
                 .names
@@ -332,6 +333,14 @@ impl Ctx {
                 }
             }
             Atom::Time => "t".to_string(),
+            Atom::Input(i) => match self.names.inputs.get(i as usize) {
+                Some(n) if n.indices.is_empty() => latex_ident(&n.base),
+                Some(n) => {
+                    let idx: Vec<String> = n.indices.iter().map(|i| i.to_string()).collect();
+                    format!("{}_{{{}}}", latex_ident(&n.base), idx.join(","))
+                }
+                None => format!(r"\mathrm{{in}}_{{{i}}}"),
+            },
             Atom::Var(i) => latex_ident(&self.atom_name(Atom::Var(i))),
             Atom::ModalIntegral(i) => format!("\\mathcal{{I}}_{{{}}}", i + 1),
         }

@@ -577,6 +577,9 @@ impl<'s> Parser<'s, '_> {
             let index = ix(i)?;
             return Some(Atom::Prescribed { index, order: 0 });
         }
+        if let Some(i) = flat(&n.inputs) {
+            return Some(Atom::Input(ix(i)?));
+        }
         if let Some(i) = plain(&n.vars) {
             return Some(Atom::Var(ix(i)?));
         }

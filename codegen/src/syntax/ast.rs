@@ -65,6 +65,9 @@ pub enum Item {
     Coord(Vec<Decl>),
     /// `prescribed u[i] [m]` — known functions of time (rheonomic drives).
     Prescribed(Vec<Decl>),
+    /// `input F[i] [N] "actuator force"` — values supplied at run time (actuators, a
+    /// controller's output), usable in `force` expressions only.
+    Input(Vec<Decl>),
     /// `basis phi[j](x) [1], psi[j](x) [1/m] on x in 0..L` — shape functions of one variable
     /// on an interval, supplied by the runtime. Declaring a basis declares its variable.
     Basis {
@@ -111,6 +114,18 @@ pub enum Item {
         /// The coordinate the force acts on, with index names or integer literals.
         target: Expr,
         /// The generalized force.
+        value: Expr,
+        /// The whole statement.
+        span: Span,
+    },
+    /// `constraint loop_x[i] = …` — a holonomic constraint `value(q, prescribed, t) = 0`;
+    /// the index names of the target range over their declared ranges (one constraint each).
+    Constraint {
+        /// The constraint's name, with index names.
+        name: Ident,
+        /// The index names after the name, `loop_x[i]` has `[i]`.
+        indices: Vec<Ident>,
+        /// The expression that vanishes.
         value: Expr,
         /// The whole statement.
         span: Span,

@@ -29,6 +29,8 @@ pub const ITEM_KEYWORDS: &[&str] = &[
     "kinetic",
     "potential",
     "force",
+    "constraint",
+    "input",
 ];
 
 /// Marker: an error has been recorded; the caller resynchronises.
@@ -275,7 +277,7 @@ impl Parser<'_> {
         let Tok::Ident(kw) = &kw_tok.tok else {
             return Err(self.expected(
                 "a declaration keyword",
-                Some("a model is a list of `const`, `index`, `param`, `coord`, `prescribed`, `basis`, `field`, `kinetic`, `potential` and `force` lines"),
+                Some("a model is a list of `const`, `index`, `param`, `coord`, `prescribed`, `basis`, `field`, `kinetic`, `potential`, `force`, `constraint` and `input` lines"),
             ));
         };
         let kw = kw.clone();
@@ -317,6 +319,35 @@ impl Parser<'_> {
             "prescribed" => {
                 self.bump();
                 Ok(Item::Prescribed(self.decls()?))
+            }
+            "input" => {
+                self.bump();
+                Ok(Item::Input(self.decls()?))
+            }
+            "constraint" => {
+                self.bump();
+                let help =
+                    "write `constraint name = expression` or `constraint loop_x[i] = expression`";
+                let name = self.ident("the constraint's name")?;
+                let mut indices = Vec::new();
+                if self.at(&Tok::LBracket) {
+                    self.bump();
+                    loop {
+                        indices.push(self.ident("an index name")?);
+                        if !self.eat(&Tok::Comma) {
+                            break;
+                        }
+                    }
+                    self.expect(&Tok::RBracket, "`]`", Some(help))?;
+                }
+                self.expect(&Tok::Eq, "`=`", Some(help))?;
+                let value = self.expr()?;
+                Ok(Item::Constraint {
+                    name,
+                    indices,
+                    value,
+                    span: Span::new(start, self.prev_end()),
+                })
             }
             "basis" => {
                 self.bump();
