@@ -1,84 +1,14 @@
 //! The first-order adapter and `simulate`, on models with exact solutions and failing models.
 
 use flexdyn_runtime::dynamics::{Dynamics, DynamicsError, Prescribed};
-use flexdyn_runtime::nalgebra::{Matrix2, SMatrix, SVector, Vector1, Vector2};
+use flexdyn_runtime::nalgebra::{Matrix2, SVector, Vector1, Vector2};
+mod support;
+
 use flexdyn_runtime::ode::{
     FirstOrder, Method, OdeError, Rkf45Options, Tolerance, Tolerances, rkf45, simulate,
     simulate_with,
 };
-
-/// m q̈ = −k (q − u(t)): a mass on a spring whose far end is the prescribed `u`. With
-/// `fail_after`, the mass turns negative (not SPD) after that time; with `nan_after`, the
-/// right-hand side turns NaN.
-struct BaseExcited {
-    m: f64,
-    k: f64,
-    fail_after: f64,
-    nan_after: f64,
-}
-
-impl BaseExcited {
-    fn new() -> Self {
-        Self {
-            m: 2.0,
-            k: 50.0,
-            fail_after: f64::INFINITY,
-            nan_after: f64::INFINITY,
-        }
-    }
-}
-
-impl Dynamics<1, 1> for BaseExcited {
-    const COORDINATES: [&'static str; 1] = ["x"];
-    const PRESCRIBED: [&'static str; 1] = ["u"];
-    fn mass(&self, t: f64, _q: &Vector1<f64>, _p: &Prescribed<1>) -> SMatrix<f64, 1, 1> {
-        let m = if t > self.fail_after { -self.m } else { self.m };
-        SMatrix::<f64, 1, 1>::new(m)
-    }
-    fn rhs(&self, t: f64, q: &Vector1<f64>, _qd: &Vector1<f64>, p: &Prescribed<1>) -> Vector1<f64> {
-        if t > self.nan_after {
-            return Vector1::new(f64::NAN);
-        }
-        Vector1::new(-self.k * (q[0] - p.value[0]))
-    }
-    fn energy(
-        &self,
-        _t: f64,
-        q: &Vector1<f64>,
-        qd: &Vector1<f64>,
-        p: &Prescribed<1>,
-    ) -> (f64, f64) {
-        (
-            0.5 * self.m * qd[0] * qd[0],
-            0.5 * self.k * (q[0] - p.value[0]).powi(2),
-        )
-    }
-}
-
-const U: f64 = 1e-3;
-const NU: f64 = 3.0;
-
-fn base_motion(t: f64) -> Prescribed<1> {
-    Prescribed {
-        value: Vector1::new(U * (NU * t).sin()),
-        rate: Vector1::new(U * NU * (NU * t).cos()),
-        accel: Vector1::new(-U * NU * NU * (NU * t).sin()),
-    }
-}
-
-/// From rest: q = U ω²/(ω² − ν²) (sin νt − (ν/ω) sin ωt).
-fn base_excited_exact(sys: &BaseExcited, t: f64) -> (f64, f64) {
-    let w = (sys.k / sys.m).sqrt();
-    let a = U * w * w / (w * w - NU * NU);
-    (
-        a * ((NU * t).sin() - NU / w * (w * t).sin()),
-        a * NU * ((NU * t).cos() - (w * t).cos()),
-    )
-}
-
-fn times(n: usize, t_end: f64) -> Vec<f64> {
-    (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect()
-}
+use support::{BaseExcited, U, base_motion, times};
 
 #[test]
 fn every_method_matches_the_exact_base_excited_response() {
@@ -99,7 +29,7 @@ fn every_method_matches_the_exact_base_excited_response() {
         assert_eq!(sol.times, ts);
         let mut worst: f64 = 0.0;
         for (i, &t) in ts.iter().enumerate() {
-            let (q, qd) = base_excited_exact(&sys, t);
+            let (q, qd) = sys.exact(t);
             worst = worst
                 .max((sol.q[i][0] - q).abs() / U)
                 .max((sol.qd[i][0] - qd).abs() / (U * 5.0));

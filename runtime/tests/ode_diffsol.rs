@@ -9,15 +9,11 @@ use flexdyn_runtime::ode::{
     DiffsolMethod, DiffsolOptions, Method, OdeError, Tolerance, Tolerances, diffsol_simulate,
     simulate,
 };
-use support::{BaseExcited, CartPendulum, base_motion};
-
-fn times(n: usize, t_end: f64) -> Vec<f64> {
-    (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect()
-}
+use support::{BaseExcited, CartPendulum, base_motion, times};
 
 #[test]
 fn bdf_and_esdirk34_match_the_exact_base_excited_response() {
-    let sys = BaseExcited { m: 2.0, k: 50.0 };
+    let sys = BaseExcited::new();
     let ts = times(201, 4.0);
     for method in [DiffsolMethod::Bdf, DiffsolMethod::Esdirk34] {
         for rtol in [1e-5, 1e-8] {
@@ -64,20 +60,11 @@ fn bdf_and_esdirk34_match_the_exact_base_excited_response() {
 #[test]
 fn bdf_and_esdirk34_match_dop853_on_the_nonlinear_cart_pendulum() {
     let sys = CartPendulum::new();
-    let q0 = Vector2::new(0.05, 2.0);
-    let qd0 = Vector2::new(0.0, 1.0);
+    let (q0, qd0) = CartPendulum::START;
+    let (q0, qd0) = (Vector2::from(q0), Vector2::from(qd0));
     let ts = times(61, 3.0);
     let zero = |_t: f64| Prescribed::<0>::zero();
-    let reference = simulate(
-        &sys,
-        &zero,
-        &q0,
-        &qd0,
-        &ts,
-        Method::Dop853,
-        Tolerances::new(1e-13, 1e-15),
-    )
-    .unwrap();
+    let reference = sys.reference(&ts);
     for method in [Method::Bdf, Method::Esdirk34] {
         let rtol = 1e-7;
         let sol = simulate(
@@ -91,13 +78,7 @@ fn bdf_and_esdirk34_match_dop853_on_the_nonlinear_cart_pendulum() {
         )
         .unwrap();
         assert_eq!(sol.method, method);
-        let err = (0..ts.len())
-            .map(|i| {
-                ((sol.q[i] - reference.q[i]).component_div(&Vector2::new(0.05, 2.0)))
-                    .abs()
-                    .max()
-            })
-            .fold(0.0, f64::max);
+        let err = CartPendulum::error(&sol.q, &reference);
         println!("{method}: error {err:.2e}, {:?}", sol.stats);
         assert!(err < 10.0 * rtol, "{method}: {err:e}");
     }
@@ -105,7 +86,7 @@ fn bdf_and_esdirk34_match_dop853_on_the_nonlinear_cart_pendulum() {
 
 #[test]
 fn per_component_rtol_and_step_budget_are_clear_errors() {
-    let sys = BaseExcited { m: 2.0, k: 50.0 };
+    let sys = BaseExcited::new();
     let opts = DiffsolOptions {
         tolerances: Tolerances {
             rtol: Tolerance::PerComponent(vec![1e-6, 1e-6]),

@@ -9,11 +9,7 @@ use flexdyn_runtime::ode::{
     GeneralizedAlpha, GeneralizedAlphaOptions, Method, OdeError, Tolerances, generalized_alpha,
     simulate,
 };
-use support::{BaseExcited, CartPendulum, Oscillator, base_motion};
-
-fn times(n: usize, t_end: f64) -> Vec<f64> {
-    (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect()
-}
+use support::{BaseExcited, CartPendulum, Oscillator, base_motion, times};
 
 fn fixed(h: f64, rho_inf: f64) -> GeneralizedAlphaOptions {
     GeneralizedAlphaOptions {
@@ -45,7 +41,7 @@ fn base_excited_error(sys: &BaseExcited, opts: &GeneralizedAlphaOptions, ts: &[f
 
 #[test]
 fn fixed_steps_converge_at_second_order() {
-    let sys = BaseExcited { m: 2.0, k: 50.0 };
+    let sys = BaseExcited::new();
     let ts = times(9, 2.0);
     for rho in [0.0, 0.5, 0.8, 1.0] {
         let errs: Vec<f64> = (0..5)
@@ -174,7 +170,7 @@ fn measured_dissipation_matches_the_spectral_radius() {
 
 #[test]
 fn error_control_meets_the_requested_tolerance() {
-    let sys = BaseExcited { m: 2.0, k: 50.0 };
+    let sys = BaseExcited::new();
     let ts = times(201, 4.0);
     for rtol in [1e-4, 1e-6, 1e-8] {
         let opts = GeneralizedAlphaOptions {
@@ -213,33 +209,18 @@ fn error_control_meets_the_requested_tolerance() {
 #[test]
 fn nonlinear_cart_pendulum_matches_dop853() {
     let sys = CartPendulum::new();
-    let q0 = Vector2::new(0.05, 2.0);
-    let qd0 = Vector2::new(0.0, 1.0);
+    let (q0, qd0) = CartPendulum::START;
+    let (q0, qd0) = (Vector2::from(q0), Vector2::from(qd0));
     let ts = times(101, 3.0);
     let zero = |_t: f64| Prescribed::<0>::zero();
-    let reference = simulate(
-        &sys,
-        &zero,
-        &q0,
-        &qd0,
-        &ts,
-        Method::Dop853,
-        Tolerances::new(1e-13, 1e-15),
-    )
-    .unwrap();
+    let reference = sys.reference(&ts);
     for rtol in [1e-5, 1e-7] {
         let opts = GeneralizedAlphaOptions {
             tolerances: Tolerances::new(rtol, rtol * 1e-3),
             ..GeneralizedAlphaOptions::default()
         };
         let sol = generalized_alpha(&sys, &zero, &q0, &qd0, &ts, &opts).unwrap();
-        let err = (0..ts.len())
-            .map(|i| {
-                ((sol.q[i] - reference.q[i]).component_div(&Vector2::new(0.05, 2.0)))
-                    .abs()
-                    .max()
-            })
-            .fold(0.0, f64::max);
+        let err = CartPendulum::error(&sol.q, &reference);
         println!("rtol {rtol:e}: error {err:.2e}, {:?}", sol.stats);
         assert!(err < 10.0 * rtol, "rtol {rtol:e}: {err:e}");
         // The energy is conserved by the system: the solver's drift stays of the tolerance's order.
@@ -259,7 +240,7 @@ fn nonlinear_cart_pendulum_matches_dop853() {
 
 #[test]
 fn invalid_rho_inf_is_an_error_that_names_it() {
-    let sys = BaseExcited { m: 2.0, k: 50.0 };
+    let sys = BaseExcited::new();
     for rho in [-0.1, 1.5, f64::NAN] {
         let opts = GeneralizedAlphaOptions {
             rho_inf: rho,
@@ -290,7 +271,7 @@ fn invalid_rho_inf_is_an_error_that_names_it() {
 
 #[test]
 fn simulate_runs_generalized_alpha_by_name() {
-    let sys = BaseExcited { m: 2.0, k: 50.0 };
+    let sys = BaseExcited::new();
     let ts = times(41, 2.0);
     let sol = simulate(
         &sys,

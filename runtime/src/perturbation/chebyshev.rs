@@ -43,7 +43,7 @@ use nalgebra::{Complex, DMatrix, DVector};
 
 use super::{
     PerturbationError, PerturbationOptions, PerturbationSolution, check_dim, eval_parametric,
-    symmetric, validate_options, validate_times,
+    validate_problem,
 };
 
 type C = Complex<f64>;
@@ -391,29 +391,7 @@ pub(super) fn solve(
     times: &[f64],
     options: &PerturbationOptions,
 ) -> Result<PerturbationSolution<DVector<f64>>, PerturbationError> {
-    validate_options(options)?;
-    validate_times(times)?;
-    let n = mass.nrows();
-    if n == 0 {
-        return Err(PerturbationError::Dimension {
-            what: "the mass matrix",
-            got: "0×0".into(),
-            expected: "at least 1×1 (one coordinate)".into(),
-        });
-    }
-    check_dim("the mass matrix", mass.shape(), (n, n))?;
-    check_dim("the stiffness matrix K0", stiffness.shape(), (n, n))?;
-    check_dim("q0", q0.shape(), (n, 1))?;
-    check_dim("qd0", qd0.shape(), (n, 1))?;
-    for (what, v) in [("q0", q0), ("qd0", qd0)] {
-        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(PerturbationError::NonFiniteInput {
-                what: format!("{what}[{i}]"),
-            });
-        }
-    }
-    let m = symmetric(mass, "mass")?;
-    let k0 = symmetric(stiffness, "stiffness")?;
+    let (n, m, k0) = validate_problem(mass, stiffness, q0, qd0, times, options)?;
     let cheb = Cheb::new(options.degree);
     let t0 = times[0];
     let span = times[times.len() - 1] - t0;

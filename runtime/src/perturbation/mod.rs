@@ -358,6 +358,43 @@ pub(crate) fn validate_times(times: &[f64]) -> Result<(), PerturbationError> {
     Ok(())
 }
 
+/// The checks every scheme makes of a problem before solving it: the options, the output
+/// times, the sizes of `M`, `K0`, `q0`, `qd0` (at least one coordinate), finite initial
+/// values, and symmetric finite `M` and `K0`. Returns the size and the symmetrised `M`, `K0`.
+pub(crate) fn validate_problem(
+    mass: &DMatrix<f64>,
+    stiffness: &DMatrix<f64>,
+    q0: &DVector<f64>,
+    qd0: &DVector<f64>,
+    times: &[f64],
+    options: &PerturbationOptions,
+) -> Result<(usize, DMatrix<f64>, DMatrix<f64>), PerturbationError> {
+    validate_options(options)?;
+    validate_times(times)?;
+    let n = mass.nrows();
+    if n == 0 {
+        return Err(PerturbationError::Dimension {
+            what: "the mass matrix",
+            got: "0×0".into(),
+            expected: "at least 1×1 (one coordinate)".into(),
+        });
+    }
+    check_dim("the mass matrix", mass.shape(), (n, n))?;
+    check_dim("the stiffness matrix K0", stiffness.shape(), (n, n))?;
+    check_dim("q0", q0.shape(), (n, 1))?;
+    check_dim("qd0", qd0.shape(), (n, 1))?;
+    for (what, v) in [("q0", q0), ("qd0", qd0)] {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(PerturbationError::NonFiniteInput {
+                what: format!("{what}[{i}]"),
+            });
+        }
+    }
+    let m = symmetric(mass, "mass")?;
+    let k0 = symmetric(stiffness, "stiffness")?;
+    Ok((n, m, k0))
+}
+
 pub(crate) fn symmetric(
     a: &DMatrix<f64>,
     which: &'static str,

@@ -1,13 +1,24 @@
-//! Small models with known answers for the implicit-integrator tests.
+//! Small models with known answers, and the references they are checked against, shared by
+//! the integrator and perturbation tests.
 #![allow(dead_code)]
 
 use flexdyn_runtime::dynamics::{Dynamics, Prescribed};
 use flexdyn_runtime::nalgebra::{Matrix2, SMatrix, Vector1, Vector2};
+use flexdyn_runtime::ode::{Method, Solution, Tolerances, simulate};
+
+/// `n` equally spaced output times over `[0, t_end]`.
+pub fn times(n: usize, t_end: f64) -> Vec<f64> {
+    (0..n).map(|i| t_end * i as f64 / (n - 1) as f64).collect()
+}
 
 /// m q̈ = −k (q − u(t)), `u = U sin νt` prescribed: a mass on a spring whose far end moves.
+/// With `fail_after`, the mass turns negative (not SPD) after that time; with `nan_after`,
+/// the right-hand side turns NaN (the failure tests).
 pub struct BaseExcited {
     pub m: f64,
     pub k: f64,
+    pub fail_after: f64,
+    pub nan_after: f64,
 }
 
 pub const U: f64 = 1e-3;
@@ -16,16 +27,14 @@ pub const NU: f64 = 3.0;
 impl Dynamics<1, 1> for BaseExcited {
     const COORDINATES: [&'static str; 1] = ["x"];
     const PRESCRIBED: [&'static str; 1] = ["u"];
-    fn mass(&self, _t: f64, _q: &Vector1<f64>, _p: &Prescribed<1>) -> SMatrix<f64, 1, 1> {
-        SMatrix::<f64, 1, 1>::new(self.m)
+    fn mass(&self, t: f64, _q: &Vector1<f64>, _p: &Prescribed<1>) -> SMatrix<f64, 1, 1> {
+        let m = if t > self.fail_after { -self.m } else { self.m };
+        SMatrix::<f64, 1, 1>::new(m)
     }
-    fn rhs(
-        &self,
-        _t: f64,
-        q: &Vector1<f64>,
-        _qd: &Vector1<f64>,
-        p: &Prescribed<1>,
-    ) -> Vector1<f64> {
+    fn rhs(&self, t: f64, q: &Vector1<f64>, _qd: &Vector1<f64>, p: &Prescribed<1>) -> Vector1<f64> {
+        if t > self.nan_after {
+            return Vector1::new(f64::NAN);
+        }
         Vector1::new(-self.k * (q[0] - p.value[0]))
     }
     fn energy(
@@ -51,6 +60,16 @@ pub fn base_motion(t: f64) -> Prescribed<1> {
 }
 
 impl BaseExcited {
+    /// m = 2 kg, k = 50 N/m (ω = 5 rad/s, away from ν = 3 rad/s), never failing.
+    pub fn new() -> Self {
+        Self {
+            m: 2.0,
+            k: 50.0,
+            fail_after: f64::INFINITY,
+            nan_after: f64::INFINITY,
+        }
+    }
+
     /// From rest: q = U ω²/(ω² − ν²) (sin νt − (ν/ω) sin ωt), and its rate.
     pub fn exact(&self, t: f64) -> (f64, f64) {
         let w = (self.k / self.m).sqrt();
@@ -109,6 +128,38 @@ pub struct CartPendulum {
 }
 
 impl CartPendulum {
+    /// The start of the nonlinear reference runs: (q0, q̇0), a large swing.
+    pub const START: ([f64; 2], [f64; 2]) = ([0.05, 2.0], [0.0, 1.0]);
+
+    /// From [`Self::START`] at `ts`, by Dop853 at rtol 1e-13: the reference of the implicit
+    /// integrators.
+    pub fn reference(&self, ts: &[f64]) -> Solution<2> {
+        let (q0, qd0) = Self::START;
+        simulate(
+            self,
+            &|_t: f64| Prescribed::<0>::zero(),
+            &Vector2::from(q0),
+            &Vector2::from(qd0),
+            ts,
+            Method::Dop853,
+            Tolerances::new(1e-13, 1e-15),
+        )
+        .unwrap()
+    }
+
+    /// The largest error of `q` against `reference`, each coordinate relative to its start
+    /// value's size (0.05 m, 2 rad).
+    pub fn error(q: &[Vector2<f64>], reference: &Solution<2>) -> f64 {
+        q.iter()
+            .zip(&reference.q)
+            .map(|(q, r)| {
+                ((q - r).component_div(&Vector2::new(0.05, 2.0)))
+                    .abs()
+                    .max()
+            })
+            .fold(0.0, f64::max)
+    }
+
     pub fn new() -> Self {
         Self {
             m1: 1.5,
