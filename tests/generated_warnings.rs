@@ -62,7 +62,7 @@ fn every_generated_module_compiles_without_warnings() {
     }
     std::fs::write(src.join("lib.rs"), lib).expect("lib.rs");
     let manifest = format!(
-        "[package]\nname = \"generated-warnings\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n\n[dependencies]\nflexdyn-runtime = {{ path = {:?} }}\n\n[workspace]\n",
+        "[package]\nname = \"generated-warnings\"\nversion = \"0.0.0\"\nedition = \"2024\"\npublish = false\n\n[dependencies]\nflexdyn-runtime = {{ path = {:?}, default-features = false }}\n\n[workspace]\n",
         root.join("runtime").display().to_string()
     );
     std::fs::write(dir.join("Cargo.toml"), manifest).expect("Cargo.toml");

@@ -148,7 +148,13 @@ pub fn manifest(spec: &CrateSpec) -> Result<String, BuildError> {
             return Err(BuildError::NoSources { path: repo });
         }
         let shown = path.display().to_string().replace('\\', "/");
-        deps.push_str(&format!("{} = {{ path = \"{shown}\" }}\n", d.package()));
+        // Without the runtime's default feature `diffsol` (BDF, ESDIRK34 and faer beneath
+        // them): the embedded model steps with RKF45, and leaving it out saves most of the
+        // dependencies' build.
+        deps.push_str(&format!(
+            "{} = {{ path = \"{shown}\", default-features = false }}\n",
+            d.package()
+        ));
     }
     let types = spec
         .crate_types

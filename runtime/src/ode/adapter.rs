@@ -8,9 +8,11 @@ use nalgebra::{DVector, DefaultAllocator, Dim, OMatrix, OVector, SMatrix, SVecto
 use ode_solvers::dop_shared::{IntegrationError, OutputType};
 use ode_solvers::{Dop853, Dopri5, System};
 
+#[cfg(feature = "diffsol")]
+use super::{DiffsolMethod, DiffsolOptions, diffsol_simulate};
 use super::{
-    DiffsolMethod, DiffsolOptions, GeneralizedAlphaOptions, OdeError, Output, Rkf45Options, Stats,
-    Tolerances, diffsol_simulate, generalized_alpha, rkf45, validate_times,
+    GeneralizedAlphaOptions, OdeError, Output, Rkf45Options, Stats, Tolerances, generalized_alpha,
+    rkf45, validate_times,
 };
 use crate::dynamics::{Dynamics, DynamicsError, Prescribed, Prescription};
 
@@ -470,6 +472,9 @@ where
             };
             return generalized_alpha(sys, prescription, q0, qd0, times, &opts);
         }
+        #[cfg(not(feature = "diffsol"))]
+        Method::Bdf | Method::Esdirk34 => return Err(OdeError::NotCompiled { method }),
+        #[cfg(feature = "diffsol")]
         Method::Bdf | Method::Esdirk34 => {
             let which = if method == Method::Bdf {
                 DiffsolMethod::Bdf

@@ -33,12 +33,14 @@
 //! ```
 
 mod adapter;
+#[cfg(feature = "diffsol")]
 mod diffsol_adapter;
 mod generalized_alpha;
 mod rkf45;
 mod tangent;
 
 pub use adapter::{FirstOrder, Method, Solution, simulate, simulate_with};
+#[cfg(feature = "diffsol")]
 pub use diffsol_adapter::{
     DIFFSOL_TOLERANCE_FACTOR, DiffsolMethod, DiffsolOptions, diffsol_simulate,
 };
@@ -315,6 +317,16 @@ pub enum OdeError {
         t: f64,
         /// diffsol's message.
         message: String,
+    },
+    /// The method is one of diffsol's, and this build of the runtime was compiled without
+    /// its feature `diffsol` (the embedded libraries and FMUs leave it out).
+    #[error(
+        "{method} is not available in this build: flexdyn-runtime was compiled without its \
+         feature `diffsol`; use RKF45, Dopri5, Dop853 or generalized-α, or enable the feature"
+    )]
+    NotCompiled {
+        /// The method asked for.
+        method: Method,
     },
     /// The system's `solout` asked to stop before the last output time.
     #[error("the system stopped the integration at t = {t} s, before the last output time")]
