@@ -7,6 +7,7 @@
 //! | module | what it provides |
 //! | --- | --- |
 //! | [`dynamics`] | the traits a generated model implements and a solver drives |
+//! | [`constrained`] | holonomic constraints: q̈ and λ by the Schur complement, projection, consistent initial conditions |
 //! | [`model`] | [`GeneratedModel`], the contract tying a generated module's types and names together |
 //! | [`basis`] | clamped–clamped Timoshenko and Euler–Bernoulli mode shapes |
 //! | [`quadrature`] | Gauss–Legendre rules and modal integrals of products of mode shapes |
@@ -19,6 +20,7 @@
 #![warn(missing_docs)]
 
 pub mod basis;
+pub mod constrained;
 pub mod dynamics;
 pub mod hinge;
 pub mod kinematics;

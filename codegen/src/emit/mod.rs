@@ -15,6 +15,7 @@
 //! Everything that depends on neither time nor state is computed once, in `Model::new`.
 
 mod ast;
+mod constraints;
 pub mod contract;
 mod cse;
 mod tangent;
@@ -63,12 +64,6 @@ pub const GENERATOR: &str = concat!("flexdyn-codegen ", env!("CARGO_PKG_VERSION"
 /// prints a file item by item, so the parts joined are the whole file's text (tested). The
 /// worker also writes `Model`'s doc text (the equations) and sends it over.
 pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
-    if !d.constraints.is_empty() || !d.inputs.is_empty() {
-        return Err(EmitError {
-            model: d.name.clone(),
-            detail: "models with constraints or inputs are derived (`flexdyn derive`) but not yet emitted as Rust".into(),
-        });
-    }
     let (frame, model) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::channel();
         let worker = std::thread::Builder::new()
@@ -622,6 +617,8 @@ impl<'d> Emitter<'d> {
             TokenStream::new()
         };
 
+        let constraint_items = self.constraint_items();
+
         // The constructor computes the pool, the constant stiffness and a constant mass.
         let ctor = self.ctor(mass_const)?;
         let nc = Literal::usize_unsuffixed(self.pool.exprs.len());
@@ -686,6 +683,7 @@ impl<'d> Emitter<'d> {
             TokenStream::new()
         };
 
+        let (input_field, _) = self.input_field();
         let summary = summary.and_then(|rx| rx.recv().ok());
         let summary = doc(&summary.unwrap_or_else(|| self.summary_doc()));
 
@@ -708,6 +706,7 @@ impl<'d> Emitter<'d> {
                 /// The constant stiffness `K0`.
                 stiffness: SMatrix<f64, N, N>,
                 #mass_fields
+                #input_field
             }
 
             impl Model {
@@ -731,7 +730,7 @@ impl<'d> Emitter<'d> {
                 #prescribed_tangent_fn
                 #energy_fn
             }
-
+            #constraint_items
         }])
     }
 
@@ -1643,6 +1642,7 @@ impl<'d> Emitter<'d> {
                 let mass_inverse = mass.cholesky().ok_or(DynamicsError::ConstantMassNotPositiveDefinite)?.inverse();
             ));
         }
+        let (_, input_init) = self.input_field();
         let c_use = if pool.is_empty() {
             quote!()
         } else {
@@ -1654,7 +1654,7 @@ impl<'d> Emitter<'d> {
             quote!()
         };
         body.push(Stmt::Expr(
-            parse_quote!(Ok(Self { params, integrals, #c_use stiffness, #mass_fields })),
+            parse_quote!(Ok(Self { params, integrals, #c_use stiffness, #mass_fields #input_init })),
             None,
         ));
         let body = self.body(body);
