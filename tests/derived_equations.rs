@@ -32,5 +32,13 @@ fn derived_equations_snapshots() {
             format!("derived_{name}_latex"),
             flexdyn_codegen::classify::render_latex(&d)
         );
+        // the JSON of a closed chain: the constraints' φ, G, ν and γ, and the inputs
+        if !d.constraints.is_empty() {
+            insta::assert_snapshot!(
+                format!("derived_{name}_json"),
+                serde_json::to_string_pretty(&flexdyn_codegen::classify::summary(&d))
+                    .expect("json")
+            );
+        }
     }
 }

@@ -115,7 +115,9 @@ impl Mech {
         let k = self.kin(th);
         let j1 = self.m1 * self.r * self.r / 3.0;
         let jc = self.m2 * self.l * self.l / 12.0;
-        let meff = j1 + self.m2 * (k.cx1 * k.cx1 + k.cy1 * k.cy1) + jc * k.psi1 * k.psi1
+        let meff = j1
+            + self.m2 * (k.cx1 * k.cx1 + k.cy1 * k.cy1)
+            + jc * k.psi1 * k.psi1
             + self.m3 * k.x1 * k.x1;
         let half_dm = self.m2 * (k.cx1 * k.cx2 + k.cy1 * k.cy2)
             + jc * k.psi1 * k.psi2
@@ -140,7 +142,9 @@ impl Mech {
         let k = self.kin(th);
         let j1 = self.m1 * self.r * self.r / 3.0;
         let jc = self.m2 * self.l * self.l / 12.0;
-        let meff = j1 + self.m2 * (k.cx1 * k.cx1 + k.cy1 * k.cy1) + jc * k.psi1 * k.psi1
+        let meff = j1
+            + self.m2 * (k.cx1 * k.cx1 + k.cy1 * k.cy1)
+            + jc * k.psi1 * k.psi1
             + self.m3 * k.x1 * k.x1;
         0.5 * meff * thd * thd
             + self.m1 * self.g * self.r / 2.0 * th.sin()
@@ -202,6 +206,113 @@ fn kkt_accelerations_and_pin_force_match_the_minimal_coordinate_equation() {
     println!("largest relative error of q̈: {worst:e}");
 }
 
+/// The generated constraint pieces, right-hand side (with the input) and the runtime's Schur
+/// solution against the interpreter (the symbolic DAG walked, the KKT system by full-pivot
+/// LU) at random consistent states.
+#[test]
+fn generated_code_and_runtime_match_the_interpreter() {
+    let path = format!("{}/models/slider_crank.lag", env!("CARGO_MANIFEST_DIR"));
+    let source = std::fs::read_to_string(&path).expect("model file");
+    let d = flexdyn_codegen::derive("models/slider_crank.lag", &source, &Default::default())
+        .unwrap_or_else(|f| panic!("{f}"));
+    let mut rng = Rng(0x0dd_ba11);
+    let p = Prescribed::<0>::zero();
+    for _ in 0..50 {
+        let mech = Mech {
+            c: rng.uniform(0.0, 2.0),
+            ..MECH
+        };
+        let tau = rng.uniform(-3.0, 3.0);
+        let m = model(mech, tau);
+        let (q, qd) = mech.state(rng.uniform(-4.0, 4.0), rng.uniform(-10.0, 10.0));
+        let mut values = std::collections::BTreeMap::new();
+        for (n, v) in [
+            ("r", mech.r),
+            ("l", mech.l),
+            ("m1", mech.m1),
+            ("m2", mech.m2),
+            ("m3", mech.m3),
+            ("g", mech.g),
+            ("k", mech.k),
+            ("x0", mech.x0),
+            ("c", mech.c),
+            ("tau", tau),
+            ("t", 0.0),
+        ] {
+            values.insert(n.to_string(), v);
+        }
+        for k in 0..3 {
+            values.insert(sc::COORDINATES[k].to_string(), q[k]);
+            values.insert(format!("{}_dot", sc::COORDINATES[k]), qd[k]);
+        }
+        let ev = flexdyn_codegen::interp::evaluate(&d, &values).expect("interpreter");
+        let c = ev.constraints.as_ref().expect("constraint pieces");
+        let close = |what: &str, a: &[f64], b: &[f64], tol: f64| {
+            let scale = b.iter().fold(1.0_f64, |s, x| s.max(x.abs()));
+            let err = a
+                .iter()
+                .zip(b)
+                .fold(0.0_f64, |e, (x, y)| e.max((x - y).abs()));
+            assert!(err <= tol * scale, "{what}: {a:?} vs {b:?}");
+        };
+        let g = m.constraint_jacobian(0.0, &q, &p);
+        // the interpreter's matrices are column-major like nalgebra's
+        close("G", g.as_slice(), c.jacobian.as_slice(), 1e-13);
+        close(
+            "φ",
+            m.constraint_residual(0.0, &q, &p).as_slice(),
+            c.phi.as_slice(),
+            1e-13,
+        );
+        close(
+            "γ",
+            m.constraint_gamma(0.0, &q, &qd, &p).as_slice(),
+            c.gamma.as_slice(),
+            1e-13,
+        );
+        close(
+            "ν",
+            m.constraint_velocity_rhs(0.0, &q, &p).as_slice(),
+            c.velocity_rhs.as_slice(),
+            1e-13,
+        );
+        close(
+            "f",
+            m.rhs(0.0, &q, &qd, &p).as_slice(),
+            ev.rhs.as_slice(),
+            1e-13,
+        );
+        let s = constrained::accelerations(&m, 0.0, &q, &qd, &p).expect("solve");
+        close("q̈", s.qdd.as_slice(), ev.qddot.as_slice(), 1e-10);
+        close("λ", s.lambda.as_slice(), c.lambda.as_slice(), 1e-10);
+    }
+    // and the interpreter refuses an inconsistent state by the constraint's name
+    let mut values: std::collections::BTreeMap<String, f64> = [
+        ("r", 0.1),
+        ("l", 0.35),
+        ("m1", 1.0),
+        ("m2", 1.0),
+        ("m3", 1.0),
+        ("g", 9.81),
+        ("k", 1.0),
+        ("x0", 0.4),
+        ("c", 0.0),
+        ("tau", 0.0),
+        ("t", 0.0),
+    ]
+    .into_iter()
+    .map(|(n, v)| (n.to_string(), v))
+    .collect();
+    let (q, _) = MECH.state(1.0, 0.0);
+    for k in 0..3 {
+        values.insert(sc::COORDINATES[k].to_string(), q[k]);
+        values.insert(format!("{}_dot", sc::COORDINATES[k]), 0.0);
+    }
+    values.insert("psi".into(), q[1] + 1e-6);
+    let err = flexdyn_codegen::interp::evaluate(&d, &values).expect_err("inconsistent");
+    assert!(err.to_string().contains("`pin_x`"), "{err}");
+}
+
 #[test]
 fn inconsistent_states_and_redundant_constraints_are_refused_by_name() {
     let m = model(MECH, 0.0);
@@ -213,14 +324,12 @@ fn inconsistent_states_and_redundant_constraints_are_refused_by_name() {
         other => panic!("{other:?}"),
     }
     // The dead point l = r: at θ = π/2 the rod stands vertical, cos ψ = 0 and G loses rank.
-    let dead = model(
-        Mech {
-            l: MECH.r,
-            ..MECH
-        },
+    let dead = model(Mech { l: MECH.r, ..MECH }, 0.0);
+    let q = SVector::<f64, 3>::new(
+        std::f64::consts::FRAC_PI_2,
+        std::f64::consts::FRAC_PI_2,
         0.0,
     );
-    let q = SVector::<f64, 3>::new(std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2, 0.0);
     let g = dead.constraint_jacobian(0.0, &q, &p);
     assert!(g[(1, 0)].abs() < 1e-15 && g[(1, 1)].abs() < 1e-15, "{g}");
     match constrained::accelerations(&dead, 2.5, &q, &SVector::zeros(), &p) {
@@ -246,7 +355,12 @@ fn assembly_from_the_crank_angle_finds_the_closed_form_configuration() {
     // one free coordinate, not two
     assert!(matches!(
         constrained::assemble(&m, 0.0, &guess_q, &guess_qd, &p, &[0, 1], 1e-14),
-        Err(ConstraintError::FreeCount { given: 2, n: 3, c: 2, .. })
+        Err(ConstraintError::FreeCount {
+            given: 2,
+            n: 3,
+            c: 2,
+            ..
+        })
     ));
 }
 
@@ -292,9 +406,7 @@ fn a_driven_run_matches_the_minimal_model_conserves_energy_and_does_not_drift() 
     let run = constrained::simulate(
         &m,
         &|_t: f64| Prescribed::<0>::zero(),
-        0.0,
-        &q0,
-        &qd0,
+        (0.0, &q0, &qd0),
         &times,
         &options,
         1e-14,

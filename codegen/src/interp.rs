@@ -45,6 +45,43 @@ pub enum InterpError {
     /// The mass matrix cannot be inverted.
     #[error("the mass matrix is singular at these values, so the accelerations are undetermined")]
     Singular,
+    /// The state violates a constraint.
+    #[error(
+        "the state violates the constraint `{constraint}`: |φ| = {residual:e}, more than {tolerance:e} relative to the state's scale; give a consistent state (every constraint's residual is 0 to rounding)"
+    )]
+    Violated {
+        /// The constraint (with "(velocity level)" when G q̇ ≠ ν).
+        constraint: String,
+        /// Its relative residual.
+        residual: f64,
+        /// The bound.
+        tolerance: f64,
+    },
+    /// The KKT system is singular.
+    #[error(
+        "the constrained equations are singular at these values: the constraints are redundant (a constraint repeats others) or the mechanism is at a singular position, or a coordinate has neither inertia nor a constraint that fixes it"
+    )]
+    SingularConstraints,
+}
+
+/// Largest relative constraint violation `evaluate` accepts (see [`InterpError::Violated`]).
+pub const CONSTRAINT_TOLERANCE: f64 = 1e-9;
+
+/// The constraint pieces at a state and the constrained solution.
+#[derive(Clone, Debug)]
+pub struct ConstraintEvaluation {
+    /// φ (C).
+    pub phi: DVector<f64>,
+    /// G = ∂φ/∂q (C × N).
+    pub jacobian: DMatrix<f64>,
+    /// ν with `G q̇ = ν` (C).
+    pub velocity_rhs: DVector<f64>,
+    /// γ with `G q̈ = γ` (C).
+    pub gamma: DVector<f64>,
+    /// G q̇ − ν (C).
+    pub velocity_residual: DVector<f64>,
+    /// The multipliers λ of `M q̈ + Gᵀ λ = f` (C).
+    pub lambda: DVector<f64>,
 }
 
 /// How the accelerations were solved for.
@@ -77,6 +114,10 @@ pub struct Evaluation {
     pub qddot: DVector<f64>,
     /// How `q̈` was solved for.
     pub solver: Solver,
+    /// With constraints: their pieces and multipliers; `qddot` is then the constrained
+    /// acceleration, solved from the KKT system `[M Gᵀ; G 0] [q̈; λ] = [f; γ]` by LU with
+    /// full pivoting (a method independent of the runtime's Schur complement).
+    pub constraints: Option<ConstraintEvaluation>,
 }
 
 impl Evaluation {
@@ -89,7 +130,7 @@ impl Evaluation {
                 .collect()
         };
         let v = |a: &DVector<f64>| -> Vec<f64> { a.iter().copied().collect() };
-        serde_json::json!({
+        let mut json = serde_json::json!({
             "mass": m(&self.mass),
             "k0": m(&self.k0),
             "kt": m(&self.kt),
@@ -99,7 +140,19 @@ impl Evaluation {
             "rhs": v(&self.rhs),
             "qddot": v(&self.qddot),
             "solver": self.solver,
-        })
+        });
+        if let (Some(c), Some(obj)) = (&self.constraints, json.as_object_mut()) {
+            obj.insert("phi".into(), serde_json::json!(v(&c.phi)));
+            obj.insert("jacobian".into(), serde_json::json!(m(&c.jacobian)));
+            obj.insert("nu".into(), serde_json::json!(v(&c.velocity_rhs)));
+            obj.insert("gamma".into(), serde_json::json!(v(&c.gamma)));
+            obj.insert(
+                "velocity_residual".into(),
+                serde_json::json!(v(&c.velocity_residual)),
+            );
+            obj.insert("lambda".into(), serde_json::json!(v(&c.lambda)));
+        }
+        json
     }
 }
 
@@ -137,6 +190,11 @@ pub fn required_names(d: &Derived) -> Vec<String> {
     let mut atoms = BTreeSet::new();
     for eq in &d.equations {
         d.ctx.collect_atoms(eq.residual, &mut atoms);
+    }
+    for c in &d.constraints {
+        d.ctx.collect_atoms(c.phi, &mut atoms);
+        d.ctx.collect_atoms(c.gamma, &mut atoms);
+        d.ctx.collect_atoms(c.velocity_rhs, &mut atoms);
     }
     let mut names: Vec<String> = atoms
         .into_iter()
@@ -207,16 +265,29 @@ pub fn evaluate(d: &Derived, values: &BTreeMap<String, f64>) -> Result<Evaluatio
     let stiff = &k0 + &kt;
     let q = q.map(|v| if v.is_nan() { 0.0 } else { v });
     let rhs = &forcing - &coriolis - stiff * &q - &coupling * &pdd;
-    let (qddot, solver) = match mass.clone().cholesky() {
-        Some(ch) => (ch.solve(&rhs), Solver::Cholesky),
-        None => match mass.clone().lu().solve(&rhs) {
-            Some(x) => (x, Solver::Lu),
-            None => return Err(InterpError::Singular),
-        },
+    let (qddot, solver, constraints) = if d.constraints.is_empty() {
+        let (qddot, solver) = match mass.clone().cholesky() {
+            Some(ch) => (ch.solve(&rhs), Solver::Cholesky),
+            None => match mass.clone().lu().solve(&rhs) {
+                Some(x) => (x, Solver::Lu),
+                None => return Err(InterpError::Singular),
+            },
+        };
+        if qddot.iter().any(|v| !v.is_finite()) {
+            return Err(InterpError::Singular);
+        }
+        (qddot, solver, None)
+    } else {
+        let qd = DVector::from_fn(n, |k, _| {
+            lookup(Atom::Coord {
+                index: k as u32,
+                order: 1,
+            })
+        });
+        let qd = qd.map(|v| if v.is_nan() { 0.0 } else { v });
+        let (c, qddot) = constrained(d, &ev, &q, &qd, &mass, &rhs)?;
+        (qddot, Solver::Lu, Some(c))
     };
-    if qddot.iter().any(|v| !v.is_finite()) {
-        return Err(InterpError::Singular);
-    }
     Ok(Evaluation {
         mass,
         k0,
@@ -227,6 +298,7 @@ pub fn evaluate(d: &Derived, values: &BTreeMap<String, f64>) -> Result<Evaluatio
         rhs,
         qddot,
         solver,
+        constraints,
     })
 }
 
@@ -337,4 +409,69 @@ pub fn jacobian(
         dr_dqdot,
         dr_dprescribed,
     })
+}
+
+/// The constraint pieces, the consistency check, and q̈, λ from the KKT system.
+fn constrained(
+    d: &Derived,
+    ev: &dyn Fn(ExprId) -> f64,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    mass: &DMatrix<f64>,
+    rhs: &DVector<f64>,
+) -> Result<(ConstraintEvaluation, DVector<f64>), InterpError> {
+    let n = d.coords.len();
+    let nc = d.constraints.len();
+    let phi = DVector::from_fn(nc, |i, _| ev(d.constraints[i].phi));
+    let jacobian = DMatrix::from_fn(nc, n, |i, j| ev(d.constraints[i].jacobian[j]));
+    let velocity_rhs = DVector::from_fn(nc, |i, _| ev(d.constraints[i].velocity_rhs));
+    let gamma = DVector::from_fn(nc, |i, _| ev(d.constraints[i].gamma));
+    let velocity_residual = &jacobian * qd - &velocity_rhs;
+    let (qs, vs) = (q.amax(), qd.amax());
+    for (res, scale, level) in [
+        (&phi, qs, ""),
+        (&velocity_residual, vs, " (velocity level)"),
+    ] {
+        for i in 0..nc {
+            let r = res[i].abs() / (scale * jacobian.row(i).amax()).max(1.0);
+            if r.is_nan() || r > CONSTRAINT_TOLERANCE {
+                return Err(InterpError::Violated {
+                    constraint: format!("{}{level}", d.constraints[i].entry.name),
+                    residual: r,
+                    tolerance: CONSTRAINT_TOLERANCE,
+                });
+            }
+        }
+    }
+    let mut kkt = DMatrix::zeros(n + nc, n + nc);
+    kkt.view_mut((0, 0), (n, n)).copy_from(mass);
+    kkt.view_mut((0, n), (n, nc))
+        .copy_from(&jacobian.transpose());
+    kkt.view_mut((n, 0), (nc, n)).copy_from(&jacobian);
+    let mut b = DVector::zeros(n + nc);
+    b.rows_mut(0, n).copy_from(rhs);
+    b.rows_mut(n, nc).copy_from(&gamma);
+    let lu = kkt.full_piv_lu();
+    // a relative pivot test: LU "succeeds" on a numerically singular matrix
+    let u = lu.u();
+    let diag: Vec<f64> = (0..n + nc).map(|i| u[(i, i)].abs()).collect();
+    let hi = diag.iter().copied().fold(0.0, f64::max);
+    if diag.iter().any(|&x| x.is_nan() || x <= 1e-12 * hi) {
+        return Err(InterpError::SingularConstraints);
+    }
+    let x = lu.solve(&b).ok_or(InterpError::SingularConstraints)?;
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(InterpError::SingularConstraints);
+    }
+    Ok((
+        ConstraintEvaluation {
+            phi,
+            jacobian,
+            velocity_rhs,
+            gamma,
+            velocity_residual,
+            lambda: x.rows(n, nc).into_owned(),
+        },
+        x.rows(0, n).into_owned(),
+    ))
 }

@@ -22,8 +22,12 @@ pub trait Constraints<const N: usize, const P: usize, const C: usize>: Dynamics<
     /// Names of the constraints, in the order of λ and φ.
     const CONSTRAINTS: [&'static str; C];
     /// φ(q, p, t), zero on the constraints.
-    fn constraint_residual(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>)
-    -> SVector<f64, C>;
+    fn constraint_residual(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        p: &Prescribed<P>,
+    ) -> SVector<f64, C>;
     /// The constraint Jacobian `G = ∂φ/∂q`.
     fn constraint_jacobian(
         &self,
@@ -308,7 +312,7 @@ where
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.total_cmp(b.1))
-            .filter(|(_, r)| !(**r <= tolerance))
+            .filter(|(_, r)| r.is_nan() || **r > tolerance)
         {
             return Err(ConstraintError::Violated {
                 t,
@@ -351,12 +355,15 @@ where
     let m = model.mass(t, q, p);
     let g0 = model.constraint_jacobian(t, q, p);
     let (w, _) = metric(&m, &g0, t)?;
-    let step = |g: &SMatrix<f64, C, N>, r: &SVector<f64, C>| -> Result<SVector<f64, N>, ConstraintError> {
-        let wg: SMatrix<f64, N, C> = w.solve(&g.transpose());
-        let s: SMatrix<f64, C, C> = g * wg;
-        let ch = s.cholesky().ok_or_else(|| redundant(g, &M::CONSTRAINTS, t))?;
-        Ok(wg * ch.solve(r))
-    };
+    let step =
+        |g: &SMatrix<f64, C, N>, r: &SVector<f64, C>| -> Result<SVector<f64, N>, ConstraintError> {
+            let wg: SMatrix<f64, N, C> = w.solve(&g.transpose());
+            let s: SMatrix<f64, C, C> = g * wg;
+            let ch = s
+                .cholesky()
+                .ok_or_else(|| redundant(g, &M::CONSTRAINTS, t))?;
+            Ok(wg * ch.solve(r))
+        };
     let mut phi = model.constraint_residual(t, q, p);
     let mut it = 0;
     while phi.amax() > tol {
@@ -517,13 +524,11 @@ pub enum RunError {
 /// Integrates a constrained model by RKF45 from one output time to the next, projecting
 /// position and velocity onto the constraints at each (so the drift never accumulates over
 /// more than one output interval); the initial state must be consistent (see
-/// [`assemble`]); it is projected once more to `tol`.
+/// [`assemble`]), `start = (t0, q0, q̇0)`; it is projected once more to `tol`.
 pub fn simulate<M, Pr, const N: usize, const P: usize, const C: usize>(
     model: &M,
     prescription: &Pr,
-    t0: f64,
-    q0: &SVector<f64, N>,
-    qd0: &SVector<f64, N>,
+    start: (f64, &SVector<f64, N>, &SVector<f64, N>),
     times: &[f64],
     options: &crate::ode::Rkf45Options,
     tol: f64,
@@ -537,6 +542,7 @@ where
         prescription,
         error: std::cell::RefCell::new(None),
     };
+    let (t0, q0, qd0) = start;
     let (mut q, mut qd) = (*q0, *qd0);
     let p0 = prescription.at(t0);
     project(model, t0, &mut q, &mut qd, &p0, tol)?;

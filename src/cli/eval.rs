@@ -2,6 +2,9 @@
 //! right-hand side and the accelerations at one point, and with `--jacobian` their
 //! derivatives with respect to the state and the prescribed motion, through the generator's
 //! interpreter (no rebuild).
+//! For a model with constraints: q̈ and the multipliers λ by constraint name from the KKT
+//! system, and the constraint residuals; a state that violates a constraint by more than
+//! 1e-9 relative is refused, naming the constraint.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -17,8 +20,8 @@ pub struct Args {
     pub generator: GeneratorArgs,
     /// A value by name: a parameter (`m=1.5`), a coordinate (`theta=0.1`), a velocity
     /// (`theta_dot=0`), a prescribed value or derivative (`u_1`, `u_1_dot`, `u_1_ddot`), a
-    /// modal integral by its table name (see `flexdyn derive`), or the time `t`. Repeat for
-    /// each value.
+    /// modal integral by its table name (see `flexdyn derive`), an input (`tau=0.5`), or the
+    /// time `t`. Repeat for each value.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     /// Also print the Jacobians of the accelerations: ∂q̈/∂q, ∂q̈/∂q̇ and ∂q̈ with respect to
@@ -43,6 +46,7 @@ fn settable(d: &flexdyn_codegen::Derived) -> Vec<String> {
         v.push(format!("{}_ddot", p.name));
     }
     v.extend(d.integrals.iter().map(|i| i.name.clone()));
+    v.extend(d.inputs.iter().map(|i| i.name.clone()));
     v.push("t".into());
     v
 }
@@ -76,6 +80,12 @@ pub fn run(args: Args) -> miette::Result<()> {
     }
     // Values the equations do not need default to nothing; those they need must be given.
     let ev = flexdyn_codegen::interp::evaluate(&d, &values).map_err(|e| miette::miette!("{e}"))?;
+    if args.jacobian && !d.constraints.is_empty() {
+        return Err(miette::miette!(
+            "`--jacobian` is not available for model `{}`: it has constraints, and the Jacobians of the constrained accelerations are not derived yet (the unconstrained M⁻¹ ∂R/∂· would be wrong); evaluate without `--jacobian`",
+            d.name
+        ));
+    }
     let jac = if args.jacobian {
         Some(
             flexdyn_codegen::interp::jacobian(&d, &values, &ev)
@@ -94,6 +104,14 @@ pub fn run(args: Args) -> miette::Result<()> {
             serde_json::json!(d.coords.iter().map(|c| &c.name).collect::<Vec<_>>());
         json["prescribed"] =
             serde_json::json!(d.prescribed.iter().map(|c| &c.name).collect::<Vec<_>>());
+        if !d.constraints.is_empty() {
+            json["constraints"] = serde_json::json!(
+                d.constraints
+                    .iter()
+                    .map(|c| &c.entry.name)
+                    .collect::<Vec<_>>()
+            );
+        }
         let text = serde_json::to_string_pretty(&json).map_err(|e| miette::miette!("{e}"))?;
         flexdyn::output::print(text + "\n")?;
         return Ok(());
@@ -138,6 +156,21 @@ pub fn run(args: Args) -> miette::Result<()> {
             out += &table("∂q̈/∂(prescribed values)", &names, &pnames, value);
             out += &table("∂q̈/∂(prescribed rates)", &names, &r, rate);
             out += &table("∂q̈/∂(prescribed accelerations)", &names, &a, accel);
+        }
+    }
+    if let Some(c) = &ev.constraints {
+        let cw = d
+            .constraints
+            .iter()
+            .map(|c| c.entry.name.len())
+            .max()
+            .unwrap_or(1);
+        out += "\nconstraints (q̈ above solves M q̈ + Gᵀ λ = f, G q̈ = γ):\n";
+        for (i, k) in d.constraints.iter().enumerate() {
+            out += &format!(
+                "  {:<cw$} λ = {:>14.7e}   φ = {:>10.3e}   G q̇ − ν = {:>10.3e}\n",
+                k.entry.name, c.lambda[i], c.phi[i], c.velocity_residual[i]
+            );
         }
     }
     flexdyn::output::print(out)?;

@@ -54,6 +54,21 @@ pub struct IntegralSummary {
     pub hi: String,
 }
 
+/// One holonomic constraint, printed.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct ConstraintSummary {
+    /// The constraint's name (its multiplier's and residual's).
+    pub name: String,
+    /// φ, which vanishes.
+    pub phi: String,
+    /// Non-zero entries of its row of `G = ∂φ/∂q`.
+    pub jacobian: Vec<EntrySummary>,
+    /// ν with `G q̇ = ν`.
+    pub velocity_rhs: String,
+    /// γ with `G q̈ = γ`.
+    pub gamma: String,
+}
+
 /// A serialisable picture of a derived model (the `--format json` output).
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Summary {
@@ -69,6 +84,12 @@ pub struct Summary {
     pub prescribed: Vec<TableEntry>,
     /// Basis families.
     pub bases: Vec<TableEntry>,
+    /// Run-time inputs (absent from the JSON when there are none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<TableEntry>,
+    /// Holonomic constraints (absent from the JSON when there are none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub constraints: Vec<ConstraintSummary>,
     /// The modal-integral table.
     pub integrals: Vec<IntegralSummary>,
     /// Kinetic energy (linearised), printed.
@@ -106,6 +127,18 @@ pub fn summary(d: &Derived) -> Summary {
         coords: d.coords.clone(),
         prescribed: d.prescribed.clone(),
         bases: d.bases.clone(),
+        inputs: d.inputs.clone(),
+        constraints: d
+            .constraints
+            .iter()
+            .map(|k| ConstraintSummary {
+                name: k.entry.name.clone(),
+                phi: c.text(k.phi),
+                jacobian: entries(d, &k.jacobian, &d.coords),
+                velocity_rhs: c.text(k.velocity_rhs),
+                gamma: c.text(k.gamma),
+            })
+            .collect(),
         integrals: d
             .integrals
             .iter()
@@ -170,6 +203,7 @@ pub fn render_text(d: &Derived) -> String {
     items(&mut out, "coordinates", &s.coords);
     items(&mut out, "prescribed", &s.prescribed);
     items(&mut out, "bases", &s.bases);
+    items(&mut out, "inputs", &s.inputs);
     let yes = |b: bool| if b { "yes" } else { "no" };
     let _ = writeln!(
         out,
@@ -197,6 +231,13 @@ pub fn render_text(d: &Derived) -> String {
         if eq.forcing != "0" {
             let _ = writeln!(out, "  F = {}", eq.forcing);
         }
+    }
+    for k in &s.constraints {
+        let _ = writeln!(out, "\nconstraint {}:\n  0 = {}", k.name, k.phi);
+        for e in &k.jacobian {
+            let _ = writeln!(out, "  G[{}] = {}", e.name, e.expr);
+        }
+        let _ = writeln!(out, "  nu = {}\n  gamma = {}", k.velocity_rhs, k.gamma);
     }
     if !s.integrals.is_empty() {
         let _ = writeln!(out, "\nmodal integrals:");
@@ -266,6 +307,19 @@ pub fn render_latex(d: &Derived) -> String {
             coord(eq.coord),
             c.latex(eq.forcing)
         );
+        let _ = writeln!(out, "\\end{{align*}}");
+    }
+    for k in &d.constraints {
+        let name = crate::sym::print::latex_ident(&k.entry.name);
+        let _ = writeln!(out, "\\begin{{align*}}");
+        let _ = writeln!(out, "  0 &= {} \\\\", c.latex(k.phi));
+        for (j, e) in k.jacobian.iter().enumerate() {
+            if !c.is_zero(*e) {
+                let _ = writeln!(out, "  G_{{{name},{}}} &= {} \\\\", coord(j), c.latex(*e));
+            }
+        }
+        let _ = writeln!(out, "  \\nu_{{{name}}} &= {} \\\\", c.latex(k.velocity_rhs));
+        let _ = writeln!(out, "  \\gamma_{{{name}}} &= {}", c.latex(k.gamma));
         let _ = writeln!(out, "\\end{{align*}}");
     }
     if !d.integrals.is_empty() {

@@ -60,7 +60,10 @@ impl Emitter<'_> {
                 entries.push((i, j, g));
             }
         }
-        let plan = self.plan(&entries.iter().map(|e| e.2).collect::<Vec<_>>(), Mode::Method);
+        let plan = self.plan(
+            &entries.iter().map(|e| e.2).collect::<Vec<_>>(),
+            Mode::Method,
+        );
         let b = Body {
             plan: &plan,
             mode: Mode::Method,
@@ -68,10 +71,16 @@ impl Emitter<'_> {
         let temps = self.temps(&b);
         let assign = self.matrix_assign("g", &entries, &b);
         let g_body = self.body(fill(temps, "g", quote!(SMatrix::<f64, C, N>), assign));
-        let doc_phi = doc("The constraints φ(q, p, t), zero on the constraint manifold, in the order of `CONSTRAINTS`.");
+        let doc_phi = doc(
+            "The constraints φ(q, p, t), zero on the constraint manifold, in the order of `CONSTRAINTS`.",
+        );
         let doc_g = doc("The constraint Jacobian `G = ∂φ/∂q`.");
-        let doc_nu = doc("ν with `G q̇ = ν`: the velocity constraint's right-hand side (−∂φ/∂t along the prescribed motion).");
-        let doc_gamma = doc("γ with `G q̈ = γ`: the acceleration constraint's right-hand side, `−(Ġ q̇ + 2 ∂²φ/∂q∂t q̇ + ∂²φ/∂t²)`.");
+        let doc_nu = doc(
+            "ν with `G q̇ = ν`: the velocity constraint's right-hand side (−∂φ/∂t along the prescribed motion).",
+        );
+        let doc_gamma = doc(
+            "γ with `G q̈ = γ`: the acceleration constraint's right-hand side, `−(Ġ q̇ + 2 ∂²φ/∂q∂t q̇ + ∂²φ/∂t²)`.",
+        );
         out.extend(quote! {
             /// Number of holonomic constraints.
             pub const C: usize = #c_lit;
