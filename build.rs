@@ -117,6 +117,16 @@ pub fn run(root: &Path, out: &Path, bench_modes: Option<&OsStr>, cargo: &mut imp
         } else {
             names.push(generated.module.clone());
             let toml = path.with_extension("toml");
+            if toml.is_file() && generated.constraints > 0 {
+                // The application's simulate/sweep/linearize paths solve M q̈ = f without
+                // constraint forces; running a closed chain through them would be wrong.
+                errors.report(&format!(
+                    "error: {}: the model declares constraints (a closed chain), which the application's commands do not solve yet; remove the configuration {} and use the library's `constrained` solver",
+                    shown,
+                    toml.display()
+                ));
+                continue;
+            }
             if toml.is_file() {
                 let toml = fs::canonicalize(&toml).unwrap_or(toml);
                 configured.push((generated.module.clone(), toml));

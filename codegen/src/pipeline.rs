@@ -89,6 +89,8 @@ pub struct RustModule {
     pub doc: String,
     /// The formatted Rust source.
     pub code: String,
+    /// How many holonomic constraints the model declares (a closed chain when non-zero).
+    pub constraints: usize,
 }
 
 fn fail(diags: Vec<Diagnostic>, path: &str, source: &str) -> Failure {
@@ -180,6 +182,7 @@ pub fn generate(path: &str, source: &str, opts: &GenerateOptions) -> Result<Rust
             .clone()
             .unwrap_or_else(|| format!("The model `{}`.", derived.name)),
         code,
+        constraints: derived.constraints.len(),
     })
 }
 
