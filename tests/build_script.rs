@@ -75,3 +75,22 @@ fn good_models_write_their_modules_and_the_index_and_no_error() {
     );
     assert!(Path::new(&out).join("good.rs").exists());
 }
+
+#[test]
+fn a_closed_chain_with_a_default_configuration_fails_the_build() {
+    // The application's commands integrate M q̈ = f without constraint forces, so a
+    // configured closed chain is refused instead of being simulated wrongly.
+    let chain = "model chain\nparam m [kg]\ncoord x [m], y [m]\nkinetic = 1/2 * m * (der(x)^2 + der(y)^2)\nconstraint tie = x - y\n";
+    let (dir, ok, cargo) = run(&[("chain.lag", chain), ("chain.toml", "")]);
+    assert!(!ok, "{cargo}");
+    assert!(
+        cargo
+            .lines()
+            .any(|l| l.starts_with("cargo::error=") && l.contains("declares constraints")),
+        "{cargo}"
+    );
+    assert!(!dir.path().join("out/index.rs").exists());
+    // Without the configuration the same model builds (the library's solver runs it).
+    let (_dir, ok, cargo) = run(&[("chain.lag", chain)]);
+    assert!(ok, "{cargo}");
+}
