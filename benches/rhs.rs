@@ -9,7 +9,7 @@ mod common;
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use flexdyn_runtime::{Dynamics, Prescription};
 
 fn rhs(c: &mut Criterion) {
@@ -109,5 +109,49 @@ fn rhs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rhs);
+/// One right-hand side of the generated `compliant_3rpr_r{r}` at every `FLEXDYN_BENCH_MODES`
+/// r (none without it) beside the hand-written dense block (3.17) (`common::Hand`: per chain,
+/// the r × r blocks of `ρ1 Q¹ β̇²` and `K0` times `δ_i`, plus the forcing), checked to agree to
+/// 1e-12 first. From r = 8 the generated code multiplies constant blocks with nalgebra.
+fn rhs_r(c: &mut Criterion) {
+    let cfg = common::config();
+    let params = cfg.model_params().expect("model parameters");
+    let drive = common::drive(&cfg);
+    let t = 4e-4;
+    let p = common::prescribed(&drive, t);
+    let mut g = c.benchmark_group("rhs_r");
+    g.sample_size(30);
+    #[allow(unused_macros)] // without FLEXDYN_BENCH_MODES there is no model to call it on
+    macro_rules! at {
+        ($name:ident, $r:literal) => {{
+            use flexdyn::models::$name as m;
+            let shapes = common::basis(&cfg, $r);
+            let mp = m::Params::from_lookup(|k| params.get(k).copied()).expect("parameters");
+            let i = m::Integrals::compute(&mp, &shapes).expect("modal integrals");
+            let model = m::Model::new(mp, i).expect("model");
+            let hand = common::Hand::<$r, { 3 * $r }>::new(&params, &shapes);
+            let (q, qd) = common::state::<{ 3 * $r }>();
+            let gen_rhs = model.rhs(t, &q, &qd, &p);
+            let hand_rhs = hand.rhs_of(&q, &p);
+            let diff = common::rel_diff(gen_rhs.as_slice(), hand_rhs.as_slice());
+            println!("r = {}: generated vs hand-written rhs {diff:.1e}", $r);
+            assert!(
+                diff < 1e-12,
+                "r = {}: generated rhs differs from the hand-written by {diff:e}",
+                $r
+            );
+            g.bench_with_input(BenchmarkId::new("generated", $r), &$r, |b, _| {
+                b.iter(|| model.rhs(black_box(t), black_box(&q), black_box(&qd), black_box(&p)))
+            });
+            g.bench_with_input(BenchmarkId::new("hand", $r), &$r, |b, _| {
+                b.iter(|| hand.rhs_of(black_box(&q), black_box(&p)))
+            });
+        }};
+    }
+    flexdyn::for_each_bench_model!(at);
+    let _ = (&params, &p); // used only by the models FLEXDYN_BENCH_MODES adds
+    g.finish();
+}
+
+criterion_group!(benches, rhs, rhs_r);
 criterion_main!(benches);

@@ -1,5 +1,6 @@
 //! The generated code compiles without a warning: every shipped model, the model variants the
-//! benches build, and the complete models of `docs/dsl.md`, each emitted and included as
+//! benches build (at 1 mode, and at 8, where constant blocks are emitted as matrices), and the
+//! complete models of `docs/dsl.md`, each emitted and included as
 //! `mod name { include!("name.rs"); }` (the form `docs/cli.md` recommends, private, so every
 //! item is unused) into one scratch crate with `#![deny(warnings)]`, checked once by cargo.
 //!
@@ -34,6 +35,12 @@ fn modules(root: &Path) -> Vec<(String, String)> {
         .with_const("modes", 1)
         .with_name("compliant_3rpr_r1");
     push("models/compliant_3rpr.lag", &rpr, &one);
+    // At 8 modes the stiffness, mass, `K(t)` and energy blocks are emitted as constant
+    // matrices multiplied with nalgebra (codegen/src/emit/blocks.rs).
+    let eight = GenerateOptions::default()
+        .with_const("modes", 8)
+        .with_name("compliant_3rpr_r8");
+    push("models/compliant_3rpr.lag", &rpr, &eight);
     // The complete models of the DSL reference (the ones that derive; some are fragments).
     let doc = std::fs::read_to_string(root.join("docs/dsl.md")).expect("docs/dsl.md");
     for (k, block) in doc.split("```lag\n").skip(1).enumerate() {

@@ -16,6 +16,7 @@
 
 mod ast;
 mod constraints;
+mod blocks;
 pub mod contract;
 mod cse;
 mod tangent;
@@ -145,6 +146,10 @@ struct Emitter<'d> {
     /// Whether the body being rendered takes the accelerations as an argument `qdd` (the
     /// tangents); elsewhere an acceleration is an internal error.
     qdd_argument: bool,
+    /// The distinct constant blocks ([`blocks`]) of `K(t)` (`"parametric"`) and of the
+    /// energy's quadratic forms (`"energy"`): fields `{prefix}_block_{k}` of `Model`,
+    /// computed in `Model::new`.
+    const_blocks: Vec<(&'static str, blocks::Block)>,
     err: Option<String>,
 }
 
@@ -198,6 +203,7 @@ impl<'d> Emitter<'d> {
             exprs: Vec::new(),
             struct_fields: Vec::new(),
             qdd_argument: false,
+            const_blocks: Vec::new(),
             err: None,
         }
     }
@@ -589,6 +595,7 @@ impl<'d> Emitter<'d> {
             |e: &Equation| e.kt.clone(),
             quote!(t: f64, p: &Prescribed<P>),
             quote!(N),
+            true,
         );
         let n_fn = self.matrix_fn(
             quote!(coupling),
@@ -596,6 +603,7 @@ impl<'d> Emitter<'d> {
             |e: &Equation| e.coupling.clone(),
             quote!(t: f64, q: &SVector<f64, N>, p: &Prescribed<P>),
             quote!(P),
+            false,
         );
         let c_fn = self.vector_fn(
             quote!(coriolis),
@@ -631,6 +639,20 @@ impl<'d> Emitter<'d> {
             }
         };
 
+        let names = self.block_field_names();
+        let kt_fields = self.const_blocks.iter().zip(names).map(|((prefix, block), name)| {
+            let (rows, cols) = (lit_usize(block.rows), lit_usize(block.cols));
+            let what = if *prefix == "energy" {
+                "A constant block of a quadratic form of the energy: `xᵀ B y` times a varying factor."
+            } else {
+                "A constant block of `K(t)`, which is this block times a varying factor wherever it appears."
+            };
+            quote! {
+                #[doc = #what]
+                #name: SMatrix<f64, #rows, #cols>,
+            }
+        });
+        let kt_fields = quote!(#(#kt_fields)*);
         let blocks = if mass_const {
             self.mass_blocks()
         } else {
@@ -639,6 +661,15 @@ impl<'d> Emitter<'d> {
         let accel_doc = doc(&accel_doc(&blocks));
         let accel_body = if blocks.len() > 1 {
             let rows = blocks.iter().flat_map(|block| {
+                let contiguous = block.windows(2).all(|w| w[1] == w[0] + 1);
+                if contiguous && block.len() >= blocks::MIN_BLOCK {
+                    // A large block: one fixed-size product with the view of `M⁻¹`.
+                    let (n, o) = (lit_usize(block.len()), lit_usize(block[0]));
+                    let stmt = quote! {
+                        a.fixed_rows_mut::<#n>(#o).gemv(1.0, &self.mass_inverse.fixed_view::<#n, #n>(#o, #o), &f.fixed_rows::<#n>(#o), 0.0);
+                    };
+                    return vec![stmt];
+                }
                 block.iter().map(move |&i| {
                     let terms = block.iter().map(move |&j| {
                         let (il, jl) = (Literal::usize_unsuffixed(i), Literal::usize_unsuffixed(j));
@@ -647,6 +678,7 @@ impl<'d> Emitter<'d> {
                     let il = Literal::usize_unsuffixed(i);
                     quote!(a[#il] = #(#terms)+*;)
                 })
+                .collect()
             });
             quote! {
                 let f = self.rhs(t, q, qd, p);
@@ -707,6 +739,7 @@ impl<'d> Emitter<'d> {
                 stiffness: SMatrix<f64, N, N>,
                 #mass_fields
                 #input_field
+                #kt_fields
             }
 
             impl Model {
@@ -1399,6 +1432,7 @@ impl<'d> Emitter<'d> {
         row: impl Fn(&Equation) -> Vec<ExprId>,
         args: TokenStream,
         cols: TokenStream,
+        blocked: bool,
     ) -> TokenStream {
         let mut entries = Vec::new();
         for (i, e) in self.d.equations.iter().enumerate() {
@@ -1406,14 +1440,38 @@ impl<'d> Emitter<'d> {
                 entries.push((i, j, id));
             }
         }
-        let roots: Vec<ExprId> = entries.iter().map(|e| e.2).collect();
+        let split = if blocked {
+            self.kt_split()
+        } else {
+            blocks::Split {
+                blocks: Vec::new(),
+                rest: entries,
+            }
+        };
+        let mut roots: Vec<ExprId> = split.rest.iter().map(|e| e.2).collect();
+        roots.extend(split.blocks.iter().map(|(v, _)| *v));
         let plan = self.plan(&roots, Mode::Method);
         let b = Body {
             plan: &plan,
             mode: Mode::Method,
         };
         let temps = self.temps(&b);
-        let assign = self.matrix_assign("k", &entries, &b);
+        let mut assign = self.matrix_assign("k", &split.rest, &b);
+        for (v, block) in &split.blocks {
+            let field = self.block_field("parametric", block);
+            let (rows, cols) = (lit_usize(block.rows), lit_usize(block.cols));
+            let (r0, c0) = (lit_usize(block.row0), lit_usize(block.col0));
+            let value = if *v == self.ctx.one() {
+                quote!(self.#field)
+            } else {
+                let (e, p) = self.expr(*v, &b);
+                let e = Self::wrap(e, p, Prec::Mul);
+                quote!(self.#field * #e)
+            };
+            assign.push(parse_quote!(
+                k.fixed_view_mut::<#rows, #cols>(#r0, #c0).copy_from(&(#value));
+            ));
+        }
         let body = fill(temps, "k", quote!(SMatrix::<f64, N, #cols>), assign);
         let body = self.body(body);
         let doc = doc(doc_text);
@@ -1464,14 +1522,21 @@ impl<'d> Emitter<'d> {
 
     /// Row `i` of `F − K(t) q − N a_p − C` as one sum of (negate, expression, multiplier)
     /// parts, with the constant-stiffness part `K0 q` added from the precomputed matrix.
-    fn rhs_parts(&self, e: &Equation, include_state: bool) -> Vec<(bool, ExprId, Option<Expr>)> {
+    /// Entries of `K(t)` in `blocked` are left out: a block product adds them.
+    fn rhs_parts(
+        &self,
+        i: usize,
+        e: &Equation,
+        include_state: bool,
+        blocked: &std::collections::HashSet<(usize, usize)>,
+    ) -> Vec<(bool, ExprId, Option<Expr>)> {
         let mut parts = Vec::new();
         if !self.is_zero(e.forcing) {
             parts.push((false, e.forcing, None));
         }
         if include_state {
             for (j, &k) in e.kt.iter().enumerate() {
-                if !self.is_zero(k) {
+                if !self.is_zero(k) && !blocked.contains(&(i, j)) {
                     let m = ast::index(ast::var("q"), ast::usize_lit(j));
                     parts.push((true, k, Some(m)));
                 }
@@ -1491,12 +1556,31 @@ impl<'d> Emitter<'d> {
 
     fn rhs_body(&mut self, include_state: bool) -> Vec<Stmt> {
         let d = self.d;
+        let (kt_split, k0_split) = if include_state {
+            let k0 = self.k0_entries();
+            (self.kt_split(), self.constant_split(&k0))
+        } else {
+            let none = || blocks::Split {
+                blocks: Vec::new(),
+                rest: Vec::new(),
+            };
+            (none(), none())
+        };
+        let blocked: std::collections::HashSet<(usize, usize)> = kt_split
+            .blocks
+            .iter()
+            .flat_map(|(_, b)| {
+                (0..b.rows).flat_map(move |i| (0..b.cols).map(move |j| (b.row0 + i, b.col0 + j)))
+            })
+            .collect();
         let rows: Vec<Vec<(bool, ExprId, Option<Expr>)>> = d
             .equations
             .iter()
-            .map(|e| self.rhs_parts(e, include_state))
+            .enumerate()
+            .map(|(i, e)| self.rhs_parts(i, e, include_state, &blocked))
             .collect();
-        let roots: Vec<ExprId> = rows.iter().flatten().map(|p| p.1).collect();
+        let mut roots: Vec<ExprId> = rows.iter().flatten().map(|p| p.1).collect();
+        roots.extend(kt_split.blocks.iter().map(|(v, _)| *v));
         let plan = self.plan(&roots, Mode::Method);
         let b = Body {
             plan: &plan,
@@ -1504,7 +1588,7 @@ impl<'d> Emitter<'d> {
         };
         let temps = self.temps(&b);
         let mut assign = Vec::new();
-        let k0 = self.k0_entries();
+        let k0 = k0_split.rest.clone();
         for (i, parts) in rows.into_iter().enumerate() {
             let mut row: Option<Expr> = None;
             for (neg, id, mult) in parts {
@@ -1531,6 +1615,33 @@ impl<'d> Emitter<'d> {
                     row,
                 ));
             }
+        }
+        // The blocks: `v[rows] -= factor · block · q[cols]`, one fixed-size product each.
+        let one = self.ctx.one();
+        let mut products: Vec<(Expr, TokenStream, &blocks::Block)> = Vec::new();
+        for (_, block) in &k0_split.blocks {
+            let (rows, cols) = (lit_usize(block.rows), lit_usize(block.cols));
+            let (r0, c0) = (lit_usize(block.row0), lit_usize(block.col0));
+            let matrix = quote!(self.stiffness.fixed_view::<#rows, #cols>(#r0, #c0));
+            products.push((ast::f64_lit(1.0), matrix, block));
+        }
+        for (v, block) in &kt_split.blocks {
+            let field = self.block_field("parametric", block);
+            let factor = if *v == one {
+                ast::f64_lit(1.0)
+            } else {
+                let (e, p) = self.expr(*v, &b);
+                Self::wrap(e, p, Prec::Unary)
+            };
+            products.push((factor, quote!(self.#field), block));
+        }
+        for (factor, matrix, block) in products {
+            let (rows, cols) = (lit_usize(block.rows), lit_usize(block.cols));
+            let (r0, c0) = (lit_usize(block.row0), lit_usize(block.col0));
+            let alpha = ast::neg(factor);
+            assign.push(parse_quote!(
+                v.fixed_rows_mut::<#rows>(#r0).gemv(#alpha, &#matrix, &q.fixed_rows::<#cols>(#c0), 1.0);
+            ));
         }
         fill(temps, "v", quote!(SVector::<f64, N>), assign)
     }
@@ -1562,17 +1673,95 @@ impl<'d> Emitter<'d> {
         }
     }
 
+    /// The terms of an energy and its quadratic forms with large constant blocks
+    /// ([`blocks::quadratic_split`]).
+    fn energy_split(&mut self, id: ExprId) -> (Vec<ExprId>, Vec<blocks::Form>) {
+        let terms = match self.ctx.node(id) {
+            Node::Add(terms) => terms.clone(),
+            _ => vec![id],
+        };
+        let (forms, rest) = blocks::quadratic_split(&mut self.ctx, &mut self.an, &terms);
+        (rest, forms)
+    }
+
+    /// `T` or `V` as its remaining terms (partial sums of [`TERMS_PER_STATEMENT`]) plus one
+    /// `factor · x[rows] · (B y[cols])` per quadratic form.
+    fn energy_in_parts(
+        &mut self,
+        terms: &[ExprId],
+        forms: &[blocks::Form],
+        b: &Body<'_>,
+        name: &str,
+        body: &mut Vec<Stmt>,
+    ) -> Expr {
+        let terms = self.group_constant_terms(terms, b);
+        let mut total: Option<Expr> = None;
+        for (k, chunk) in terms.chunks(TERMS_PER_STATEMENT).enumerate() {
+            let mut part: Option<Expr> = None;
+            for &term in chunk {
+                let (neg, e) = self.signed_term(term, b);
+                push_signed(&mut part, neg, e);
+            }
+            let part_name = format!("{name}_{k}");
+            body.push(ast::let_stmt(&part_name, part.unwrap_or_else(zero)));
+            push_signed(&mut total, false, ast::var(&part_name));
+        }
+        let one = self.ctx.one();
+        for (k, form) in forms.iter().enumerate() {
+            let field = self.block_field("energy", &form.block);
+            let state = |order: u32| if order == 0 { quote!(q) } else { quote!(qd) };
+            let (x, y) = (state(form.x), state(form.y));
+            let (rows, cols) = (lit_usize(form.block.rows), lit_usize(form.block.cols));
+            let (r0, c0) = (lit_usize(form.block.row0), lit_usize(form.block.col0));
+            let form_name = format_ident!("{}_form_{}", name, k);
+            body.push(parse_quote!(
+                let #form_name = #x.fixed_rows::<#rows>(#r0).dot(&(self.#field * #y.fixed_rows::<#cols>(#c0)));
+            ));
+            let term = if form.factor == one {
+                ast::var(&form_name.to_string())
+            } else {
+                let (e, p) = self.expr(form.factor, b);
+                ast::join(
+                    Self::wrap(e, p, Prec::Mul),
+                    ast::Op::Mul,
+                    ast::var(&form_name.to_string()),
+                )
+            };
+            push_signed(&mut total, false, term);
+        }
+        total.unwrap_or_else(zero)
+    }
+
     fn energy_fn(&mut self) -> TokenStream {
         let d = self.d;
-        let roots = [d.kinetic, d.potential];
+        let (kin_terms, kin_forms) = self.energy_split(d.kinetic);
+        let (pot_terms, pot_forms) = self.energy_split(d.potential);
+        let blocked = !kin_forms.is_empty() || !pot_forms.is_empty();
+        let roots: Vec<ExprId> = if blocked {
+            let mut roots = kin_terms.clone();
+            roots.extend(&pot_terms);
+            roots.extend(kin_forms.iter().chain(&pot_forms).map(|f| f.factor));
+            roots
+        } else {
+            vec![d.kinetic, d.potential]
+        };
         let plan = self.plan(&roots, Mode::Method);
         let b = Body {
             plan: &plan,
             mode: Mode::Method,
         };
         let mut body = self.temps(&b);
-        let kt = self.sum_in_parts(d.kinetic, &b, "kinetic", &mut body);
-        let vt = self.sum_in_parts(d.potential, &b, "potential", &mut body);
+        let (kt, vt) = if blocked {
+            (
+                self.energy_in_parts(&kin_terms, &kin_forms, &b, "kinetic", &mut body),
+                self.energy_in_parts(&pot_terms, &pot_forms, &b, "potential", &mut body),
+            )
+        } else {
+            (
+                self.sum_in_parts(d.kinetic, &b, "kinetic", &mut body),
+                self.sum_in_parts(d.potential, &b, "potential", &mut body),
+            )
+        };
         let pair = Expr::Tuple(syn::ExprTuple {
             attrs: Vec::new(),
             paren_token: Default::default(),
@@ -1588,6 +1777,125 @@ impl<'d> Emitter<'d> {
                 #body
             }
         }
+    }
+
+    /// `K(t)` split into constant blocks times varying factors and scalar entries
+    /// ([`blocks::split`]).
+    fn kt_split(&mut self) -> blocks::Split {
+        let mut entries = Vec::new();
+        for (i, e) in self.d.equations.iter().enumerate() {
+            for (j, &k) in e.kt.iter().enumerate() {
+                if !self.is_zero(k) {
+                    entries.push((i, j, k));
+                }
+            }
+        }
+        blocks::split(&mut self.ctx, &mut self.an, &entries)
+    }
+
+    /// A constant matrix `entries` (`K0`, a constant `M`) split into blocks and scalar
+    /// entries.
+    fn constant_split(&mut self, entries: &[(usize, usize, ExprId)]) -> blocks::Split {
+        let entries: Vec<_> = entries
+            .iter()
+            .copied()
+            .filter(|e| !self.is_zero(e.2))
+            .collect();
+        blocks::split(&mut self.ctx, &mut self.an, &entries)
+    }
+
+    /// The field of `Model` holding a constant block (`prefix` says of what), shared by
+    /// every block of that prefix with the same entries.
+    fn block_field(&mut self, prefix: &'static str, block: &blocks::Block) -> proc_macro2::Ident {
+        let same: Vec<&blocks::Block> = self
+            .const_blocks
+            .iter()
+            .filter(|(p, _)| *p == prefix)
+            .map(|(_, b)| b)
+            .collect();
+        let k = match same.iter().position(|b| b.same_values(block)) {
+            Some(k) => k,
+            None => {
+                let k = same.len();
+                self.const_blocks.push((prefix, block.clone()));
+                k
+            }
+        };
+        format_ident!("{}_block_{}", prefix, k)
+    }
+
+    /// The names of the constant-block fields, in `const_blocks` order.
+    fn block_field_names(&self) -> Vec<proc_macro2::Ident> {
+        let mut count: std::collections::BTreeMap<&str, usize> = Default::default();
+        self.const_blocks
+            .iter()
+            .map(|(prefix, _)| {
+                let k = count.entry(prefix).or_default();
+                *k += 1;
+                format_ident!("{}_block_{}", prefix, *k - 1)
+            })
+            .collect()
+    }
+
+    /// Statements of `Model::new` that compute a constant block into the local `name`: its
+    /// entries (the upper triangle only when it is symmetric).
+    fn block_local(
+        &mut self,
+        name: &proc_macro2::Ident,
+        block: &blocks::Block,
+        b: &Body<'_>,
+    ) -> Vec<Stmt> {
+        let (rows, cols) = (lit_usize(block.rows), lit_usize(block.cols));
+        let symmetric = block.symmetric();
+        let mut out: Vec<Stmt> = vec![parse_quote!(
+            let mut #name = SMatrix::<f64, #rows, #cols>::zeros();
+        )];
+        for i in 0..block.rows {
+            for j in 0..block.cols {
+                if symmetric && j < i {
+                    continue;
+                }
+                if let Some(c) = block.coef[i * block.cols + j] {
+                    let (t, _) = self.expr(c, b);
+                    out.push(ast::assign_stmt(
+                        ast::index2(ast::var(&name.to_string()), i, j),
+                        t,
+                    ));
+                }
+            }
+        }
+        if symmetric {
+            out.push(parse_quote!(#name.fill_lower_triangle_with_upper_triangle();));
+        }
+        out
+    }
+
+    /// Statements of `Model::new` that fill the constant matrix `var` (already zeroed) from
+    /// its split: each distinct block computed once into a local and copied into place, then
+    /// the scalar entries.
+    fn assign_split(&mut self, var: &str, split: &blocks::Split, b: &Body<'_>) -> Vec<Stmt> {
+        let mut out = Vec::new();
+        let mut locals: Vec<&blocks::Block> = Vec::new();
+        let target = format_ident!("{}", var);
+        for (_, block) in &split.blocks {
+            let k = match locals.iter().position(|l| l.same_values(block)) {
+                Some(k) => k,
+                None => {
+                    locals.push(block);
+                    let name = format_ident!("{}_block_{}", var, locals.len() - 1);
+                    out.extend(self.block_local(&name, block, b));
+                    locals.len() - 1
+                }
+            };
+            let name = format_ident!("{}_block_{}", var, k);
+            let (rows, cols) = (lit_usize(block.rows), lit_usize(block.cols));
+            let (r0, c0) = (lit_usize(block.row0), lit_usize(block.col0));
+            out.push(parse_quote!(
+                #target.fixed_view_mut::<#rows, #cols>(#r0, #c0).copy_from(&#name);
+            ));
+        }
+        out.extend(self.matrix_assign(var, &split.rest, b));
+        out
     }
 
     fn k0_entries(&self) -> Vec<(usize, usize, ExprId)> {
@@ -1609,10 +1917,21 @@ impl<'d> Emitter<'d> {
         } else {
             Vec::new()
         };
+        let k0_split = self.constant_split(&k0);
+        let mass_split = self.constant_split(&mass);
+        let kt_blocks: Vec<blocks::Block> =
+            self.const_blocks.iter().map(|(_, b)| b.clone()).collect();
         let pool: Vec<ExprId> = self.pool.exprs.clone();
         let mut roots = pool.clone();
-        roots.extend(k0.iter().map(|e| e.2));
-        roots.extend(mass.iter().map(|e| e.2));
+        for split in [&k0_split, &mass_split] {
+            roots.extend(split.rest.iter().map(|e| e.2));
+            for (_, block) in &split.blocks {
+                roots.extend(block.coef.iter().flatten().copied());
+            }
+        }
+        for block in &kt_blocks {
+            roots.extend(block.coef.iter().flatten().copied());
+        }
         let plan = self.plan(&roots, Mode::Ctor);
         let b = Body {
             plan: &plan,
@@ -1627,7 +1946,11 @@ impl<'d> Emitter<'d> {
         if !cs.is_empty() {
             body.push(ast::let_stmt("c", ast::array(cs)));
         }
-        let kassign = self.matrix_assign("stiffness", &k0, &b);
+        let kt_fields = self.block_field_names();
+        for (name, block) in kt_fields.iter().zip(&kt_blocks) {
+            body.extend(self.block_local(name, block, &b));
+        }
+        let kassign = self.assign_split("stiffness", &k0_split, &b);
         body.push(if k0.is_empty() {
             parse_quote!(let stiffness = SMatrix::<f64, N, N>::zeros();)
         } else {
@@ -1635,7 +1958,7 @@ impl<'d> Emitter<'d> {
         });
         body.extend(kassign);
         if mass_const {
-            let massign = self.matrix_assign("mass", &mass, &b);
+            let massign = self.assign_split("mass", &mass_split, &b);
             body.push(parse_quote!(let mut mass = SMatrix::<f64, N, N>::zeros();));
             body.extend(massign);
             body.push(parse_quote!(
@@ -1654,7 +1977,7 @@ impl<'d> Emitter<'d> {
             quote!()
         };
         body.push(Stmt::Expr(
-            parse_quote!(Ok(Self { params, integrals, #c_use stiffness, #mass_fields #input_init })),
+            parse_quote!(Ok(Self { params, integrals, #c_use stiffness, #mass_fields #input_init #(#kt_fields,)* })),
             None,
         ));
         let body = self.body(body);
@@ -1759,6 +2082,11 @@ fn push_signed(row: &mut Option<Expr>, neg: bool, term: Expr) {
         (Some(r), false) => ast::join(r, ast::Op::Add, term),
         (Some(r), true) => ast::join(r, ast::Op::Sub, term),
     });
+}
+
+/// An unsuffixed `usize` literal token.
+fn lit_usize(n: usize) -> Literal {
+    Literal::usize_unsuffixed(n)
 }
 
 /// `0.0`, the placeholder of what could not be emitted (an error is recorded with it).
