@@ -19,6 +19,12 @@ use super::cse::Analysis;
 /// second, and name the integrals of each entry, which a reader of a small model wants.
 pub const MIN_BLOCK: usize = 8;
 
+/// An entry of a matrix: row, column, expression.
+type Cell = (usize, usize, ExprId);
+
+/// A coordinate (order 0) or velocity (order 1) factor: `(order, index)`.
+type StateFactor = (u32, u32);
+
 /// A dense piece of a constant matrix: rows `row0..row0 + rows`, columns `col0..col0 + cols`.
 #[derive(Clone, PartialEq, Eq)]
 pub struct Block {
@@ -75,7 +81,7 @@ fn factor(ctx: &mut Ctx, an: &mut Analysis, id: ExprId) -> (ExprId, ExprId) {
 /// scalar rest. Every block's region holds no entry but its own group's, so a block can be
 /// written over its region.
 pub fn split(ctx: &mut Ctx, an: &mut Analysis, entries: &[(usize, usize, ExprId)]) -> Split {
-    let mut groups: Vec<(ExprId, Vec<(usize, usize, ExprId)>)> = Vec::new();
+    let mut groups: Vec<(ExprId, Vec<Cell>)> = Vec::new();
     for &(i, j, id) in entries {
         let (c, v) = factor(ctx, an, id);
         match groups.iter_mut().find(|g| g.0 == v) {
@@ -143,13 +149,13 @@ fn state_factors(
     ctx: &Ctx,
     an: &mut Analysis,
     factors: &[ExprId],
-) -> Option<(Vec<(u32, u32)>, Vec<ExprId>)> {
+) -> Option<(Vec<StateFactor>, Vec<ExprId>)> {
     let mut state = Vec::new();
     let mut rest = Vec::new();
     for &f in factors {
         let coord = |id: ExprId| match ctx.node(id) {
             Node::Atom(Atom::Coord { index, order }) if *order <= 1 => {
-                Some((*order as u32, *index as u32))
+                Some((u32::from(*order), *index))
             }
             _ => None,
         };
@@ -179,7 +185,9 @@ pub fn quadratic_split(
 ) -> (Vec<Form>, Vec<ExprId>) {
     // (factor, x order, y order) → entries (x index, y index, constant, term).
     type Key = (ExprId, u32, u32);
-    let mut groups: Vec<(Key, Vec<(usize, usize, ExprId, ExprId)>)> = Vec::new();
+    // (x index, y index, constant, term).
+    type Entry = (usize, usize, ExprId, ExprId);
+    let mut groups: Vec<(Key, Vec<Entry>)> = Vec::new();
     let mut rest = Vec::new();
     for &t in terms {
         let factors = match ctx.node(t) {
@@ -289,7 +297,8 @@ fn components<T: Copy>(entries: &[(usize, usize, T)]) -> Vec<Vec<(usize, usize, 
             root.insert(a.max(b), a.min(b));
         }
     }
-    let mut out: Vec<((bool, usize), Vec<(usize, usize, T)>)> = Vec::new();
+    type Component<T> = ((bool, usize), Vec<(usize, usize, T)>);
+    let mut out: Vec<Component<T>> = Vec::new();
     for &e in entries {
         let r = find(&mut root, (false, e.0));
         match out.iter_mut().find(|c| c.0 == r) {
