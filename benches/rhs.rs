@@ -9,7 +9,7 @@ mod common;
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use flexdyn_runtime::{Dynamics, Prescription};
 
 fn rhs(c: &mut Criterion) {
@@ -140,10 +140,10 @@ fn rhs_r(c: &mut Criterion) {
                 "r = {}: generated rhs differs from the hand-written by {diff:e}",
                 $r
             );
-            g.bench_with_input(BenchmarkId::new("generated", $r), &$r, |b, _| {
+            g.bench_with_input(criterion::BenchmarkId::new("generated", $r), &$r, |b, _| {
                 b.iter(|| model.rhs(black_box(t), black_box(&q), black_box(&qd), black_box(&p)))
             });
-            g.bench_with_input(BenchmarkId::new("hand", $r), &$r, |b, _| {
+            g.bench_with_input(criterion::BenchmarkId::new("hand", $r), &$r, |b, _| {
                 b.iter(|| hand.rhs_of(black_box(&q), black_box(&p)))
             });
         }};
