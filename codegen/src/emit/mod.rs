@@ -15,8 +15,8 @@
 //! Everything that depends on neither time nor state is computed once, in `Model::new`.
 
 mod ast;
-mod constraints;
 mod blocks;
+mod constraints;
 pub mod contract;
 mod cse;
 mod tangent;
