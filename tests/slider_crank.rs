@@ -403,9 +403,15 @@ fn a_driven_run_matches_the_minimal_model_conserves_energy_and_does_not_drift() 
     let dt = 1e-3;
     let times: Vec<f64> = (1..=2000).map(|i| i as f64 * dt).collect();
     let options = Rkf45Options::with_tolerances(1e-12, 1e-13);
+    // the constant torque as a law of (t, q, q̇); the run integrates its work too
+    let torque = |_t: f64, _q: &SVector<f64, 3>, _qd: &SVector<f64, 3>| [tau];
     let run = constrained::simulate(
         &m,
         &|_t: f64| Prescribed::<0>::zero(),
+        constrained::Control {
+            slot: |m: &mut sc::Model| &mut m.inputs,
+            law: &torque,
+        },
         (0.0, &q0, &qd0),
         &times,
         &options,
@@ -430,7 +436,7 @@ fn a_driven_run_matches_the_minimal_model_conserves_energy_and_does_not_drift() 
         t + v
     };
     assert!((e0 - MECH.energy(th0, thd0)).abs() < 1e-12 * e0.abs());
-    let (mut worst_theta, mut worst_energy) = (0.0_f64, 0.0_f64);
+    let (mut worst_theta, mut worst_energy, mut worst_work) = (0.0_f64, 0.0_f64, 0.0_f64);
     for (i, &t) in run.times.iter().enumerate() {
         let j = rt
             .iter()
@@ -442,16 +448,21 @@ fn a_driven_run_matches_the_minimal_model_conserves_energy_and_does_not_drift() 
         let (tk, vk) = m.energy(t, &run.q[i], &run.qd[i], &p);
         let balance = tk + vk - e0 - tau * (run.q[i][0] - th0);
         worst_energy = worst_energy.max(balance.abs() / e0.abs().max(tk + vk.abs()));
+        // the work the run integrated from the inputs' power is that τ Δθ
+        let integrated = run.work[i] - tau * (run.q[i][0] - th0);
+        worst_work = worst_work.max(integrated.abs() / e0.abs().max(tk + vk.abs()));
+        assert_eq!(run.inputs[i], [tau]);
         // ψ and x are the closed-form ones of the run's θ
         let k = MECH.kin(run.q[i][0]);
         assert!((run.q[i][1] - k.psi).abs() < 1e-12 && (run.q[i][2] - k.x).abs() < 1e-12);
     }
     println!(
-        "θ vs minimal model: {worst_theta:e} rad; energy balance: {worst_energy:e} relative; drift before projection: {:e} m; {} evaluations",
+        "θ vs minimal model: {worst_theta:e} rad; energy balance: {worst_energy:e} relative; integrated work vs τ Δθ: {worst_work:e} relative; drift before projection: {:e} m; {} evaluations",
         run.max_drift, run.stats.evaluations
     );
     assert!(worst_theta < 1e-8, "θ differs by {worst_theta:e}");
     assert!(worst_energy < 1e-9, "energy balance {worst_energy:e}");
+    assert!(worst_work < 1e-9, "integrated work {worst_work:e}");
     assert!(run.max_drift <= 1e-12, "drift {:e}", run.max_drift);
     // the crank turned several times: the run is not a small oscillation
     assert!(run.q.last().map_or(0.0, |q| q[0]) - th0 > 4.0 * std::f64::consts::PI);

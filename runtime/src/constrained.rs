@@ -9,7 +9,10 @@
 //! inertia that the constraints determine; `G q̈ = γ` makes the two systems equivalent);
 //! projection of a state onto the constraint manifold (position by Newton on φ, velocity
 //! onto `G q̇ = ν`, both in the kinetic metric `M`, so the correction is the one of least
-//! kinetic energy); consistent initial conditions from the named independent coordinates.
+//! kinetic energy); consistent initial conditions from the named independent coordinates;
+//! the inputs (actuator forces) given by an [`InputLaw`] of `(t, q, q̇)` — a controller,
+//! such as `control::PdTracking` — set in the model before every evaluation, with their
+//! work integrated beside the state (the energy balance of a driven run).
 //! Everything is on fixed-size nalgebra types: no allocation per evaluation.
 
 use nalgebra::{SMatrix, SVector};
@@ -458,28 +461,117 @@ where
     Ok((q, qd))
 }
 
-/// The constrained equations as a first-order system on `[q q̇]` (two columns) for the
-/// runtime's RKF45; the first error of an evaluation is kept and stops the integration.
-struct Kkt<'a, M, Pr, const N: usize, const P: usize, const C: usize> {
-    model: &'a M,
+/// Run-time inputs as a function of time and state: a controller. The values are in the
+/// order of the model's `INPUTS`; closures `|t, q, q̇| [..]` implement it.
+pub trait InputLaw<const N: usize, const NI: usize> {
+    /// The inputs at time `t` (s) and state `(q, q̇)`.
+    fn inputs(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> [f64; NI];
+}
+
+impl<F, const N: usize, const NI: usize> InputLaw<N, NI> for F
+where
+    F: Fn(f64, &SVector<f64, N>, &SVector<f64, N>) -> [f64; NI],
+{
+    fn inputs(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> [f64; NI] {
+        self(t, q, qd)
+    }
+}
+
+/// A model's inputs driven by a law: where the model keeps them (for a generated model,
+/// `|m| &mut m.inputs`) and the law that sets them before every evaluation.
+pub struct Control<'a, M, L, const NI: usize> {
+    /// The model's slot of inputs, in `INPUTS` order.
+    pub slot: fn(&mut M) -> &mut [f64; NI],
+    /// The law that gives them.
+    pub law: &'a L,
+}
+
+impl<M, L, const NI: usize> Clone for Control<'_, M, L, NI> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<M, L, const NI: usize> Copy for Control<'_, M, L, NI> {}
+
+/// One controlled evaluation: the law's inputs set in the model, q̈ and λ, and the power of
+/// the inputs, `(f(u) − f(0)) · q̇`, their generalized force (the right-hand side's change
+/// when they are switched on; inputs enter forces only) times the velocities.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controlled<const N: usize, const C: usize, const NI: usize> {
+    /// q̈ and λ.
+    pub solution: Solution<N, C>,
+    /// The inputs the law gave.
+    pub inputs: [f64; NI],
+    /// Their power, W.
+    pub power: f64,
+}
+
+/// q̈, λ and the inputs' power at a state, with the inputs set by `control` (they stay set in
+/// `model` afterwards).
+pub fn controlled<M, L, const N: usize, const P: usize, const C: usize, const NI: usize>(
+    model: &mut M,
+    control: Control<'_, M, L, NI>,
+    t: f64,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    p: &Prescribed<P>,
+) -> Result<Controlled<N, C, NI>, ConstraintError>
+where
+    M: Constraints<N, P, C>,
+    L: InputLaw<N, NI>,
+{
+    let inputs = control.law.inputs(t, q, qd);
+    if !inputs.iter().all(|u| u.is_finite()) {
+        return Err(DynamicsError::NonFinite {
+            what: "an input given by the control law".to_string(),
+            t,
+        }
+        .into());
+    }
+    *(control.slot)(model) = [0.0; NI];
+    let f0 = model.rhs(t, q, qd, p);
+    *(control.slot)(model) = inputs;
+    let m = model.mass(t, q, p);
+    let f = model.rhs(t, q, qd, p);
+    let g = model.constraint_jacobian(t, q, p);
+    let gamma = model.constraint_gamma(t, q, qd, p);
+    let solution = solve(&m, &f, &g, &gamma, &M::CONSTRAINTS, t)?;
+    Ok(Controlled {
+        solution,
+        inputs,
+        power: (f - f0).dot(qd),
+    })
+}
+
+/// The constrained equations as a first-order system on `[q q̇ w]` (three columns: the
+/// third holds, in its first row, the work of the inputs) for the runtime's RKF45; the
+/// first error of an evaluation is kept and stops the integration.
+struct Kkt<'a, M, Pr, L, const N: usize, const P: usize, const C: usize, const NI: usize> {
+    model: std::cell::RefCell<M>,
     prescription: &'a Pr,
+    control: Control<'a, M, L, NI>,
     error: std::cell::RefCell<Option<ConstraintError>>,
 }
 
-impl<M, Pr, const N: usize, const P: usize, const C: usize>
-    ode_solvers::System<f64, SMatrix<f64, N, 2>> for Kkt<'_, M, Pr, N, P, C>
+impl<M, Pr, L, const N: usize, const P: usize, const C: usize, const NI: usize>
+    ode_solvers::System<f64, SMatrix<f64, N, 3>> for Kkt<'_, M, Pr, L, N, P, C, NI>
 where
     M: Constraints<N, P, C>,
     Pr: crate::dynamics::Prescription<P>,
+    L: InputLaw<N, NI>,
 {
-    fn system(&self, t: f64, y: &SMatrix<f64, N, 2>, dy: &mut SMatrix<f64, N, 2>) {
+    fn system(&self, t: f64, y: &SMatrix<f64, N, 3>, dy: &mut SMatrix<f64, N, 3>) {
         let q = y.column(0).into_owned();
         let qd = y.column(1).into_owned();
         let p = self.prescription.at(t);
-        match accelerations(self.model, t, &q, &qd, &p) {
+        let mut model = self.model.borrow_mut();
+        match controlled(&mut *model, self.control, t, &q, &qd, &p) {
             Ok(s) => {
                 dy.set_column(0, &qd);
-                dy.set_column(1, &s.qdd);
+                dy.set_column(1, &s.solution.qdd);
+                dy.column_mut(2).fill(0.0);
+                dy[(0, 2)] = s.power;
             }
             Err(e) => {
                 self.error.borrow_mut().get_or_insert(e);
@@ -488,14 +580,14 @@ where
         }
     }
 
-    fn solout(&mut self, _t: f64, _y: &SMatrix<f64, N, 2>, _dy: &SMatrix<f64, N, 2>) -> bool {
+    fn solout(&mut self, _t: f64, _y: &SMatrix<f64, N, 3>, _dy: &SMatrix<f64, N, 3>) -> bool {
         self.error.borrow().is_some()
     }
 }
 
-/// A constrained run: the state and the multipliers at every output time.
+/// A constrained run: the state, the multipliers and the inputs at every output time.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Run<const N: usize, const C: usize> {
+pub struct Run<const N: usize, const C: usize, const NI: usize> {
     /// The output times.
     pub times: Vec<f64>,
     /// Positions at each time (projected onto the constraints).
@@ -504,6 +596,11 @@ pub struct Run<const N: usize, const C: usize> {
     pub qd: Vec<SVector<f64, N>>,
     /// Multipliers at each time.
     pub lambda: Vec<SVector<f64, C>>,
+    /// The inputs the law gives at each time.
+    pub inputs: Vec<[f64; NI]>,
+    /// The work of the inputs from the start to each time, J (integrated with the state:
+    /// the integral of their power `(f(u) − f(0)) · q̇`).
+    pub work: Vec<f64>,
     /// The largest |φ| met before a projection (the drift one output interval builds up).
     pub max_drift: f64,
     /// Cost of the integration, summed over the intervals.
@@ -523,27 +620,34 @@ pub enum RunError {
 
 /// Integrates a constrained model by RKF45 from one output time to the next, projecting
 /// position and velocity onto the constraints at each (so the drift never accumulates over
-/// more than one output interval); the initial state must be consistent (see
-/// [`assemble`]), `start = (t0, q0, q̇0)`; it is projected once more to `tol`.
-pub fn simulate<M, Pr, const N: usize, const P: usize, const C: usize>(
+/// more than one output interval), with the inputs set by `control` before every
+/// evaluation (constant inputs: a law that returns them); the initial state must be
+/// consistent (see [`assemble`]), `start = (t0, q0, q̇0)`; it is projected once more to
+/// `tol`. The integrated state is `[q q̇ w]`, column by column (so per-component tolerances
+/// have `3 N` entries; the work column has one non-zero entry).
+pub fn simulate<M, Pr, L, const N: usize, const P: usize, const C: usize, const NI: usize>(
     model: &M,
     prescription: &Pr,
+    control: Control<'_, M, L, NI>,
     start: (f64, &SVector<f64, N>, &SVector<f64, N>),
     times: &[f64],
     options: &crate::ode::Rkf45Options,
     tol: f64,
-) -> Result<Run<N, C>, RunError>
+) -> Result<Run<N, C, NI>, RunError>
 where
-    M: Constraints<N, P, C>,
+    M: Constraints<N, P, C> + Clone,
     Pr: crate::dynamics::Prescription<P>,
+    L: InputLaw<N, NI>,
 {
-    let mut sys = Kkt::<M, Pr, N, P, C> {
-        model,
+    let mut sys = Kkt::<M, Pr, L, N, P, C, NI> {
+        model: std::cell::RefCell::new(model.clone()),
         prescription,
+        control,
         error: std::cell::RefCell::new(None),
     };
     let (t0, q0, qd0) = start;
     let (mut q, mut qd) = (*q0, *qd0);
+    let mut work = 0.0;
     let p0 = prescription.at(t0);
     project(model, t0, &mut q, &mut qd, &p0, tol)?;
     let mut run = Run {
@@ -551,15 +655,18 @@ where
         q: Vec::with_capacity(times.len()),
         qd: Vec::with_capacity(times.len()),
         lambda: Vec::with_capacity(times.len()),
+        inputs: Vec::with_capacity(times.len()),
+        work: Vec::with_capacity(times.len()),
         max_drift: 0.0,
         stats: crate::ode::Stats::default(),
     };
     let mut t = t0;
     for &tk in times {
         if tk > t {
-            let mut y = SMatrix::<f64, N, 2>::zeros();
+            let mut y = SMatrix::<f64, N, 3>::zeros();
             y.set_column(0, &q);
             y.set_column(1, &qd);
+            y[(0, 2)] = work;
             let out = crate::ode::rkf45(&mut sys, t, &y, &[tk], options);
             if let Some(e) = sys.error.borrow_mut().take() {
                 return Err(e.into());
@@ -569,6 +676,7 @@ where
             let y = out.states[0];
             q = y.column(0).into_owned();
             qd = y.column(1).into_owned();
+            work = y[(0, 2)];
             t = tk;
             let p = prescription.at(t);
             run.max_drift = run
@@ -577,11 +685,13 @@ where
             project(model, t, &mut q, &mut qd, &p, tol)?;
         }
         let p = prescription.at(t);
-        let s = accelerations(model, t, &q, &qd, &p)?;
+        let s = controlled(&mut *sys.model.borrow_mut(), control, t, &q, &qd, &p)?;
         run.times.push(tk);
         run.q.push(q);
         run.qd.push(qd);
-        run.lambda.push(s.lambda);
+        run.lambda.push(s.solution.lambda);
+        run.inputs.push(s.inputs);
+        run.work.push(work);
     }
     Ok(run)
 }

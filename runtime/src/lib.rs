@@ -21,6 +21,7 @@
 
 pub mod basis;
 pub mod constrained;
+pub mod control;
 pub mod dynamics;
 pub mod hinge;
 pub mod kinematics;
