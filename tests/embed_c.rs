@@ -524,3 +524,43 @@ fn header_from_derivation_equals_header_from_compiled_tables() {
         flexdyn_capi::header(&compiled)
     );
 }
+
+/// A closed chain with a run-time input (the slider-crank) is refused by `emit-c` and by
+/// `fmu`, not built into a library that would integrate it without constraint forces and
+/// with its input at zero; nothing is written.
+#[test]
+fn closed_chain_is_refused_by_every_route() {
+    let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/slider_crank.lag");
+    let dir = out_dir("refused");
+    let _ = std::fs::remove_dir_all(&dir);
+    let fmu = out_dir("refused.fmu");
+    for (command, out, route) in [("emit-c", &dir, "the C library"), ("fmu", &fmu, "an FMU")] {
+        let o = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
+            .arg(command)
+            .arg(&model)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .unwrap();
+        let err = one_line(&String::from_utf8_lossy(&o.stderr));
+        assert_eq!(o.status.code(), Some(1), "{command}: {err}");
+        assert!(
+            err.contains(
+                "model `slider_crank` has constraints (pin_x, pin_y) and run-time inputs (tau)"
+            ) && err.contains(&format!(
+                "{route} of it would integrate M q̈ = rhs without constraint forces"
+            )),
+            "{command}: {err}"
+        );
+        assert!(!out.exists(), "{command}: nothing written on refusal");
+    }
+}
+
+/// An error report as one line: miette's frame (`×`, `│`) and line breaks removed.
+fn one_line(report: &str) -> String {
+    report
+        .replace(['×', '│'], " ")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}

@@ -166,11 +166,130 @@ struct Lumped<'a> {
     set: Vec<(&'a str, f64)>,
     q0: Vec<(&'a str, f64)>,
     stop: f64,
-    /// A prescribed coordinate driven through FMU inputs as a ramp `v t`: (name, v).
-    ramp: Option<(&'a str, f64)>,
+    /// A prescribed coordinate given through the FMU's inputs, `z0 + v t`: (name, z0, v).
+    /// Co-Simulation gets the ramp (value, rate and acceleration inputs, which the FMU's
+    /// second-order hold extends exactly over a step); Model Exchange the constant `z0`,
+    /// since FMPy sets ME inputs only at communication points, not in CVode's right-hand
+    /// side (a ramp there is a staircase, and CVode fails at its first step).
+    input: Option<(&'a str, f64, f64)>,
     /// A parameter changed through FMI (a start value), checked against the reference with
     /// that value, as `--set` would build it.
     change: Option<(&'a str, f64)>,
+    /// A finite parameter value that makes the mass matrix singular (a zero mass): the FMU
+    /// must answer fmi2Error, not a NaN or a crash — when initialization ends if the mass
+    /// matrix is constant (`true`, it is factored once there), else at the first evaluation.
+    singular: Option<(&'a str, f64, bool)>,
+}
+
+/// A bad call sequence, what FMPy's low-level API is asked to do, and where it must fail.
+struct Bad {
+    name: &'static str,
+    steps: Value,
+    /// The step that must fail (the steps before it succeed), and its FMI function.
+    fails_at: usize,
+    call: &'static str,
+    /// Words the logger must have been told.
+    says: &'static str,
+}
+
+/// The bad call sequences every FMU is put through: each returns fmi2Error (3) at the step
+/// named, with a logger message, and the instance can still be reset and freed.
+fn bad_sequences(param: &str, singular: Option<(&str, f64, bool)>) -> Vec<Bad> {
+    let me = json!(["instantiate", "ModelExchange"]);
+    let cs = json!(["instantiate", "CoSimulation"]);
+    let mut bad = vec![
+        Bad {
+            name: "derivatives_before_init",
+            steps: json!([me, ["derivatives"]]),
+            fails_at: 1,
+            call: "fmi2GetDerivatives",
+            says: "fmi2GetDerivatives is not allowed in the Instantiated state",
+        },
+        Bad {
+            name: "derivatives_in_init",
+            steps: json!([me, ["setup"], ["enter"], ["derivatives"]]),
+            fails_at: 3,
+            call: "fmi2GetDerivatives",
+            says: "fmi2GetDerivatives is not allowed in the Initialization state",
+        },
+        Bad {
+            name: "nan_parameter",
+            steps: json!([me, ["setup"], ["set", param, "nan"]]),
+            fails_at: 2,
+            call: "fmi2SetReal",
+            says: "is not finite; nothing was set",
+        },
+        Bad {
+            name: "step_before_init",
+            steps: json!([cs, ["step", 0.0, 0.01]]),
+            fails_at: 1,
+            call: "fmi2DoStep",
+            says: "fmi2DoStep is not allowed in the Instantiated state",
+        },
+        Bad {
+            name: "negative_step",
+            steps: json!([cs, ["setup"], ["enter"], ["exit"], ["step", 0.0, -0.01]]),
+            fails_at: 4,
+            call: "fmi2DoStep",
+            says: "communication step -0.01 must be finite and non-negative",
+        },
+    ];
+    if let Some((p, v, constant)) = singular {
+        let (fails_at, call) = if constant {
+            (4, "fmi2ExitInitializationMode")
+        } else {
+            (5, "fmi2GetDerivatives")
+        };
+        bad.push(Bad {
+            name: "singular_mass",
+            steps: json!([
+                me,
+                ["setup"],
+                ["set", p, v],
+                ["enter"],
+                ["exit"],
+                ["derivatives"]
+            ]),
+            fails_at,
+            call,
+            says: "mass matrix is not symmetric positive definite",
+        });
+    }
+    bad
+}
+
+/// Checks the FMPy driver's answers to [`bad_sequences`].
+fn check_bad(tag: &str, result: &Value, bad: &[Bad]) {
+    for b in bad {
+        let got = &result["bad_sequences"][b.name];
+        assert_eq!(got["status"], json!(3), "{tag} {}: {got}", b.name);
+        assert_eq!(
+            got["failed_at"],
+            json!(b.fails_at),
+            "{tag} {}: {got}",
+            b.name
+        );
+        assert_eq!(got["call"], json!(b.call), "{tag} {}: {got}", b.name);
+        let said: Vec<&str> = got["messages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|m| m[0] == json!(3))
+            .filter_map(|m| m[1].as_str())
+            .collect();
+        assert!(
+            said.iter()
+                .any(|m| m.starts_with(b.call) && m.contains(b.says)),
+            "{tag} {}: the logger was told {said:?}",
+            b.name
+        );
+        assert_eq!(
+            got["reset"],
+            json!(0),
+            "{tag} {}: fmi2Reset after it",
+            b.name
+        );
+    }
 }
 
 /// Builds, validates and simulates a lumped model as ME and CS; both match the reference to
@@ -194,33 +313,39 @@ fn check_lumped(py: &Path, dir: &Path, case: &Lumped<'_>) -> f64 {
     cs_start.insert("solver.rtol".into(), json!(1e-12));
     cs_start.insert("solver.atol".into(), json!(1e-14));
     let interval = 0.01;
-    // A ramp is exact under FMPy's linear interpolation of inputs (ME) and under the FMU's
-    // second-order hold of value, rate and acceleration inputs (CS).
-    let inputs = case.ramp.map(|(name, v)| {
-        json!({"time": [0.0, case.stop], name: [0.0, v * case.stop],
-               format!("{name}_dot"): [v, v], format!("{name}_ddot"): [0.0, 0.0]})
-    });
-    let mut runs = vec![
-        json!({"name": "me", "fmi_type": "ModelExchange", "stop_time": case.stop,
+    let signal = |rate: f64| {
+        case.input.map(|(name, z0, _)| {
+            json!({"time": [0.0, case.stop], name: [z0, z0 + rate * case.stop],
+                   format!("{name}_dot"): [rate, rate], format!("{name}_ddot"): [0.0, 0.0]})
+        })
+    };
+    let me_inputs = signal(0.0);
+    let cs_inputs = signal(case.input.map_or(0.0, |(_, _, v)| v));
+    let me_run = |name: &str, start: &serde_json::Map<String, Value>| {
+        json!({"name": name, "fmi_type": "ModelExchange", "stop_time": case.stop,
                "output_interval": interval, "relative_tolerance": 1e-12,
-               "start_values": start, "outputs": names, "inputs": inputs}),
+               "start_values": start, "outputs": names, "inputs": me_inputs})
+    };
+    let mut runs = vec![
+        me_run("me", &start),
         json!({"name": "cs", "fmi_type": "CoSimulation", "stop_time": case.stop,
                "output_interval": interval, "start_values": cs_start, "outputs": names,
-               "inputs": inputs}),
+               "inputs": cs_inputs}),
     ];
     if let Some((p, v)) = case.change {
         let mut changed = start.clone();
         changed.insert(p.to_string(), json!(v));
-        runs.push(
-            json!({"name": "changed", "fmi_type": "ModelExchange", "stop_time": case.stop,
-               "output_interval": interval, "relative_tolerance": 1e-12,
-               "start_values": changed, "outputs": names, "inputs": inputs}),
-        );
+        runs.push(me_run("changed", &changed));
     }
+    let bad = bad_sequences(case.set[0].0, case.singular);
+    let sequences: serde_json::Map<String, Value> = bad
+        .iter()
+        .map(|b| (b.name.to_string(), b.steps.clone()))
+        .collect();
     let result = fmpy(
         py,
         dir,
-        json!({"tag": case.tag, "fmu": fmu, "runs": runs, "bad_sequence": true}),
+        json!({"tag": case.tag, "fmu": fmu, "runs": runs, "bad_sequences": sequences}),
     );
     assert_eq!(result["problems"], json!([]), "{}: validate_fmu", case.tag);
     let params: BTreeMap<String, f64> = case.set.iter().map(|(k, v)| (k.to_string(), *v)).collect();
@@ -234,14 +359,21 @@ fn check_lumped(py: &Path, dir: &Path, case: &Lumped<'_>) -> f64 {
     let mut q0: Vec<f64> = d.coords.iter().map(|c| given(&c.name)).collect();
     q0.extend(d.coords.iter().map(|c| given(&format!("{}_dot", c.name))));
     let times = column(&result["runs"]["me"], "time");
-    let drive = |t: f64| {
-        case.ramp
-            .map(|(name, v)| vec![(name.to_string(), v * t, v, 0.0)])
-            .unwrap_or_default()
+    let drive = |rate: f64| {
+        move |t: f64| {
+            case.input
+                .map(|(name, z0, _)| vec![(name.to_string(), z0 + rate * t, rate, 0.0)])
+                .unwrap_or_default()
+        }
     };
-    let truth = reference(&d, &params, &q0, &drive, &times, 5e-4);
+    let (me_drive, cs_drive) = (drive(0.0), drive(case.input.map_or(0.0, |(_, _, v)| v)));
+    let truth = reference(&d, &params, &q0, &me_drive, &times, 5e-4);
+    let cs_truth = match case.input {
+        Some(_) => reference(&d, &params, &q0, &cs_drive, &times, 5e-4),
+        None => truth.clone(),
+    };
     let me = max_error(&result["runs"]["me"], &names, &truth);
-    let cs = max_error(&result["runs"]["cs"], &names, &truth);
+    let cs = max_error(&result["runs"]["cs"], &names, &cs_truth);
     eprintln!(
         "{}: max |FMU − reference|: ME {me:.2e}, CS {cs:.2e}",
         case.tag
@@ -251,7 +383,7 @@ fn check_lumped(py: &Path, dir: &Path, case: &Lumped<'_>) -> f64 {
     if let Some((p, v)) = case.change {
         let mut changed = params.clone();
         changed.insert(p.to_string(), v);
-        let truth2 = reference(&d, &changed, &q0, &drive, &times, 5e-4);
+        let truth2 = reference(&d, &changed, &q0, &me_drive, &times, 5e-4);
         let err = max_error(&result["runs"]["changed"], &names, &truth2);
         let moved = max_error(&result["runs"]["changed"], &names, &truth);
         eprintln!(
@@ -264,15 +396,39 @@ fn check_lumped(py: &Path, dir: &Path, case: &Lumped<'_>) -> f64 {
             "{}: changing {p} changed nothing ({moved:e})",
             case.tag
         );
+        // The same value given to `flexdyn fmu --set` instead: the run is the same.
+        let set_fmu = dir.join(format!("{}-set.fmu", case.tag));
+        let mut extra = Vec::new();
+        let resets: Vec<String> = case
+            .set
+            .iter()
+            .map(|(k, x)| format!("{k}={:?}", if *k == p { v } else { *x }))
+            .collect();
+        for s in &resets {
+            extra.extend(["--set", s.as_str()]);
+        }
+        build(&case.model, &set_fmu, &extra);
+        let tag = format!("{}-set", case.tag);
+        let by_set = fmpy(
+            py,
+            dir,
+            json!({"tag": tag, "fmu": set_fmu, "runs": [me_run("me", &start)]}),
+        );
+        assert_eq!(by_set["problems"], json!([]), "{tag}: validate_fmu");
+        let by_set: Vec<Vec<f64>> = {
+            let cols: Vec<Vec<f64>> = names
+                .iter()
+                .map(|n| column(&by_set["runs"]["me"], n))
+                .collect();
+            (0..times.len())
+                .map(|i| cols.iter().map(|c| c[i]).collect())
+                .collect()
+        };
+        let same = max_error(&result["runs"]["changed"], &names, &by_set);
+        eprintln!("{}: {p} through FMI vs --set {p}={v}: {same:.2e}", case.tag);
+        assert!(same < 1e-12, "{}: FMI {p} vs --set: {same:e}", case.tag);
     }
-    let bad = &result["bad_sequence"];
-    assert_eq!(
-        bad["status"],
-        json!(3),
-        "fmi2GetDerivatives before init: {bad}"
-    );
-    let said = bad["messages"].to_string();
-    assert!(said.contains("fmi2GetDerivatives is not allowed"), "{said}");
+    check_bad(case.tag, &result, &bad);
     me.max(cs)
 }
 
@@ -307,17 +463,63 @@ fn lumped_models_match_the_interpreter_in_fmpy() {
     assert!(!dir.path().join("x.fmu").exists(), "no FMU on error");
 
     let models = repo().join("models");
-    // The verified case so far. Still to add: driven_oscillator through ramp inputs,
-    // cart_pendulum, and the double pendulum above beyond its missing-parameter error.
-    let cases = [Lumped {
-        tag: "spring_pendulum",
-        model: models.join("spring_pendulum.lag"),
-        set: vec![("m", 1.0), ("k", 40.0), ("l0", 1.0), ("g", 9.81)],
-        q0: vec![("r", 1.2), ("theta", 0.6), ("theta_dot", 0.3)],
-        stop: 2.0,
-        ramp: None,
-        change: Some(("k", 60.0)),
-    }];
+    // Every shipped lumped model, and the unseen one.
+    let cases = [
+        Lumped {
+            tag: "spring_pendulum",
+            model: models.join("spring_pendulum.lag"),
+            set: vec![("m", 1.0), ("k", 40.0), ("l0", 1.0), ("g", 9.81)],
+            q0: vec![("r", 1.2), ("theta", 0.6), ("theta_dot", 0.3)],
+            stop: 2.0,
+            input: None,
+            change: Some(("k", 60.0)),
+            singular: Some(("m", 0.0, false)),
+        },
+        Lumped {
+            tag: "driven_oscillator",
+            model: models.join("driven_oscillator.lag"),
+            set: vec![("m", 0.5), ("k", 20.0), ("c", 0.3)],
+            q0: vec![("q", 0.05), ("q_dot", -0.2)],
+            stop: 2.0,
+            // The base: 0.02 m off, moving at 0.1 m/s in Co-Simulation.
+            input: Some(("z", 0.02, 0.1)),
+            change: Some(("c", 1.5)),
+            singular: Some(("m", 0.0, true)),
+        },
+        Lumped {
+            tag: "cart_pendulum",
+            model: models.join("cart_pendulum.lag"),
+            set: vec![
+                ("M", 2.0),
+                ("m", 0.5),
+                ("l", 0.8),
+                ("g", 9.81),
+                ("F0", 1.5),
+                ("w", 3.0),
+            ],
+            q0: vec![("x", 0.1), ("theta", 0.7), ("x_dot", -0.1)],
+            stop: 2.0,
+            input: None,
+            change: Some(("w", 5.0)),
+            singular: Some(("m", 0.0, false)),
+        },
+        Lumped {
+            tag: "double_pendulum",
+            model: unseen.clone(),
+            set: vec![
+                ("m1", 1.0),
+                ("m2", 0.7),
+                ("l1", 1.0),
+                ("l2", 0.6),
+                ("g", 9.81),
+            ],
+            q0: vec![("a", 0.9), ("b", -0.4), ("b_dot", 0.5)],
+            stop: 2.0,
+            input: None,
+            change: Some(("g", 3.7)),
+            singular: Some(("m2", 0.0, false)),
+        },
+    ];
     for case in &cases {
         check_lumped(&py, dir.path(), case);
     }
@@ -345,6 +547,26 @@ fn stage_3rpr_matches_the_application_in_fmpy() {
         .flat_map(|at| (1..=3).map(move |i| format!("w{i}_{at}")))
         .collect();
     let cs_start = json!({"solver.rtol": 1e-10, "solver.atol": 1e-16});
+    // The call sequences every FMU must refuse, and a link length the mode shapes refuse
+    // when initialization ends.
+    let mut bad = bad_sequences("L", None);
+    bad.push(Bad {
+        name: "negative_length",
+        steps: json!([
+            ["instantiate", "ModelExchange"],
+            ["setup"],
+            ["set", "L", -0.1],
+            ["enter"],
+            ["exit"]
+        ]),
+        fails_at: 4,
+        call: "fmi2ExitInitializationMode",
+        says: "initialization failed: mode shapes: invalid link parameter",
+    });
+    let sequences: serde_json::Map<String, Value> = bad
+        .iter()
+        .map(|b| (b.name.to_string(), b.steps.clone()))
+        .collect();
     let result = fmpy(
         &py,
         dir.path(),
@@ -357,9 +579,10 @@ fn stage_3rpr_matches_the_application_in_fmpy() {
             {"name": "stiff", "fmi_type": "ModelExchange", "stop_time": stop,
              "output_interval": interval, "relative_tolerance": 1e-10,
              "start_values": {"KAG": kag}, "outputs": w},
-        ]}),
+        ], "bad_sequences": sequences}),
     );
     assert_eq!(result["problems"], json!([]), "validate_fmu");
+    check_bad("3-RPR", &result, &bad);
     let settings = Settings {
         solver: SolverKind::Rkf45,
         rtol: 1e-11,

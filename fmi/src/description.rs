@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use flexdyn_runtime::SiUnit;
+use flexdyn_runtime::basis::recipe::chain_mode;
 
 use crate::layout::{Causality, Layout, Role, Variable};
 
@@ -200,9 +201,7 @@ pub fn model_description(layout: &Layout, opts: &DescriptionOptions<'_>) -> Resu
                 .coords
                 .iter()
                 .enumerate()
-                .filter(|(_, c)| {
-                    crate::recipe::chain_mode(&c.name).is_some_and(|(i, _)| i == chain)
-                })
+                .filter(|(_, c)| chain_mode(&c.name).is_some_and(|(i, _)| i == chain))
                 .filter_map(|(k, _)| index(Role::Q(k)))
                 .collect(),
             _ => {

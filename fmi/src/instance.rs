@@ -2,14 +2,14 @@
 //! and 4.2.4) and its evaluation. The C boundary (`abi`) turns pointers into slices, calls
 //! these methods and reports their errors through the logger.
 
-use flexdyn_runtime::basis::Basis;
+use flexdyn_runtime::basis::recipe::{chain_mode, deflection_shapes};
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Tolerances};
 use flexdyn_runtime::trajectory::{Drive, Paper54};
-use flexdyn_runtime::{GeneratedModel, ModeShapes, NoShapes, Prescribed};
+use flexdyn_runtime::{GeneratedModel, NoShapes, Prescribed};
 
 use crate::layout::{DriveKind, Layout, ModelInfo, Role, Setting};
-use crate::recipe::{self, DriveSettings, chain_mode};
+use crate::recipe::{self, DriveSettings};
 
 /// An FMI 2.0 status (`fmi2Status`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -286,7 +286,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
             .layout
             .recipe
             .shapes(|n| self.param_by_name(n), M::MODES)
-            .map_err(|e| FmiError::error(format!("initialization failed: {e}")))?;
+            .map_err(|e| FmiError::error(format!("initialization failed: mode shapes: {e}")))?;
         let lookup = |n: &str| {
             let v = self.param_by_name(n);
             (!v.is_nan()).then_some(v)
@@ -349,7 +349,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
             ],
             "fmi2SetReal",
         )?;
-        let mut params_changed = false;
+        // Every pair is checked before any is stored: a refused call changes nothing.
         for (&vr, &v) in vrs.iter().zip(values) {
             let var = self.layout.vars.get(vr as usize).ok_or_else(|| {
                 FmiError::error(format!(
@@ -376,7 +376,19 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
                     role_names(&self.layout)
                 )));
             }
-            params_changed |= matches!(var.role, Role::Param(_) | Role::Setting(_));
+            // Refused here, where the importer sees which call and variable was wrong, rather
+            // than later as a failed initialization or a NaN state.
+            if !v.is_finite() {
+                return Err(FmiError::error(format!(
+                    "fmi2SetReal: `{}` = {v} is not finite; nothing was set",
+                    var.name
+                )));
+            }
+        }
+        let mut params_changed = false;
+        for (&vr, &v) in vrs.iter().zip(values) {
+            let role = self.layout.vars[vr as usize].role;
+            params_changed |= matches!(role, Role::Param(_) | Role::Setting(_));
             self.values[vr as usize] = v;
         }
         if params_changed {
@@ -483,17 +495,11 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
                     .as_ref()
                     .and_then(|b| b.drive.as_ref())
                     .ok_or_else(|| FmiError::error("the drive is not built"))?;
-                let s = drive
-                    .at(t)
+                // The solvers' mapping of names onto the drive's channels.
+                p = drive
+                    .prescription_named(&M::PRESCRIBED)
+                    .and_then(|d| d.try_at(t))
                     .map_err(|e| FmiError::error(format!("at t = {t} s: {e}")))?;
-                for (slot, q) in M::PRESCRIBED_QUANTITIES.iter().enumerate() {
-                    let [v, r, a] = recipe::channel(&s, q.name).ok_or_else(|| {
-                        FmiError::error(format!("the drive has no channel `{}`", q.name))
-                    })?;
-                    p.value[slot] = v;
-                    p.rate[slot] = r;
-                    p.accel[slot] = a;
-                }
             }
         }
         Ok(p)
@@ -699,12 +705,4 @@ struct Eval<const N: usize> {
     accel: SVector<f64, N>,
     t: f64,
     v: f64,
-}
-
-fn deflection_shapes(b: &Basis, l: f64) -> (Vec<f64>, Vec<f64>) {
-    let modes = b.modes();
-    (
-        (1..=modes).map(|j| b.shape(0, j, 0, l / 2.0)).collect(),
-        (1..=modes).map(|j| b.shape(0, j, 0, l / 5.0)).collect(),
-    )
 }

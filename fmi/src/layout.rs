@@ -8,7 +8,7 @@
 
 use flexdyn_runtime::{GeneratedModel, Quantity, SiUnit};
 
-use crate::recipe::Recipe;
+use flexdyn_runtime::basis::recipe::ShapeRecipe;
 
 /// A named quantity with owned strings (from the generator or from a compiled model).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -277,7 +277,7 @@ pub struct Layout {
     /// How the prescribed coordinates are given.
     pub drive: Option<DriveKind>,
     /// How mode shapes and the drive follow from the parameters.
-    pub recipe: Recipe,
+    pub recipe: ShapeRecipe,
     /// The variables; the value reference is the position.
     pub vars: Vec<Variable>,
 }
@@ -307,7 +307,7 @@ impl Layout {
     /// for a model the 3-RPR drive does not fit; the message says why and what to do.
     pub fn new(info: ModelInfo, drive: DriveKind) -> Result<Self, String> {
         let drive = (!info.prescribed.is_empty()).then_some(drive);
-        let recipe = Recipe::detect(&info, drive)?;
+        let recipe = crate::recipe::detect(&info, drive)?;
         let mut vars = Vec::new();
         let mut push = |name: String, role, causality, unit: &str, si, doc: &str| {
             vars.push(Variable {
@@ -433,7 +433,7 @@ impl Layout {
             joule,
             "potential energy",
         );
-        if let Recipe::Stage3Rpr { .. } = recipe {
+        if let ShapeRecipe::Link { .. } = recipe {
             for at_l5 in [false, true] {
                 for chain in 1..=3 {
                     let (name, doc) = if at_l5 {

@@ -12,12 +12,13 @@
 use std::collections::BTreeMap;
 
 use flexdyn_runtime::basis::Basis;
+use flexdyn_runtime::basis::recipe::{chain_mode, deflection_shapes};
 use flexdyn_runtime::linearize::{self as lin, Inputs, Mode, OutputRow, StateSpace};
 use flexdyn_runtime::nalgebra::{DMatrix, SVector};
 use flexdyn_runtime::{GeneratedModel, Prescribed};
 
 use super::config::{Config, ModelKind};
-use super::sim::{self, build_model, chain_mode, kind_of};
+use super::sim::{self, build_model, kind_of};
 use super::{AppError, ModelError};
 use crate::input;
 use crate::output::readable;
@@ -197,7 +198,7 @@ pub fn check_time(t: f64) -> Result<(), AppError> {
 /// The deflection outputs `w{i}_mid`, `w{i}_l5` as rows over the coordinates: φ_j(L/2) and
 /// φ_j(L/5) on each `delta_i_j` of chain i (the same sums `simulate` evaluates).
 pub fn deflection_rows(coordinates: &[&str], shapes: &Basis, length: f64) -> Vec<OutputRow> {
-    let (phi_mid, phi_l5) = sim::deflection_shapes(shapes, length);
+    let (phi_mid, phi_l5) = deflection_shapes(shapes, length);
     let mut rows = Vec::new();
     for (suffix, phi) in [("mid", &phi_mid), ("l5", &phi_l5)] {
         for i in 1..=3 {

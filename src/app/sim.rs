@@ -15,6 +15,7 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use flexdyn_runtime::basis::recipe::{chain_mode, deflection_shapes};
 use flexdyn_runtime::basis::{Basis, LinkProperties, Normalisation};
 use flexdyn_runtime::kinematics::StageGeometry;
 use flexdyn_runtime::nalgebra::SVector;
@@ -99,13 +100,6 @@ pub fn prescribed_at<const N: usize, const P: usize, M: Dynamics<N, P>>(
         .prescription_named(&M::PRESCRIBED)
         .and_then(|p| p.try_at(t))
         .map_err(AppError::in_model(model))
-}
-
-/// `(chain, mode)` of a coordinate name `delta_i_j`, both from 1.
-pub fn chain_mode(name: &str) -> Option<(usize, usize)> {
-    let rest = name.strip_prefix("delta_")?;
-    let (i, j) = rest.split_once('_')?;
-    Some((i.parse().ok()?, j.parse().ok()?))
 }
 
 /// Solver settings of one run.
@@ -404,18 +398,6 @@ pub fn simulate_model<const N: usize, const P: usize, M: GeneratedModel<N, P> + 
     })
 }
 
-/// `φ_j(L/2)` and `φ_j(L/5)` for every mode `j` of `shapes` (index `j − 1`): the weights of
-/// the deflections `W_i(L/2) = Σ_j φ_j(L/2) δ_ij` and `W_i(L/5)` that `simulate` writes and
-/// `linearize` outputs.
-pub fn deflection_shapes(shapes: &Basis, length: f64) -> (Vec<f64>, Vec<f64>) {
-    let at = |x: f64| -> Vec<f64> {
-        (1..=shapes.modes())
-            .map(|j| shapes.shape(0, j, 0, x))
-            .collect()
-    };
-    (at(length / 2.0), at(length / 5.0))
-}
-
 /// Solves `model` by the perturbation series of section 4 at `times`, from rest: the series
 /// tolerance follows `rtol`, and ε, the orders summed, the truncation estimate, the size of
 /// every order and the interpolation bound are kept for the `--json` summary and the report.
@@ -479,13 +461,6 @@ mod tests {
             let run = simulate(&cfg, &settings).unwrap();
             assert_eq!(run.model, kind);
         }
-    }
-
-    #[test]
-    fn coordinate_names_give_chain_and_mode() {
-        assert_eq!(chain_mode("delta_2_3"), Some((2, 3)));
-        assert_eq!(chain_mode("delta_2"), None);
-        assert_eq!(chain_mode("gamma_1_1"), None);
     }
 
     #[test]

@@ -208,12 +208,13 @@ pub fn build_fmu(req: &FmuRequest) -> Result<FmuReport, FmuError> {
     let opts = flexdyn_codegen::GenerateOptions::default();
     let derived = flexdyn_codegen::derive(&shown, &source, &opts)
         .map_err(|f| FmuError::Model(f.rendered.trim_end().to_string()))?;
+    super::refuse_unsupported(&derived, "an FMU").map_err(FmuError::Model)?;
     let code = flexdyn_codegen::emit::emit(&derived, &shown)
         .map_err(|e| FmuError::Model(e.to_string()))?;
     let info = model_info(&derived);
     let drive = req
         .drive
-        .unwrap_or_else(|| flexdyn_fmi::recipe::Recipe::default_drive(&info));
+        .unwrap_or_else(|| flexdyn_fmi::recipe::default_drive(&info));
     let layout = Layout::new(info, drive).map_err(FmuError::Model)?;
     let name = layout.info.name.clone();
 

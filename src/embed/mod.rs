@@ -10,3 +10,43 @@
 pub mod c;
 pub mod cargo;
 pub mod fmu;
+
+/// Refuses a model that an embedded route (`route`: "an FMU", "the C library") would run
+/// wrongly without saying so: its binary integrates the open-chain equations `M q̈ = rhs`
+/// through the `GeneratedModel` contract, which has neither constraint forces nor a port for
+/// the model's run-time inputs (they would stay zero).
+///
+/// # Errors
+/// The model has constraints or `input`s; the message names them and the route that works.
+pub fn refuse_unsupported(d: &flexdyn_codegen::Derived, route: &str) -> Result<(), String> {
+    let names = |list: Vec<&str>| list.join(", ");
+    let mut what = Vec::new();
+    if !d.constraints.is_empty() {
+        what.push(format!(
+            "constraints ({})",
+            names(
+                d.constraints
+                    .iter()
+                    .map(|c| c.entry.name.as_str())
+                    .collect()
+            )
+        ));
+    }
+    if !d.inputs.is_empty() {
+        what.push(format!(
+            "run-time inputs ({})",
+            names(d.inputs.iter().map(|i| i.name.as_str()).collect())
+        ));
+    }
+    if what.is_empty() {
+        return Ok(());
+    }
+    Err(format!(
+        "model `{}` has {}: {route} of it would integrate M q̈ = rhs without constraint forces \
+         and with every run-time input at zero, so its results would be wrong; it is not \
+         built. Use the model from Rust (`flexdyn emit`), solving closed chains with \
+         `flexdyn_runtime::constrained`",
+        d.name,
+        what.join(" and ")
+    ))
+}

@@ -6,9 +6,11 @@ REQUEST: {"fmu": path, "runs": [{"name": str, "fmi_type": "ModelExchange"|"CoSim
           "stop_time": s, "output_interval": s, "relative_tolerance": r or null,
           "start_values": {name: value}, "outputs": [names],
           "inputs": {"time": [...], name: [...]} or null}],
-          "bad_sequence": bool}
+          "bad_sequences": {name: [step, ...]}}
 RESULT:  {"problems": [validate_fmu's list], "runs": {name: {"time": [...], name: [...]}},
-          "bad_sequence": {"status": ..., "message": ...} (when asked)}
+          "bad_sequences": {name: {"failed_at": step index or null, "call": fmi2 function,
+                                   "status": ..., "messages": [[status, text]],
+                                   "reset": fmi2Reset's status}}}
 """
 
 import json
@@ -42,13 +44,19 @@ def run(fmu, r):
     return {name: result[name].tolist() for name in result.dtype.names}
 
 
-def bad_sequence(fmu):
-    """fmi2GetDerivatives before initialization must return fmi2Error, with a logger
-    message, and the process must go on (no crash, no abort)."""
+def bad_sequence(fmu, steps):
+    """Runs a call sequence through FMPy's low-level API (FMU2Model for Model Exchange,
+    FMU2Slave for Co-Simulation) until a call fails: FMPy raises FMICallException on a
+    status above fmi2Warning. Returns where it failed, the status, and what the logger was
+    told; the process going on afterwards (no crash, no abort) is the point.
+
+    Steps: ["instantiate", "ModelExchange"|"CoSimulation"], ["setup"], ["enter"], ["exit"],
+    ["derivatives"], ["set", name, value], ["step", t, h]."""
     from ctypes import byref, c_double
     from fmpy import calloc, free
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import (
+        FMU2Slave,
         fmi2CallbackAllocateMemoryTYPE,
         fmi2CallbackFreeMemoryTYPE,
         fmi2CallbackFunctions,
@@ -56,12 +64,7 @@ def bad_sequence(fmu):
     )
 
     md = read_model_description(fmu)
-    model = FMU2Model(
-        guid=md.guid,
-        unzipDirectory=extract(fmu),
-        modelIdentifier=md.modelExchange.modelIdentifier,
-        instanceName="bad",
-    )
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
     messages = []
 
     def logger(env, name, status, category, message):
@@ -77,16 +80,57 @@ def bad_sequence(fmu):
         addLoggerProxy(byref(callbacks))
     except Exception:
         pass
-    model.instantiate(loggingOn=True, callbacks=callbacks)
+    kind = steps[0][1]
+    if kind == "ModelExchange":
+        fmu_ = FMU2Model(
+            guid=md.guid,
+            unzipDirectory=extract(fmu),
+            modelIdentifier=md.modelExchange.modelIdentifier,
+            instanceName="bad",
+        )
+    else:
+        fmu_ = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=extract(fmu),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName="bad",
+        )
     nx = md.numberOfContinuousStates
     dx = (c_double * nx)()
+    failed = {"failed_at": None, "call": None, "status": 0}
+    for k, step in enumerate(steps):
+        try:
+            op = step[0]
+            if op == "instantiate":
+                fmu_.instantiate(loggingOn=True, callbacks=callbacks)
+            elif op == "setup":
+                fmu_.setupExperiment(startTime=0.0)
+            elif op == "enter":
+                fmu_.enterInitializationMode()
+            elif op == "exit":
+                fmu_.exitInitializationMode()
+            elif op == "derivatives":
+                fmu_.getDerivatives(dx, nx)
+            elif op == "set":
+                fmu_.setReal([vrs[step[1]]], [float(step[2])])
+            elif op == "step":
+                fmu_.doStep(float(step[1]), float(step[2]))
+            else:
+                raise ValueError(f"unknown step {step}")
+        except FMICallException as e:
+            failed = {"failed_at": k, "call": e.function, "status": e.status}
+            break
+    # After an error the instance is still usable for fmi2Reset and fmi2FreeInstance.
+    reset = None
     try:
-        model.getDerivatives(dx, nx)
-        status = 0
+        fmu_.reset()
+        reset = 0
     except FMICallException as e:
-        status = e.status
-    model.freeInstance()
-    return {"status": status, "messages": messages}
+        reset = e.status
+    fmu_.freeInstance()
+    failed["messages"] = messages
+    failed["reset"] = reset
+    return failed
 
 
 def main():
@@ -96,8 +140,10 @@ def main():
     out = {"fmpy": fmpy.__version__, "problems": validate_fmu(fmu), "runs": {}}
     for r in req["runs"]:
         out["runs"][r["name"]] = run(fmu, r)
-    if req.get("bad_sequence"):
-        out["bad_sequence"] = bad_sequence(fmu)
+    out["bad_sequences"] = {
+        name: bad_sequence(fmu, steps)
+        for name, steps in req.get("bad_sequences", {}).items()
+    }
     with open(sys.argv[2], "w") as f:
         json.dump(out, f)
 

@@ -30,6 +30,7 @@
 //! ```
 
 mod euler_bernoulli;
+pub mod recipe;
 mod roots;
 mod shape;
 mod timoshenko;
