@@ -368,7 +368,29 @@ fn no_nonsense_with_exit_zero() {
     // or three hundred digits.
     check(
         &["modes", "--set", "rho=1e-300"],
-        &["the second-spectrum cut-off ω_c is not finite"],
+        &["the second-spectrum cut-off ω_c is inf: the parameters overflow it"],
+    );
+    // A frequency that underflows to zero is named as an underflow, not an overflow.
+    check(
+        &["modes", "--set", "E=1e-300", "--set", "I=1e-300"],
+        &["ω of mode 1 is 0: the parameters underflow it"],
+    );
+    // A tiny but representable I is a valid answer, not an error: the Timoshenko frequencies
+    // approach Euler–Bernoulli's, p₁ → (4.7300…)², with ω = p √(EI/ρA) / L².
+    let (code, out, err) = run_out(&["modes", "--set", "I=1e-300", "--json"]);
+    assert_eq!(code, Some(0), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (p1, omega1) = (
+        v["modes"][0]["p"].as_f64().unwrap(),
+        v["modes"][0]["omega_rad_s"].as_f64().unwrap(),
+    );
+    let beta_l = 4.730_040_744_862_704_f64;
+    assert!((p1 - beta_l * beta_l).abs() < 1e-8, "p₁ = {p1}");
+    let (l, e, a, rho) = (0.05249_f64, 7.1e10_f64, 1.8e-5_f64, 2770.0_f64);
+    let expected = p1 * (e * 1e-300 / (rho * a)).sqrt() / (l * l);
+    assert!(
+        (omega1 / expected - 1.0).abs() < 1e-9,
+        "ω₁ = {omega1}, expected {expected}"
     );
     check(
         &["hinge", "--set", "E=1e-300"],

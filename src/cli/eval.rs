@@ -51,6 +51,73 @@ fn settable(d: &flexdyn_codegen::Derived) -> Vec<String> {
     v
 }
 
+/// What can go wrong in `flexdyn eval` once the model is derived and the values are read.
+#[derive(Debug, thiserror::Error, miette::Diagnostic)]
+pub enum EvalError {
+    /// A `--set` name that is none of the model's values.
+    #[error("`{}` is not a value of model `{model}`; {hint}", flexdyn::input::shown(.name))]
+    UnknownValue {
+        /// The name given.
+        name: String,
+        /// The model's name.
+        model: String,
+        /// A suggestion, or the list of names.
+        hint: String,
+    },
+    /// `--jacobian` for a model with constraints.
+    #[error(
+        "`--jacobian` is not available for model `{model}`: it has constraints, and the Jacobians of the constrained accelerations are not derived yet (the unconstrained M⁻¹ ∂R/∂· would be wrong); evaluate without `--jacobian`"
+    )]
+    JacobianWithConstraints {
+        /// The model's name.
+        model: String,
+    },
+    /// The interpreter's error, whole (missing values, a non-finite piece, a singular mass,
+    /// a violated constraint).
+    #[error(transparent)]
+    Interp(#[from] flexdyn_codegen::interp::InterpError),
+}
+
+/// The interpreter's evaluation at `values` (every name checked against the model first),
+/// with the Jacobians when asked for. Values the equations do not need default to nothing;
+/// those they need must be given.
+pub fn evaluate(
+    d: &flexdyn_codegen::Derived,
+    values: &BTreeMap<String, f64>,
+    with_jacobian: bool,
+) -> Result<
+    (
+        flexdyn_codegen::interp::Evaluation,
+        Option<flexdyn_codegen::interp::JacobianEvaluation>,
+    ),
+    EvalError,
+> {
+    let valid = settable(d);
+    if let Some(name) = values.keys().find(|n| !valid.contains(n)) {
+        let hint = match flexdyn::input::nearest(name, valid.iter().map(String::as_str)) {
+            Some(n) => format!("did you mean `{n}`?"),
+            None => format!("the names are: {}", valid.join(", ")),
+        };
+        return Err(EvalError::UnknownValue {
+            name: name.clone(),
+            model: d.name.clone(),
+            hint,
+        });
+    }
+    let ev = flexdyn_codegen::interp::evaluate(d, values)?;
+    if with_jacobian && !d.constraints.is_empty() {
+        return Err(EvalError::JacobianWithConstraints {
+            model: d.name.clone(),
+        });
+    }
+    let jac = if with_jacobian {
+        Some(flexdyn_codegen::interp::jacobian(d, values, &ev)?)
+    } else {
+        None
+    };
+    Ok((ev, jac))
+}
+
 /// Evaluates and prints.
 pub fn run(args: Args) -> miette::Result<()> {
     let (shown, source) = load_model(&args.file)?;
@@ -61,39 +128,12 @@ pub fn run(args: Args) -> miette::Result<()> {
             return Err(Reported.into());
         }
     };
-    let valid = settable(&d);
     let mut values = BTreeMap::new();
     for a in &args.set {
         let (name, value) = parse_assignment(a)?;
-        if !valid.iter().any(|v| v == &name) {
-            let hint = match flexdyn::input::nearest(&name, valid.iter().map(String::as_str)) {
-                Some(n) => format!("did you mean `{n}`?"),
-                None => format!("the names are: {}", valid.join(", ")),
-            };
-            return Err(miette::miette!(
-                "`{}` is not a value of model `{}`; {hint}",
-                flexdyn::input::shown(&name),
-                d.name
-            ));
-        }
         values.insert(name, value);
     }
-    // Values the equations do not need default to nothing; those they need must be given.
-    let ev = flexdyn_codegen::interp::evaluate(&d, &values).map_err(|e| miette::miette!("{e}"))?;
-    if args.jacobian && !d.constraints.is_empty() {
-        return Err(miette::miette!(
-            "`--jacobian` is not available for model `{}`: it has constraints, and the Jacobians of the constrained accelerations are not derived yet (the unconstrained M⁻¹ ∂R/∂· would be wrong); evaluate without `--jacobian`",
-            d.name
-        ));
-    }
-    let jac = if args.jacobian {
-        Some(
-            flexdyn_codegen::interp::jacobian(&d, &values, &ev)
-                .map_err(|e| miette::miette!("{e}"))?,
-        )
-    } else {
-        None
-    };
+    let (ev, jac) = evaluate(&d, &values, args.jacobian)?;
     if args.json {
         let mut json = ev.to_json();
         if let Some(jac) = &jac {
@@ -206,4 +246,60 @@ fn table(title: &str, rows: &[&str], cols: &[&str], m: &nalgebra::DMatrix<f64>) 
         out += "\n";
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use flexdyn_codegen::interp::InterpError;
+
+    fn oscillator() -> flexdyn_codegen::Derived {
+        let source = std::fs::read_to_string("models/driven_oscillator.lag").expect("model");
+        flexdyn_codegen::derive("driven_oscillator.lag", &source, &Default::default())
+            .expect("derives")
+    }
+
+    fn values(given: &[(&str, f64)]) -> BTreeMap<String, f64> {
+        given.iter().map(|(n, v)| (n.to_string(), *v)).collect()
+    }
+
+    /// The interpreter's errors reach the command whole, with their fields, not as text.
+    #[test]
+    fn interpreter_errors_stay_typed() {
+        let d = oscillator();
+        match evaluate(&d, &values(&[("m", 1.0), ("k", 4.0)]), false) {
+            Err(EvalError::Interp(InterpError::Missing { names })) => {
+                assert!(names.contains(&"c".to_string()), "{names:?}");
+                assert!(names.contains(&"q".to_string()), "{names:?}");
+            }
+            other => panic!("expected the interpreter's Missing error, got {other:?}"),
+        }
+        let zero_mass = [
+            ("m", 0.0),
+            ("k", 4.0),
+            ("c", 0.1),
+            ("q", 0.0),
+            ("q_dot", 0.0),
+        ];
+        let mut all = values(&zero_mass);
+        for z in ["z", "z_dot", "z_ddot"] {
+            all.insert(z.to_string(), 0.0);
+        }
+        match evaluate(&d, &all, false) {
+            Err(EvalError::Interp(InterpError::Singular)) => {}
+            other => panic!("expected the interpreter's Singular error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn unknown_names_are_refused_with_a_suggestion() {
+        let d = oscillator();
+        match evaluate(&d, &values(&[("k_", 1.0)]), false) {
+            Err(EvalError::UnknownValue { name, hint, .. }) => {
+                assert_eq!(name, "k_");
+                assert!(hint.contains("did you mean"), "{hint}");
+            }
+            other => panic!("expected UnknownValue, got {other:?}"),
+        }
+    }
 }

@@ -84,10 +84,12 @@ pub enum ModesError {
     /// A value outside the range every command shares (`flexdyn::app::config::SPECS`).
     #[error(transparent)]
     Range(#[from] flexdyn::app::AppError),
-    /// A frequency that overflowed (an extreme parameter value).
+    /// A frequency that overflowed to infinity or underflowed to zero (an extreme parameter
+    /// value).
     #[error(
-        "{} is not finite ({value}): the parameters overflow (check L, E, I, A, rho)",
-        if *mode == 0 { "the second-spectrum cut-off ω_c".to_string() } else { format!("ω of mode {mode}") }
+        "{} is {value}: the parameters {} it (check L, E, I, A, rho)",
+        if *mode == 0 { "the second-spectrum cut-off ω_c".to_string() } else { format!("ω of mode {mode}") },
+        if *value == 0.0 { "underflow" } else { "overflow" }
     )]
     NotFinite {
         /// The mode, from 1.
