@@ -216,7 +216,5 @@ fn write_if_changed(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     if fs::read(path).is_ok_and(|old| old == bytes) {
         return Ok(());
     }
-    let tmp = path.with_extension("rs.tmp");
-    fs::write(&tmp, bytes)?;
-    fs::rename(&tmp, path)
+    flexdyn_codegen::write_atomic(path, bytes)
 }

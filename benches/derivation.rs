@@ -62,7 +62,7 @@ fn derivation(c: &mut Criterion) {
         });
         let d = common::derive(r);
         g.bench_with_input(BenchmarkId::new("emit", r), &d, |b, d| {
-            b.iter(|| flexdyn_codegen::emit::emit(black_box(d), "m.lag").map(|s| s.len()))
+            b.iter(|| flexdyn_codegen::emit(black_box(d), "m.lag").map(|s| s.len()))
         });
     }
     g.finish();
@@ -151,9 +151,9 @@ fn table_of(
     d: &flexdyn_codegen::Derived,
     params: &BTreeMap<&'static str, f64>,
 ) -> (Vec<Vec<Factor>>, Vec<(f64, f64)>) {
-    let lookup = |a: flexdyn_codegen::sym::Atom| {
+    let lookup = |a: flexdyn_codegen::Atom| {
         params
-            .get(flexdyn_codegen::interp::value_name(d, a).as_str())
+            .get(flexdyn_codegen::value_name(d, a).as_str())
             .copied()
             .unwrap_or(f64::NAN)
     };

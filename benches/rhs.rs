@@ -30,7 +30,7 @@ fn rhs(c: &mut Criterion) {
     // Agreement, before any timing.
     let gen_rhs = model.rhs(t, &q, &qd, &p);
     let hand_rhs = hand.rhs_of(&q, &p);
-    let ev = flexdyn_codegen::interp::evaluate(&d, &values).expect("interpreter");
+    let ev = flexdyn_codegen::evaluate(&d, &values).expect("interpreter");
     let gen_acc = Dynamics::accelerations(&model, t, &q, &qd, &p).expect("accelerations");
     let hand_acc = Dynamics::accelerations(&hand, t, &q, &qd, &p).expect("accelerations");
     let d_gh = common::rel_diff(gen_rhs.as_slice(), hand_rhs.as_slice());
@@ -83,7 +83,7 @@ fn rhs(c: &mut Criterion) {
         })
     });
     g.bench_function("interpreter_evaluate", |b| {
-        b.iter(|| flexdyn_codegen::interp::evaluate(black_box(&d), black_box(&values)).is_ok())
+        b.iter(|| flexdyn_codegen::evaluate(black_box(&d), black_box(&values)).is_ok())
     });
     // The prescribed motion itself (inverse kinematics of (5.4)), paid once per RHS call
     // inside a simulation.

@@ -76,30 +76,10 @@ pub fn parse_number(what: &str, given: &str) -> Result<f64, NumberError> {
     }
 }
 
-/// How alike two names are, in [0, 1], ignoring case: the better of Jaro–Winkler (good at
-/// typos late in a word and at prefixes) and normalised Damerau–Levenshtein (good at
-/// transpositions such as `roh` for `rho`).
-fn similarity(a: &str, b: &str) -> f64 {
-    let (a, b) = (a.to_lowercase(), b.to_lowercase());
-    strsim::jaro_winkler(&a, &b).max(strsim::normalized_damerau_levenshtein(&a, &b))
-}
-
-/// Below this similarity a suggestion misleads more than it helps (`zzzz` for `rho`); the
-/// transposition `roh` for `rho` scores 0.67.
-const CLOSE_ENOUGH: f64 = 0.6;
-
-/// Did you mean …? The candidate most like `name`, if one is close enough; ties go to the
-/// earlier candidate, so the answer is the same on every run.
-pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let mut best: Option<(f64, &str)> = None;
-    for c in candidates {
-        let score = similarity(name, c);
-        if score >= CLOSE_ENOUGH && best.is_none_or(|(b, _)| score > b) {
-            best = Some((score, c));
-        }
-    }
-    best.map(|(_, c)| c)
-}
+/// Did you mean …? The generator's one suggestion rule (case-insensitive Jaro–Winkler or
+/// Damerau–Levenshtein, whichever is closer), so a model's diagnostics and the command line
+/// suggest alike.
+pub use flexdyn_codegen::nearest;
 
 #[cfg(test)]
 mod tests {

@@ -101,40 +101,19 @@ pub fn write_atomic_with(
         target: Target::File(path.to_path_buf()),
         cause,
     };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| {
-            fail(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                "the path names no file",
-            ))
-        })?
-        .to_string_lossy()
-        .into_owned();
-    remove_stale_temporaries(dir, &name);
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let tmp = flexdyn_codegen::temporary_sibling(path).map_err(fail)?;
+    if let (Some(dir), Some(name)) = (tmp.parent(), path.file_name()) {
+        remove_stale_temporaries(dir, &name.to_string_lossy());
+    }
     // Created and registered under the lock the interrupt handler holds until the process
     // exits, so no temporary can appear after the handler has removed the registered ones.
-    let file = {
+    let create = |tmp: &Path| {
         let mut in_flight = in_flight();
-        let file = fs::File::create(&tmp).map_err(fail)?;
-        in_flight.push(tmp.clone());
-        file
+        let file = fs::File::create(tmp)?;
+        in_flight.push(tmp.to_path_buf());
+        Ok(file)
     };
-    let result = (|| {
-        let mut w = BufWriter::with_capacity(1 << 16, file);
-        write(&mut w)?;
-        let file = w.into_inner().map_err(io::IntoInnerError::into_error)?;
-        file.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
+    let result = flexdyn_codegen::write_via_temporary(path, &tmp, create, write);
     in_flight().retain(|p| p != &tmp);
     result.map_err(fail)
 }

@@ -26,18 +26,17 @@ fn derived_equations_snapshots() {
                 .unwrap_or_else(|f| panic!("{f}"));
         insta::assert_snapshot!(
             format!("derived_{name}_text"),
-            flexdyn_codegen::classify::render_text(&d)
+            flexdyn_codegen::render_text(&d)
         );
         insta::assert_snapshot!(
             format!("derived_{name}_latex"),
-            flexdyn_codegen::classify::render_latex(&d)
+            flexdyn_codegen::render_latex(&d)
         );
         // the JSON of a closed chain: the constraints' φ, G, ν and γ, and the inputs
         if !d.constraints.is_empty() {
             insta::assert_snapshot!(
                 format!("derived_{name}_json"),
-                serde_json::to_string_pretty(&flexdyn_codegen::classify::summary(&d))
-                    .expect("json")
+                serde_json::to_string_pretty(&flexdyn_codegen::summary(&d)).expect("json")
             );
         }
     }

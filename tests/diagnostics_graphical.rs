@@ -1,7 +1,7 @@
 //! The generator's diagnostics printed by miette's graphical handler (the `fancy` feature,
 //! which only the command line enables): code, position, source line, label and help.
 
-use flexdyn_codegen::diagnostics::{Diagnostic, Span};
+use flexdyn_codegen::{Diagnostic, Span};
 
 #[test]
 fn miette_graphical_output_shows_the_source() {

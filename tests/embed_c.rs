@@ -440,7 +440,7 @@ potential = 1/2 * k * x^2 - m * g * a * cos(th)
             .into_iter()
             .map(|(n, x)| (n.to_string(), x))
             .collect();
-            let e = flexdyn_codegen::interp::evaluate(&d, &v).unwrap();
+            let e = flexdyn_codegen::evaluate(&d, &v).unwrap();
             let (x, th, xd, thd, sd) = (pt.q[0], pt.q[1], pt.qd[0], pt.qd[1], pt.p[1]);
             let kinetic =
                 0.5 * m * ((sd + xd + a * th.cos() * thd).powi(2) + (a * th.sin() * thd).powi(2));

@@ -1,7 +1,7 @@
 //! FMUs built by `flexdyn fmu`, checked in FMPy (pinned, in the virtual environment
 //! `scripts/fmpy-venv.sh` makes under target/): `fmpy.validate_fmu` reports nothing, and the
 //! simulations as Model Exchange (FMPy's CVode) and as Co-Simulation (`fmi2DoStep`'s RKF45)
-//! match an independent solution — the interpreter's equations (`flexdyn_codegen::interp`,
+//! match an independent solution — the interpreter's equations (`flexdyn_codegen::evaluate`,
 //! not the generated code) integrated by classic RK4 for the lumped models, the
 //! application's simulation for the 3-RPR stage.
 //!
@@ -112,7 +112,7 @@ fn reference(
             v.insert(format!("{name}_dot"), r);
             v.insert(format!("{name}_ddot"), a);
         }
-        let e = flexdyn_codegen::interp::evaluate(d, &v).expect("interpreter");
+        let e = flexdyn_codegen::evaluate(d, &v).expect("interpreter");
         let mut dy = y[n..].to_vec();
         dy.extend(e.qddot.iter());
         dy

@@ -214,7 +214,7 @@ macro_rules! compare {
                 accel: SVector::from_fn(|k, _| values[&format!("{}_ddot", m::PRESCRIBED[k])]),
             };
             let t = values["t"];
-            let ev = flexdyn_codegen::interp::evaluate(&d, &values).expect("interpreter");
+            let ev = flexdyn_codegen::evaluate(&d, &values).expect("interpreter");
             let mass: SMatrix<f64, { m::N }, { m::N }> = model.mass(t, &q, &p);
             close_vec("mass", name, mass.as_slice(), ev.mass.as_slice());
             let rhs = Dynamics::rhs(&model, t, &q, &qd, &p);
@@ -225,7 +225,7 @@ macro_rules! compare {
             }
             let lookup = |a| {
                 values
-                    .get(&flexdyn_codegen::interp::value_name(&d, a))
+                    .get(&flexdyn_codegen::value_name(&d, a))
                     .copied()
                     .unwrap_or(f64::NAN)
             };
@@ -256,7 +256,7 @@ fn jacobians_agree<M: Dynamics<N, P>, const N: usize, const P: usize>(
     name: &str,
     d: &Derived,
     values: &BTreeMap<String, f64>,
-    ev: &flexdyn_codegen::interp::Evaluation,
+    ev: &flexdyn_codegen::Evaluation,
     model: &M,
     t: f64,
     q: &SVector<f64, N>,
@@ -270,7 +270,7 @@ fn jacobians_agree<M: Dynamics<N, P>, const N: usize, const P: usize>(
     let qdd = SVector::<f64, N>::from_fn(|k, _| ev.qddot[k]);
     let tan = model.tangent(t, q, qd, &qdd, p);
     let pt = model.prescribed_tangent(t, q, qd, &qdd, p);
-    let jac = flexdyn_codegen::interp::jacobian(d, values, ev).expect("interpreter Jacobian");
+    let jac = flexdyn_codegen::evaluate_jacobian(d, values, ev).expect("interpreter Jacobian");
     close_vec_tol(
         "∂R/∂q",
         name,

@@ -68,8 +68,8 @@ fn spring_pendulum_jacobian_is_the_hand_derived_one() {
         .into_iter()
         .map(|(n, v)| (n.to_string(), v))
         .collect();
-        let ev = flexdyn_codegen::interp::evaluate(&d, &values).expect("evaluate");
-        let jac = flexdyn_codegen::interp::jacobian(&d, &values, &ev).expect("jacobian");
+        let ev = flexdyn_codegen::evaluate(&d, &values).expect("evaluate");
+        let jac = flexdyn_codegen::evaluate_jacobian(&d, &values, &ev).expect("jacobian");
         for i in 0..2 {
             for j in 0..2 {
                 assert!(

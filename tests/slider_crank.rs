@@ -245,7 +245,7 @@ fn generated_code_and_runtime_match_the_interpreter() {
             values.insert(sc::COORDINATES[k].to_string(), q[k]);
             values.insert(format!("{}_dot", sc::COORDINATES[k]), qd[k]);
         }
-        let ev = flexdyn_codegen::interp::evaluate(&d, &values).expect("interpreter");
+        let ev = flexdyn_codegen::evaluate(&d, &values).expect("interpreter");
         let c = ev.constraints.as_ref().expect("constraint pieces");
         let close = |what: &str, a: &[f64], b: &[f64], tol: f64| {
             let scale = b.iter().fold(1.0_f64, |s, x| s.max(x.abs()));
@@ -309,7 +309,7 @@ fn generated_code_and_runtime_match_the_interpreter() {
         values.insert(format!("{}_dot", sc::COORDINATES[k]), 0.0);
     }
     values.insert("psi".into(), q[1] + 1e-6);
-    let err = flexdyn_codegen::interp::evaluate(&d, &values).expect_err("inconsistent");
+    let err = flexdyn_codegen::evaluate(&d, &values).expect_err("inconsistent");
     assert!(err.to_string().contains("`pin_x`"), "{err}");
 }
 

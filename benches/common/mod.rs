@@ -12,8 +12,8 @@ use std::collections::BTreeMap;
 use flexdyn::app::sim;
 use flexdyn::app::{Config, ModelKind};
 use flexdyn::models::compliant_3rpr;
+use flexdyn_codegen::Atom;
 use flexdyn_codegen::Derived;
-use flexdyn_codegen::sym::Atom;
 use flexdyn_runtime::basis::Basis;
 use flexdyn_runtime::nalgebra::{Cholesky, Const, SMatrix, SVector};
 use flexdyn_runtime::quadrature::{Factor, modal_integral};
@@ -305,7 +305,7 @@ impl<const R: usize, const N: usize> LinearParametric<N, P9> for Hand<R, N> {
 }
 
 /// Converts the generator's integral factors to the runtime's.
-fn factors(m: &flexdyn_codegen::sym::ModalIntegral) -> Vec<Factor> {
+fn factors(m: &flexdyn_codegen::ModalIntegral) -> Vec<Factor> {
     m.factors
         .iter()
         .map(|f| Factor {
@@ -325,7 +325,7 @@ pub fn integral_table(
 ) -> Vec<f64> {
     let lookup = |a: Atom| {
         params
-            .get(flexdyn_codegen::interp::value_name(d, a).as_str())
+            .get(flexdyn_codegen::value_name(d, a).as_str())
             .copied()
             .unwrap_or(f64::NAN)
     };
@@ -392,7 +392,7 @@ pub fn check_hand_against_interp<const R: usize, const N: usize>(
     let p = prescribed(&drive(cfg), t);
     let (q, qd) = state::<N>();
     let values = interp_values(d, &params, &table, t, &q, &qd, &p);
-    let ev = flexdyn_codegen::interp::evaluate(d, &values).expect("interpreter");
+    let ev = flexdyn_codegen::evaluate(d, &values).expect("interpreter");
     let h = hand.rhs_of(&q, &p);
     let diff = rel_diff(h.as_slice(), ev.rhs.as_slice());
     assert!(

@@ -56,7 +56,7 @@ fn pipeline(c: &mut Criterion) {
             Err(f) => panic!("derive at r = {r}:\n{f}"),
         };
         g.bench_with_input(BenchmarkId::new("emit", r), &d, |b, d| {
-            b.iter(|| flexdyn_codegen::emit::emit(black_box(d), "m.lag").map(|s| s.len()))
+            b.iter(|| flexdyn_codegen::emit(black_box(d), "m.lag").map(|s| s.len()))
         });
     }
     g.finish();

@@ -4,8 +4,8 @@
 
 mod sym_support;
 
-use flexdyn_codegen::classify::Derived;
-use flexdyn_codegen::sym::{Atom, ExprId};
+use flexdyn_codegen::Derived;
+use flexdyn_codegen::{Atom, ExprId};
 use sym_support::derive_src;
 
 fn models() -> Vec<(String, String)> {

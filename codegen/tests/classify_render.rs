@@ -2,7 +2,7 @@
 
 mod sym_support;
 
-use flexdyn_codegen::classify::{render_latex, render_text, summary};
+use flexdyn_codegen::{render_latex, render_text, summary};
 use sym_support::derive_src;
 
 fn model(name: &str) -> String {

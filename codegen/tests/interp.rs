@@ -5,8 +5,8 @@ mod sym_support;
 
 use std::collections::BTreeMap;
 
-use flexdyn_codegen::interp::{InterpError, Solver, evaluate, required_names, value_name};
-use flexdyn_codegen::sym::Atom;
+use flexdyn_codegen::Atom;
+use flexdyn_codegen::{InterpError, Solver, evaluate, required_names, value_name};
 use sym_support::derive_src;
 
 fn model(name: &str) -> String {

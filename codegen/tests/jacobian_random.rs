@@ -11,8 +11,8 @@
 
 use std::collections::BTreeMap;
 
-use flexdyn_codegen::interp::{evaluate, jacobian};
 use flexdyn_codegen::{GenerateOptions, derive};
+use flexdyn_codegen::{evaluate, evaluate_jacobian as jacobian};
 use nalgebra::DMatrix;
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;

@@ -6,7 +6,7 @@
 
 mod sym_support;
 
-use flexdyn_codegen::classify::Derived;
+use flexdyn_codegen::Derived;
 use sym_support::expr;
 
 fn model(name: &str) -> String {

@@ -3,7 +3,7 @@
 
 mod sym_support;
 
-use flexdyn_codegen::classify::Derived;
+use flexdyn_codegen::Derived;
 use sym_support::{derive_src, expr};
 
 const SPRING_PENDULUM: &str = "model spring_pendulum \"mass on a spring, swinging\"
@@ -27,7 +27,7 @@ fn check_residual(d: &mut Derived, k: usize, expected: &str) {
     );
 }
 
-fn check_piece(d: &mut Derived, got: flexdyn_codegen::sym::ExprId, expected: &str, what: &str) {
+fn check_piece(d: &mut Derived, got: flexdyn_codegen::ExprId, expected: &str, what: &str) {
     let e = expr(&mut d.ctx, expected);
     let e = d.ctx.expand(e).expect("expand");
     assert_eq!(

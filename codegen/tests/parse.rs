@@ -1,7 +1,7 @@
 //! Parser tests, data driven: one line per case.
 
-use flexdyn_codegen::syntax::ast::{Item, Model};
-use flexdyn_codegen::syntax::{parse, parse_bytes};
+use flexdyn_codegen::ast::{Item, Model};
+use flexdyn_codegen::{parse_bytes, parse_syntax as parse};
 
 /// Parses `model m` + `kinetic = <src>` and prints the expression fully parenthesised.
 fn expr(src: &str) -> String {
@@ -281,10 +281,10 @@ fn crlf_and_byte_order_mark() {
     let Ok(model) = model else {
         panic!("{model:?}")
     };
-    let diags = flexdyn_codegen::check::check(&model)
+    let diags = flexdyn_codegen::check_model(&model)
         .err()
         .unwrap_or_default();
-    let text = flexdyn_codegen::diagnostics::render(&diags, "m.lag", bad);
+    let text = flexdyn_codegen::render(&diags, "m.lag", bad);
     assert!(text.contains("m.lag:3:15"), "{text}");
     assert!(text.contains("3 | kinetic = der(qq)^2\n"), "{text}");
 }
@@ -327,7 +327,7 @@ fn spans_cover_the_text() {
     let [Item::Kinetic { value, .. }] = &m.items[..] else {
         panic!()
     };
-    let flexdyn_codegen::syntax::ast::ExprKind::Binary(_, l, r) = &value.kind else {
+    let flexdyn_codegen::ast::ExprKind::Binary(_, l, r) = &value.kind else {
         panic!()
     };
     assert_eq!(&text[l.span.start..l.span.end], "(a + b)");

@@ -4,9 +4,9 @@
 //! cases are in `ui_units.rs`) skips the terms with them and these cases test names,
 //! indices and uses only.
 
-use flexdyn_codegen::check::{CheckOptions, Checked, check, check_with};
-use flexdyn_codegen::diagnostics::render;
-use flexdyn_codegen::syntax::parse;
+use flexdyn_codegen::parse_syntax as parse;
+use flexdyn_codegen::render;
+use flexdyn_codegen::{CheckOptions, Checked, check_model as check, check_with};
 
 const PRELUDE: &str = "model m \"test\"
 const modes = 2

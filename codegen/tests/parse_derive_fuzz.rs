@@ -14,7 +14,7 @@
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use flexdyn_codegen::syntax::parse_bytes;
+use flexdyn_codegen::parse_bytes;
 use flexdyn_codegen::{GenerateOptions, Options, derive};
 use proptest::prelude::*;
 
@@ -115,9 +115,8 @@ enum Outcome {
 
 /// The whole front half on raw bytes, as a `read`-like caller runs it.
 fn front_half(bytes: &[u8]) -> Outcome {
-    let spans = |d: &[flexdyn_codegen::diagnostics::Diagnostic]| {
-        d.iter().map(|d| (d.span.start, d.span.end)).collect()
-    };
+    let spans =
+        |d: &[flexdyn_codegen::Diagnostic]| d.iter().map(|d| (d.span.start, d.span.end)).collect();
     match parse_bytes(bytes) {
         Err(d) => Outcome::Rejected(spans(&d)),
         Ok(_) => {

@@ -1,9 +1,9 @@
 //! Property tests: no input makes the front end panic or hang, and every rejection points
 //! inside the input.
 
-use flexdyn_codegen::check::check;
-use flexdyn_codegen::diagnostics::{Diagnostic, render};
-use flexdyn_codegen::syntax::{parse, parse_bytes};
+use flexdyn_codegen::check_model as check;
+use flexdyn_codegen::{Diagnostic, render};
+use flexdyn_codegen::{parse_bytes, parse_syntax as parse};
 use proptest::prelude::*;
 
 mod mutate;
@@ -189,12 +189,12 @@ proptest! {
         prop_assert!(first.is_ok(), "{src} did not parse: {:?}", first.as_ref().err());
         if let Ok(m) = first {
             let printed = match &m.items[..] {
-                [flexdyn_codegen::syntax::ast::Item::Kinetic { value, .. }] => value.to_string(),
+                [flexdyn_codegen::ast::Item::Kinetic { value, .. }] => value.to_string(),
                 _ => return Err(TestCaseError::fail("one kinetic item expected")),
             };
             let again = parse(&format!("model m\nkinetic = {printed}\n"));
             let reprinted = match again.as_ref().map(|m| &m.items[..]) {
-                Ok([flexdyn_codegen::syntax::ast::Item::Kinetic { value, .. }]) => value.to_string(),
+                Ok([flexdyn_codegen::ast::Item::Kinetic { value, .. }]) => value.to_string(),
                 other => return Err(TestCaseError::fail(format!("{printed} did not reparse: {other:?}"))),
             };
             prop_assert_eq!(reprinted, printed);

@@ -3,9 +3,9 @@
 
 use std::path::Path;
 
-use flexdyn_codegen::check::{Checked, SymbolKind, check};
-use flexdyn_codegen::diagnostics::render;
-use flexdyn_codegen::syntax::parse;
+use flexdyn_codegen::parse_syntax as parse;
+use flexdyn_codegen::render;
+use flexdyn_codegen::{Checked, SymbolKind, check_model as check};
 
 fn load(name: &str) -> Checked {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -46,7 +46,7 @@ fn every_model_checks() {
             c.ast
                 .items
                 .iter()
-                .any(|i| matches!(i, flexdyn_codegen::syntax::ast::Item::Kinetic { .. }))
+                .any(|i| matches!(i, flexdyn_codegen::ast::Item::Kinetic { .. }))
         );
     }
 }
@@ -129,7 +129,7 @@ fn documentation_examples_check() {
         blocks += 1;
     }
     assert!(blocks >= 3, "{blocks} lag blocks");
-    for (code, _) in flexdyn_codegen::diagnostics::messages::CODES {
+    for (code, _) in flexdyn_codegen::CODES {
         assert!(
             doc.contains(&format!("| `{code}` |")),
             "docs/dsl.md lacks the code {code}"

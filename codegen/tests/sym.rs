@@ -3,8 +3,8 @@
 
 mod sym_support;
 
-use flexdyn_codegen::classify::Options;
-use flexdyn_codegen::sym::{Atom, Ctx, ExprId, Linearizer, Name, SymError};
+use flexdyn_codegen::Options;
+use flexdyn_codegen::{Atom, Ctx, ExprId, Linearizer, Name, SymError};
 use sym_support::{derive_err, expr};
 
 /// A context with parameters a, b, c, coordinates q, delta_1_1, prescribed u, variable x,

@@ -4,7 +4,7 @@
 //! - canonicalisation is idempotent (rebuilding a node from its children gives the same id)
 //!   and independent of the order in which terms and factors are given.
 
-use flexdyn_codegen::sym::{Atom, Ctx, ExprId, Func};
+use flexdyn_codegen::{Atom, Ctx, ExprId, Func};
 use proptest::prelude::*;
 
 /// A random expression over three parameters a, b, c.

@@ -3,7 +3,7 @@
 
 mod sym_support;
 
-use flexdyn_codegen::sym::{Atom, Ctx, Expr, ExprId, Func, Name, Node, ParseErrorKind};
+use flexdyn_codegen::{Atom, Ctx, Expr, ExprId, Func, Name, Node, ParseErrorKind};
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use proptest::prelude::*;
@@ -370,7 +370,7 @@ fn errors_say_where_and_what_was_expected() {
 /// The deepest accepted nesting reads (no stack overflow on a test thread's stack).
 #[test]
 fn deepest_nesting_reads() {
-    let n = flexdyn_codegen::sym::text::MAX_DEPTH - 1;
+    let n = flexdyn_codegen::TEXT_MAX_DEPTH - 1;
     let mut c = named();
     let text = format!("{}a{}", "sin(".repeat(n), ")".repeat(n));
     let e = c.parse(&text).expect("within the limit");

@@ -6,9 +6,9 @@
 //! Each file goes through the whole front half, as `build.rs` and `flexdyn check` run it:
 //! bytes → parse → check (names, indices, dimensions) → derive (lower, Lagrange, classify).
 
-use flexdyn_codegen::diagnostics::messages::CODES;
-use flexdyn_codegen::diagnostics::{Diagnostic, render};
-use flexdyn_codegen::syntax::parse_bytes;
+use flexdyn_codegen::CODES;
+use flexdyn_codegen::parse_bytes;
+use flexdyn_codegen::{Diagnostic, render};
 use flexdyn_codegen::{GenerateOptions, derive};
 
 /// The derivation options a fixture asks for on its second line.

@@ -1,10 +1,10 @@
 //! Dimension checking, data driven: each case is a small model and the diagnostic codes
 //! (with the dimensions they name) that it must produce; the shipped models must pass.
 
-use flexdyn_codegen::check::check;
-use flexdyn_codegen::check::units::{Dim, undeclared};
-use flexdyn_codegen::syntax::ast::Unit;
-use flexdyn_codegen::syntax::parse;
+use flexdyn_codegen::ast::Unit;
+use flexdyn_codegen::check_model as check;
+use flexdyn_codegen::parse_syntax as parse;
+use flexdyn_codegen::{Dim, undeclared_units as undeclared};
 
 /// The codes of the dimension diagnostics of `body` (declarations and statements after a
 /// fixed header), each with its message.
@@ -262,7 +262,7 @@ fn undeclared_units_skip_the_check() {
 fn unit(text: &str) -> Dim {
     let src = format!("model m\nparam p [{text}]\n");
     let model = parse(&src).expect("unit parses");
-    let Some(flexdyn_codegen::syntax::ast::Item::Param(ds)) = model.items.first() else {
+    let Some(flexdyn_codegen::ast::Item::Param(ds)) = model.items.first() else {
         panic!("no param")
     };
     let u: &Unit = ds[0].unit.as_ref().expect("has a unit");
@@ -295,7 +295,7 @@ fn unit_display() {
 
 #[test]
 fn every_known_unit_has_a_dimension() {
-    for name in flexdyn_codegen::check::KNOWN_UNITS {
+    for name in flexdyn_codegen::KNOWN_UNITS {
         assert!(Dim::of_name(name).is_some(), "`{name}` has no dimension");
     }
     assert_eq!(Dim::of_name("g"), None, "no prefixes or grams");

@@ -5,8 +5,8 @@
 //! diagnostic or a diagnostic outside the input is a finding.
 #![no_main]
 
-use flexdyn_codegen::syntax::parse_bytes;
-use flexdyn_codegen::{Options, derive};
+use flexdyn_codegen::parse_bytes;
+use flexdyn_codegen::{GenerateOptions, Options, derive};
 use libfuzzer_sys::fuzz_target;
 
 /// Inputs beyond this are skipped: models are small, and the work of a derivation grows
@@ -33,7 +33,10 @@ fuzz_target!(|data: &[u8]| {
                 panic!("non-UTF-8 input parsed");
             };
             // Bound the expansion so that each input's work stays small.
-            let opts = Options { max_terms: 20_000 };
+            let opts = GenerateOptions {
+                limits: Options { max_terms: 20_000 },
+                ..Default::default()
+            };
             if let Err(f) = derive("fuzz.lag", text, &opts) {
                 in_input(
                     f.diagnostics.iter().map(|d| (d.span.start, d.span.end)),

@@ -39,10 +39,10 @@ pub fn run(args: Args) -> miette::Result<()> {
         }
     };
     let text = match args.format {
-        Format::Text => flexdyn_codegen::classify::render_text(&d),
-        Format::Latex => flexdyn_codegen::classify::render_latex(&d),
+        Format::Text => flexdyn_codegen::render_text(&d),
+        Format::Latex => flexdyn_codegen::render_latex(&d),
         Format::Json => {
-            let s = flexdyn_codegen::classify::summary(&d);
+            let s = flexdyn_codegen::summary(&d);
             serde_json::to_string_pretty(&s).map_err(|e| miette::miette!("{e}"))? + "\n"
         }
     };

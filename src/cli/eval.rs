@@ -75,7 +75,7 @@ pub enum EvalError {
     /// The interpreter's error, whole (missing values, a non-finite piece, a singular mass,
     /// a violated constraint).
     #[error(transparent)]
-    Interp(#[from] flexdyn_codegen::interp::InterpError),
+    Interp(#[from] flexdyn_codegen::InterpError),
 }
 
 /// The interpreter's evaluation at `values` (every name checked against the model first),
@@ -87,8 +87,8 @@ pub fn evaluate(
     with_jacobian: bool,
 ) -> Result<
     (
-        flexdyn_codegen::interp::Evaluation,
-        Option<flexdyn_codegen::interp::JacobianEvaluation>,
+        flexdyn_codegen::Evaluation,
+        Option<flexdyn_codegen::JacobianEvaluation>,
     ),
     EvalError,
 > {
@@ -104,14 +104,14 @@ pub fn evaluate(
             hint,
         });
     }
-    let ev = flexdyn_codegen::interp::evaluate(d, values)?;
+    let ev = flexdyn_codegen::evaluate(d, values)?;
     if with_jacobian && !d.constraints.is_empty() {
         return Err(EvalError::JacobianWithConstraints {
             model: d.name.clone(),
         });
     }
     let jac = if with_jacobian {
-        Some(flexdyn_codegen::interp::jacobian(d, values, &ev)?)
+        Some(flexdyn_codegen::evaluate_jacobian(d, values, &ev)?)
     } else {
         None
     };
@@ -251,7 +251,7 @@ fn table(title: &str, rows: &[&str], cols: &[&str], m: &nalgebra::DMatrix<f64>) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use flexdyn_codegen::interp::InterpError;
+    use flexdyn_codegen::InterpError;
 
     fn oscillator() -> flexdyn_codegen::Derived {
         let source = std::fs::read_to_string("models/driven_oscillator.lag").expect("model");

@@ -127,8 +127,8 @@ pub fn emit_c(req: &CLibRequest) -> Result<CLibReport, CLibError> {
     )
     .map_err(|f| CLibError::Model(f.rendered.trim_end().to_string()))?;
     super::refuse_unsupported(&derived, "the C library").map_err(CLibError::Model)?;
-    let code = flexdyn_codegen::emit::emit(&derived, &shown)
-        .map_err(|e| CLibError::Model(e.to_string()))?;
+    let code =
+        flexdyn_codegen::emit(&derived, &shown).map_err(|e| CLibError::Model(e.to_string()))?;
     let info = model_info(&derived);
     let name = info.name.clone();
     let lib = lib_rs(&info);

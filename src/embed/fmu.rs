@@ -44,7 +44,7 @@ pub enum FmuError {
 
 fn named(item: &flexdyn_codegen::TableEntry) -> Named {
     let unit = item.unit.as_deref().unwrap_or("").trim().to_string();
-    let [kg, m, s, rad] = flexdyn_codegen::emit::contract::si_exponents(&unit).unwrap_or([0; 4]);
+    let [kg, m, s, rad] = flexdyn_codegen::si_exponents(&unit).unwrap_or([0; 4]);
     Named {
         name: item.name.clone(),
         unit,
@@ -209,8 +209,8 @@ pub fn build_fmu(req: &FmuRequest) -> Result<FmuReport, FmuError> {
     let derived = flexdyn_codegen::derive(&shown, &source, &opts)
         .map_err(|f| FmuError::Model(f.rendered.trim_end().to_string()))?;
     super::refuse_unsupported(&derived, "an FMU").map_err(FmuError::Model)?;
-    let code = flexdyn_codegen::emit::emit(&derived, &shown)
-        .map_err(|e| FmuError::Model(e.to_string()))?;
+    let code =
+        flexdyn_codegen::emit(&derived, &shown).map_err(|e| FmuError::Model(e.to_string()))?;
     let info = model_info(&derived);
     let drive = req
         .drive

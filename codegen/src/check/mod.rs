@@ -39,7 +39,7 @@ use num_rational::BigRational;
 use crate::diagnostics::Diagnostic;
 use crate::syntax::ast;
 
-pub use pass::{KNOWN_UNITS, MATH_FUNCTIONS, RUST_KEYWORDS, SPECIAL_FUNCTIONS, TIME};
+pub use pass::{KNOWN_UNITS, MATH_FUNCTIONS, TIME};
 
 /// The default of [`CheckOptions::max_instances`].
 pub const DEFAULT_MAX_INSTANCES: usize = 10_000;

@@ -25,7 +25,7 @@ use crate::lagrange::Equations;
 pub use crate::tables::TableEntry;
 
 use crate::sym::{Atom, Ctx, ExprId, Node, TermMap};
-pub use crate::sym::{Factor, ModalIntegral, Options};
+pub use crate::sym::{Factor, ModalIntegral};
 
 /// One Lagrange equation, classified.
 #[derive(Clone, Debug, PartialEq)]
@@ -339,5 +339,6 @@ fn model_form(ctx: &mut Ctx, eqs: &[Equation], coords: &[TableEntry]) -> (bool, 
 
 mod render;
 pub use render::{
-    EntrySummary, EquationSummary, IntegralSummary, Summary, render_latex, render_text, summary,
+    ConstraintSummary, EntrySummary, EquationSummary, IntegralSummary, Summary, render_latex,
+    render_text, summary,
 };

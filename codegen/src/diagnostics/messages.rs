@@ -230,16 +230,26 @@ pub const CODES: &[(&str, &str)] = &[
     ),
 ];
 
-/// Did-you-mean: the closest of `candidates` to `name` by Jaro–Winkler similarity, if close.
+/// How alike two names are, in [0, 1], ignoring case: the better of Jaro–Winkler (good at
+/// typos late in a word and at prefixes) and normalised Damerau–Levenshtein (good at
+/// transpositions such as `roh` for `rho`).
+fn similarity(a: &str, b: &str) -> f64 {
+    let (a, b) = (a.to_lowercase(), b.to_lowercase());
+    strsim::jaro_winkler(&a, &b).max(strsim::normalized_damerau_levenshtein(&a, &b))
+}
+
+/// Below this similarity a suggestion misleads more than it helps (`zzzz` for `rho`); the
+/// transposition `roh` for `rho` scores 0.67.
+const CLOSE_ENOUGH: f64 = 0.6;
+
+/// Did you mean …? The candidate most like `name`, if one is close enough; ties go to the
+/// earlier candidate, so the answer is the same on every run. The one rule for every
+/// suggestion: the generator's diagnostics and the command line's names.
 pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let mut best: Option<(f64, &str)> = None;
     for c in candidates {
-        if c == name {
-            continue;
-        }
-        let score = strsim::jaro_winkler(name, c);
-        // Strict `>` and sorted candidates keep the choice deterministic.
-        if score >= 0.8 && best.is_none_or(|(b, bc)| score > b || (score == b && c < bc)) {
+        let score = similarity(name, c);
+        if score >= CLOSE_ENOUGH && best.is_none_or(|(b, _)| score > b) {
             best = Some((score, c));
         }
     }

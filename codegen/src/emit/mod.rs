@@ -31,7 +31,6 @@ use syn::{Expr, Stmt, parse_quote};
 use crate::classify::{Derived, Equation};
 use crate::sym::{Atom, Ctx, ExprId, Node};
 
-pub use cse::Deps;
 use cse::{Analysis, Plan, Pool};
 
 /// Why a derived model could not be emitted. These are internal errors: a checked model

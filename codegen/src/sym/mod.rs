@@ -1356,11 +1356,6 @@ impl TermMap {
         self.rests.len() + usize::from(!self.constant.is_zero())
     }
 
-    /// Whether no term has been added.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
     /// The canonical sum.
     pub fn build(self, ctx: &mut Ctx) -> ExprId {
         let mut rests = self.rests;

@@ -5,12 +5,12 @@
 //! forever, and limits nesting so that no input can overflow the stack.
 //!
 //! ```
-//! use flexdyn_codegen::{check, diagnostics, syntax};
+//! use flexdyn_codegen::{check_model, parse_syntax, render};
 //!
 //! let source = "model m\ncoord q [m]\nkinetic = 1/2 * der(qq)^2\n";
-//! let model = syntax::parse(source).expect("the syntax is fine");
-//! let errors = check::check(&model).expect_err("`qq` is not declared");
-//! let text = diagnostics::render(&errors, "m.lag", source);
+//! let model = parse_syntax(source).expect("the syntax is fine");
+//! let errors = check_model(&model).expect_err("`qq` is not declared");
+//! let text = render(&errors, "m.lag", source);
 //! assert!(text.contains("error[unknown-name]: unknown name `qq`"));
 //! assert!(text.contains(" --> m.lag:3:21"));
 //! assert!(text.contains("= help: did you mean `q`?"));

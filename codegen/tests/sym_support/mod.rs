@@ -4,10 +4,10 @@
 
 use std::collections::BTreeMap;
 
-use flexdyn_codegen::check::{Checked, IndexRange, Symbol, SymbolKind};
-use flexdyn_codegen::classify::{Derived, Options};
+use flexdyn_codegen::ast::{BinOp, Decl, Expr, ExprKind, Item};
 use flexdyn_codegen::derive_checked as derive;
-use flexdyn_codegen::syntax::ast::{BinOp, Decl, Expr, ExprKind, Item};
+use flexdyn_codegen::{Checked, IndexRange, Symbol, SymbolKind};
+use flexdyn_codegen::{Derived, Options};
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{ToPrimitive, Zero};
@@ -55,11 +55,11 @@ fn symbol(d: &Decl, kind: SymbolKind, order: usize) -> Symbol {
 
 /// Parses and checks `src` with the real checking pass (valid sources only).
 pub fn checked(src: &str) -> Checked {
-    let ast = match flexdyn_codegen::syntax::parse(src) {
+    let ast = match flexdyn_codegen::parse_syntax(src) {
         Ok(m) => m,
         Err(d) => panic!("parse errors: {d:?}"),
     };
-    match flexdyn_codegen::check::check(&ast) {
+    match flexdyn_codegen::check_model(&ast) {
         Ok(c) => c,
         Err(d) => panic!("check errors: {d:?}"),
     }
@@ -69,7 +69,7 @@ pub fn checked(src: &str) -> Checked {
 /// so that the derivation's own diagnostics can be tested on models the checker would
 /// already reject.
 pub fn checked_raw(src: &str) -> Checked {
-    let ast = match flexdyn_codegen::syntax::parse(src) {
+    let ast = match flexdyn_codegen::parse_syntax(src) {
         Ok(m) => m,
         Err(d) => panic!("parse errors: {d:?}"),
     };
@@ -182,14 +182,14 @@ pub fn derive_src(src: &str) -> Derived {
 }
 
 /// Derivation errors of `src`.
-pub fn derive_err(src: &str, opts: &Options) -> Vec<flexdyn_codegen::diagnostics::Diagnostic> {
+pub fn derive_err(src: &str, opts: &Options) -> Vec<flexdyn_codegen::Diagnostic> {
     match derive(&checked_raw(src), opts) {
         Ok(_) => panic!("derivation of {src:?} unexpectedly succeeded"),
         Err(e) => e,
     }
 }
 
-use flexdyn_codegen::sym::{Ctx, ExprId};
+use flexdyn_codegen::{Ctx, ExprId};
 
 /// Reads `text` in the engine's text form (over the flat names of `ctx.names`: `delta_1_2`,
 /// `der(q, 2)`, `t`, modal integrals by table name, functions, numbers, operators) with the
