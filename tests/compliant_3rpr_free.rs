@@ -182,7 +182,7 @@ fn generated_code_and_runtime_match_the_interpreter_at_consistent_states() {
             values.insert(free::COORDINATES[n].to_string(), q[n]);
             values.insert(format!("{}_dot", free::COORDINATES[n]), qd[n]);
         }
-        let ev = flexdyn_codegen::interp::evaluate(&d, &values).expect("interpreter");
+        let ev = flexdyn_codegen::evaluate(&d, &values).expect("interpreter");
         let c = ev.constraints.as_ref().expect("constraint pieces");
         let close = |what: &str, a: &[f64], b: &[f64], tol: f64| {
             let scale = b.iter().fold(0.0_f64, |s, x| s.max(x.abs())).max(1e-300);
