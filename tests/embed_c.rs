@@ -76,8 +76,10 @@ fn compile(dir: &Path, name: &str, program: &str, source: &str) -> PathBuf {
     exe
 }
 
-/// A C program that reads parameters, integrals and evaluation points from standard input
-/// and prints mass, rhs, accelerations and energies per point, then makes two bad calls.
+/// A C program that reads parameters, the number of integrals given (all or none) and
+/// those integrals, and evaluation points from standard input, and prints mass, rhs,
+/// accelerations and energies per point, then makes two bad calls. With no integrals it
+/// passes NULL, 0: the library computes them from the parameters.
 fn driver(name: &str) -> String {
     let up = name.to_uppercase();
     r#"#include <stdio.h>
@@ -105,11 +107,16 @@ static int read_values(double *v, size_t n) {
 int main(void) {
     double params[UPPER_NUM_PARAMS + 1], integrals[UPPER_NUM_INTEGRALS + 1];
     double t, q[N + 1], qd[N + 1], p[3 * P + 1], mass[N * N], rhs[N], acc[N], e[2];
+    double given;
+    size_t n_integrals;
     MODEL_model *m = NULL;
     int32_t s;
-    if (!read_values(params, UPPER_NUM_PARAMS) || !read_values(integrals, UPPER_NUM_INTEGRALS))
+    if (!read_values(params, UPPER_NUM_PARAMS) || !read_values(&given, 1))
         return 2;
-    s = MODEL_new(params, UPPER_NUM_PARAMS, integrals, UPPER_NUM_INTEGRALS, &m);
+    n_integrals = given > 0 ? UPPER_NUM_INTEGRALS : 0;
+    if (!read_values(integrals, n_integrals))
+        return 2;
+    s = MODEL_new(params, UPPER_NUM_PARAMS, n_integrals ? integrals : NULL, n_integrals, &m);
     if (s != FLEXDYN_OK) {
         printf("new %d %s\n", (int)s, MODEL_last_error());
         return 1;
@@ -189,6 +196,7 @@ fn input(params: &[f64], integrals: &[f64], pts: &[Point]) -> String {
         }
     };
     put(params);
+    put(&[integrals.len() as f64]);
     put(integrals);
     for pt in pts {
         put(&[pt.t]);
@@ -357,7 +365,7 @@ fn lumped_model_with_prescribed_motion_matches_rust() {
 }
 
 #[test]
-fn timoshenko_3rpr_model_with_integrals_from_rust_matches_rust() {
+fn timoshenko_3rpr_model_with_given_or_computed_integrals_matches_rust() {
     use flexdyn::app::{Config, ModelKind};
     let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
     let values = cfg.model_params().unwrap();
@@ -380,8 +388,33 @@ fn timoshenko_3rpr_model_with_integrals_from_rust_matches_rust() {
     let pts = points(rpr::N, rpr::P, 4, 1e-4, 0.5);
     let (c, bad) = run_driver(&exe, &input(&params, &integrals, &pts));
     let m = rpr::Model::new(p, ints).unwrap();
-    compare("compliant_3rpr", &c, &rust_results(&m, &pts));
+    let rust = rust_results(&m, &pts);
+    compare("compliant_3rpr", &c, &rust);
     bad_calls("compliant_3rpr", &bad);
+
+    // No integrals: the library computes them from L, rho1, rhoI, EI, KAG (the runtime's
+    // shape recipe, with density 1), and matches the model whose integrals came from the
+    // application's basis of the physical link (E, G, ρ, A, I).
+    let (c, bad) = run_driver(&exe, &input(&params, &[], &pts));
+    compare("compliant_3rpr (integrals computed)", &c, &rust);
+    bad_calls("compliant_3rpr", &bad);
+    // A link length the mode shapes refuse is a parameter error naming it.
+    let mut short = params.clone();
+    let l = <rpr::Model as GeneratedModel<{ rpr::N }, { rpr::P }>>::PARAMETERS
+        .iter()
+        .position(|q| q.name == "L")
+        .unwrap();
+    short[l] = -0.1;
+    let Err(e) = flexdyn_capi::wrapper::build::<rpr::Model, { rpr::N }, { rpr::P }>(&short, &[])
+    else {
+        panic!("a negative length is refused");
+    };
+    assert_eq!(e.status, flexdyn_capi::Status::Parameter, "{e:?}");
+    assert!(
+        e.message.contains("mode shapes: invalid link parameter"),
+        "{}",
+        e.message
+    );
 }
 
 /// A model nobody shipped: a bob on a rod of length a hinged to a spring-held slider on a

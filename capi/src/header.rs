@@ -186,8 +186,11 @@ pub fn header(info: &CModelInfo) -> String {
         w,
         "/* Builds the model: params holds {up}_NUM_PARAMS values and integrals\n \
          * {up}_NUM_INTEGRALS values (the modal integrals of the model's basis functions,\n \
-         * computed by the caller for its mode shapes; NULL with 0 when the model has none),\n \
-         * each in the order of the indices above. Every constant part is computed here once.\n \
+         * computed by the caller for its mode shapes), each in the order of the indices\n \
+         * above; or integrals NULL with 0: the library computes them from the parameters\n \
+         * (the 3-RPR link's clamped-clamped modes from L, rho1, rhoI, EI, KAG; a model\n \
+         * whose bases have no such recipe gets FLEXDYN_ERROR_MODEL; a model without bases\n \
+         * has no integrals). Every constant part is computed here once.\n \
          * On success *out is the new handle; on failure *out is NULL. */\n\
          int32_t {name}_new(const double *params, size_t n_params, const double *integrals,\n    \
          size_t n_integrals, {name}_model **out);\n"

@@ -5,8 +5,9 @@
 //! with a [`Status`] code and a sentence, so the C side sees a code and a message, never a
 //! panic or a silently wrong answer.
 
+use flexdyn_runtime::basis::recipe::{FromParamsError, model_from_params};
 use flexdyn_runtime::nalgebra::{SMatrix, SVector};
-use flexdyn_runtime::{DynamicsError, GeneratedModel, Prescribed};
+use flexdyn_runtime::{BuildError, DynamicsError, GeneratedModel, Prescribed};
 
 /// The status codes every exported function returns (`FLEXDYN_OK` … in the header).
 #[repr(i32)]
@@ -18,14 +19,16 @@ pub enum Status {
     NullPointer = 1,
     /// An array length does not match the model.
     Length = 2,
-    /// A parameter or modal integral value was refused (not finite).
+    /// A parameter or modal integral value was refused (not finite, or link values that
+    /// give no mode shapes).
     Parameter = 3,
     /// The mass matrix has no Cholesky factor (singular or not positive definite).
     SingularMass = 4,
     /// An input or a result is NaN or infinite.
     NonFinite = 5,
     /// The model could not be built from the values (for example a constant mass matrix that
-    /// is not positive definite).
+    /// is not positive definite), or its integrals were left to the library and its bases
+    /// have no shape recipe.
     Model = 6,
     /// An internal error (a panic, caught at the boundary); please report it.
     Internal = 7,
@@ -49,7 +52,7 @@ impl Status {
         (
             Status::Parameter,
             "FLEXDYN_ERROR_PARAMETER",
-            "a parameter or modal integral value is not finite",
+            "a parameter or modal integral value is not finite, or link values give no mode shapes",
         ),
         (
             Status::SingularMass,
@@ -64,7 +67,7 @@ impl Status {
         (
             Status::Model,
             "FLEXDYN_ERROR_MODEL",
-            "the model refused the values (for example a constant mass that is not positive definite)",
+            "the model refused the values (for example a constant mass that is not positive definite), or has bases with no shape recipe",
         ),
         (
             Status::Internal,
@@ -140,10 +143,13 @@ fn finite(what: &str, names: &[&str], values: &[f64]) -> Result<(), CError> {
 }
 
 /// Builds the model from parameter values and modal integral values, each in the model's
-/// table order (`M::PARAMETERS`, `M::INTEGRALS`).
+/// table order (`M::PARAMETERS`, `M::INTEGRALS`). No integrals (an empty slice) for a model
+/// that has some: they are computed from the parameters, by the runtime's shape recipe
+/// (`model_from_params`, the FMU's way), so any model with that recipe needs parameters only.
 ///
 /// # Errors
-/// A wrong length, a non-finite value (naming the parameter), or the model's refusal.
+/// A wrong length, a non-finite value (naming the parameter), link values the mode shapes
+/// refuse, bases without a recipe (`Status::Model`), or the model's refusal.
 pub fn build<M: GeneratedModel<N, P>, const N: usize, const P: usize>(
     params: &[f64],
     integrals: &[f64],
@@ -155,12 +161,19 @@ pub fn build<M: GeneratedModel<N, P>, const N: usize, const P: usize>(
         pnames.len(),
         &format!("parameters {}", names(pnames.iter().copied())),
     )?;
-    length(
-        "integrals",
-        integrals.len(),
-        M::INTEGRALS.len(),
-        &format!("modal integrals {}", names(M::INTEGRALS.iter().copied())),
-    )?;
+    // No integrals given for a model that has some: computed here from the parameters.
+    let computed = integrals.is_empty() && !M::INTEGRALS.is_empty();
+    if !computed {
+        length(
+            "integrals",
+            integrals.len(),
+            M::INTEGRALS.len(),
+            &format!(
+                "modal integrals {}, or none to compute them from the parameters",
+                names(M::INTEGRALS.iter().copied())
+            ),
+        )?;
+    }
     let bad = |kind: &str, list: &[&str], values: &[f64]| -> Result<(), CError> {
         match values.iter().position(|v| !v.is_finite()) {
             None => Ok(()),
@@ -178,6 +191,14 @@ pub fn build<M: GeneratedModel<N, P>, const N: usize, const P: usize>(
     let by_name = |list: &[&str], values: &[f64], n: &str| {
         list.iter().position(|x| *x == n).map(|k| values[k])
     };
+    if computed {
+        return match model_from_params::<M, N, P>(|n| by_name(&pnames, params, n)) {
+            Ok((m, _)) => Ok(m),
+            Err(FromParamsError::Build(BuildError::Model(e))) => Err(e.into()),
+            Err(e @ FromParamsError::Recipe(_)) => Err(CError::new(Status::Model, e.to_string())),
+            Err(e) => Err(CError::new(Status::Parameter, e.to_string())),
+        };
+    }
     let p = M::params_from_lookup(|n| by_name(&pnames, params, n))
         .map_err(|e| CError::new(Status::Parameter, e.to_string()))?;
     let i = M::integrals_from_lookup(|n| by_name(M::INTEGRALS, integrals, n))

@@ -2,11 +2,11 @@
 //! and 4.2.4) and its evaluation. The C boundary (`abi`) turns pointers into slices, calls
 //! these methods and reports their errors through the logger.
 
-use flexdyn_runtime::basis::recipe::{chain_mode, deflection_shapes};
+use flexdyn_runtime::basis::recipe::{chain_mode, deflection_shapes, model_from_params};
 use flexdyn_runtime::nalgebra::SVector;
 use flexdyn_runtime::ode::{Method, Tolerances};
 use flexdyn_runtime::trajectory::{Drive, Paper54};
-use flexdyn_runtime::{GeneratedModel, NoShapes, Prescribed};
+use flexdyn_runtime::{GeneratedModel, Prescribed};
 
 use crate::layout::{DriveKind, Layout, ModelInfo, Role, Setting};
 use crate::recipe::{self, DriveSettings};
@@ -282,20 +282,12 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
                  solver.atol = {atol} must be positive"
             )));
         }
-        let shapes = self
-            .layout
-            .recipe
-            .shapes(|n| self.param_by_name(n), M::MODES)
-            .map_err(|e| FmiError::error(format!("initialization failed: mode shapes: {e}")))?;
         let lookup = |n: &str| {
             let v = self.param_by_name(n);
             (!v.is_nan()).then_some(v)
         };
-        let model = match &shapes {
-            Some(b) => M::from_lookup(lookup, b),
-            None => M::from_lookup(lookup, &NoShapes),
-        }
-        .map_err(|e| FmiError::error(format!("initialization failed: {e}")))?;
+        let (model, shapes) = model_from_params::<M, N, P>(lookup)
+            .map_err(|e| FmiError::error(format!("initialization failed: {e}")))?;
         let (phi_mid, phi_l5) = match &shapes {
             Some(b) => deflection_shapes(b, self.param_by_name("L")),
             None => (Vec::new(), Vec::new()),

@@ -14,6 +14,7 @@
 //! `w{i}_l5` — one definition for the application's CSV, `linearize` and the FMU.
 
 use super::{Basis, BasisError, LinkProperties, Normalisation, Theory};
+use crate::model::{BuildError, GeneratedModel, NoShapes};
 
 /// Which mode shapes a model's modal integrals are computed with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -109,6 +110,43 @@ impl ShapeRecipe {
         };
         Basis::new(&link, theory, modes.max(1), Normalisation::MaxPhi).map(Some)
     }
+}
+
+/// Why a model could not be built from its parameter values alone.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FromParamsError {
+    /// The model has bases flexdyn knows no shapes for.
+    #[error(transparent)]
+    Recipe(#[from] RecipeError),
+    /// The link parameters give no mode shapes.
+    #[error("mode shapes: {0}")]
+    Shapes(#[from] BasisError),
+    /// Missing parameters, failed quadrature, or `Model::new`'s refusal.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+}
+
+/// Builds a generated model from its parameter values by name alone: its modal integrals by
+/// quadrature over the shapes of its [`ShapeRecipe`] (none for a lumped model), which are
+/// returned beside it. The one way the FMU and the C library compute integrals.
+///
+/// # Errors
+/// No recipe for the model's bases, missing parameters (all named), link values the shapes
+/// refuse, or `Model::new`'s refusal.
+pub fn model_from_params<M: GeneratedModel<N, P>, const N: usize, const P: usize>(
+    param: impl Fn(&str) -> Option<f64>,
+) -> Result<(M, Option<Basis>), FromParamsError> {
+    let has = |n: &str| M::PARAMETERS.iter().any(|q| q.name == n);
+    let recipe = ShapeRecipe::detect(M::NAME, M::BASIS_FAMILIES, has)?;
+    let params = M::params_from_lookup(&param).map_err(BuildError::from)?;
+    let shapes = recipe.shapes(|n| M::param(&params, n).unwrap_or(f64::NAN), M::MODES)?;
+    let integrals = match &shapes {
+        Some(b) => M::integrals_compute(&params, b),
+        None => M::integrals_compute(&params, &NoShapes),
+    }
+    .map_err(BuildError::from)?;
+    let model = M::build(params, integrals).map_err(BuildError::from)?;
+    Ok((model, shapes))
 }
 
 /// `(chain, mode)` of a modal coordinate named `delta_i_j`, both from 1.
