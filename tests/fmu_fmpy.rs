@@ -170,7 +170,8 @@ struct Lumped<'a> {
     /// Co-Simulation gets the ramp (value, rate and acceleration inputs, which the FMU's
     /// second-order hold extends exactly over a step); Model Exchange the constant `z0`,
     /// since FMPy sets ME inputs only at communication points, not in CVode's right-hand
-    /// side (a ramp there is a staircase, and CVode fails at its first step).
+    /// side (a ramp there is a staircase, and CVode stops just after the first
+    /// communication point, its error test failing at the jump).
     input: Option<(&'a str, f64, f64)>,
     /// A parameter changed through FMI (a start value), checked against the reference with
     /// that value, as `--set` would build it.
