@@ -385,3 +385,43 @@ fn stiff_tracking_approaches_the_prescribed_models_deflection() {
         "at x1000 the deflections agree to 5 %: {table:?}"
     );
 }
+
+#[test]
+fn bad_controller_settings_and_failing_laws_are_clear_errors() {
+    use flexdyn::runtime::constrained::ConstraintError;
+    use flexdyn::runtime::control::ControlError;
+    let (mut model, _, drive) = setup();
+    let gains = base_gains(&model);
+    let bad = PdGains { kp: -1.0, ..gains };
+    match PdTracking::new(&drive, &free::COORDINATES, bad) {
+        Err(e @ ControlError::InvalidParameter { name: "kp", .. }) => {
+            assert!(e.to_string().contains("kp = -1"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let names = ["xp", "yp", "u_2", "u_3"];
+    match PdTracking::new(&drive, &names, gains) {
+        Err(e @ ControlError::MissingCoordinate { .. }) => {
+            assert!(e.to_string().contains("`u_1`"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // a law that fails (NaN) is a typed error at its time, not a panic or a NaN state
+    let p = Prescribed::<0>::zero();
+    let (q, qd) = guess(&drive.trajectory().motion(0.0));
+    let nan = |_t: f64, _q: &SVector<f64, N>, _qd: &SVector<f64, N>| [f64::NAN, 0.0, 0.0];
+    let control = Control {
+        slot: |m: &mut free::Model| &mut m.inputs,
+        law: &nan,
+    };
+    match constrained::controlled(&mut model, control, 2e-4, &q, &qd, &p) {
+        Err(ConstraintError::Dynamics(e)) => {
+            let text = e.to_string();
+            assert!(
+                text.contains("input") && text.contains("t = 0.0002 s"),
+                "{text}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}
