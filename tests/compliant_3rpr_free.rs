@@ -354,19 +354,28 @@ fn stiff_tracking_approaches_the_prescribed_models_deflection() {
     let peak = presc.max_w_mid().into_iter().fold(0.0, f64::max);
     assert!(peak > 1e-9, "the prescribed links deflect: {peak:e} m");
     let base = base_gains(&model);
-    let mut last = f64::INFINITY;
+    let factors = [1.0, 10.0, 100.0, 1000.0];
+    // the four runs are independent: one thread each
+    let runs: Vec<_> = std::thread::scope(|scope| {
+        let jobs: Vec<_> = factors
+            .iter()
+            .map(|&factor| {
+                let (model, drive, times) = (&model, &drive, &presc.times);
+                // rtol 1e-7: the integration error (~1e-7 of the peak) is far below the
+                // differences measured, and the stiff loops' steps stay near the stability
+                // limit
+                scope.spawn(move || {
+                    tracked(model, drive, base.stiffened(factor), times, (1e-7, 1e-13))
+                })
+            })
+            .collect();
+        jobs.into_iter()
+            .map(|j| j.join().expect("a tracked run"))
+            .collect()
+    });
     let mut table = Vec::new();
-    for factor in [1.0, 10.0, 100.0, 1000.0] {
-        // rtol 1e-7: the integration error (~1e-7 of the peak) is far below the differences
-        // measured, and the stiff loops' steps stay near the stability limit
-        let run = tracked(
-            &model,
-            &drive,
-            base.stiffened(factor),
-            &presc.times,
-            (1e-7, 1e-13),
-        );
-        let d = deflection_difference(&run, &presc);
+    for (&factor, run) in factors.iter().zip(&runs) {
+        let d = deflection_difference(run, &presc);
         println!(
             "gains x{factor:>6}: kp = {:.3e} N/m, kd = {:.3e} N s/m: W(L/2) differs from the prescribed model's by {d:.3e} of its peak {peak:.3e} m ({} evaluations)",
             base.stiffened(factor).kp,
@@ -374,15 +383,23 @@ fn stiff_tracking_approaches_the_prescribed_models_deflection() {
             run.stats.evaluations
         );
         table.push((factor, d));
+    }
+    // Measured (rtol 1e-7): 1.74e-2, 3.15e-3, 3.44e-4, 3.28e-5 of the peak: shrinking at
+    // every step, and from ×10 on first order in 1/k_p (the rigid motion's tracking error
+    // falls as 1/k_p, and the links feel the rigid motion through β̈, β̇² and u).
+    for w in table.windows(2) {
         assert!(
-            d < last,
+            w[1].1 < w[0].1,
             "the difference must shrink as the gains grow: {table:?}"
         );
-        last = d;
     }
+    for w in table.windows(2).skip(1) {
+        assert!(w[1].1 < w[0].1 / 5.0, "not first order in 1/k_p: {table:?}");
+    }
+    let last = table.last().map_or(f64::INFINITY, |r| r.1);
     assert!(
-        last < 0.05,
-        "at x1000 the deflections agree to 5 %: {table:?}"
+        last < 1e-4,
+        "at x1000 the deflections agree to 1e-4 of the peak: {table:?}"
     );
 }
 
