@@ -14,6 +14,16 @@
 //! links' inertia, which reach the actuators through the constraints, are left to the
 //! feedback. With stiff gains the free stage follows the prescribed motion of
 //! `compliant_3rpr`.
+//!
+//! Why not the rigid inverse dynamics as feed-forward (the forces that make the model follow
+//! the targets with undeflected links, from `[−G_rᵀ B_r] [λ; F] = (M q̈* − f)_r` on the nine
+//! rigid rows): at the default geometry every leg's axis passes through the platform centre
+//! at home (the legs are radial), a parallel singularity. With the actuators locked, the
+//! platform can still turn about its centre to first order (the legs turn with it, their
+//! lengths unchanged), so the actuators exert no moment there; the platform's rotation is held
+//! by the hinge springs k_θ1, k_θ2 alone. That 9 × 9 system is singular at home and
+//! ill-conditioned along (5.4): tried, it had no solution at t = 10 µs and asked for 1.2e8 N
+//! at t = 0.2 ms, where the spring feed-forward k_x u_i* is under 400 N.
 
 use nalgebra::SVector;
 
