@@ -5,21 +5,15 @@
 //! flexdyn's RKF45, and the perturbation series (each order in closed form in the modal basis,
 //! no time stepping of the ODE) checks both.
 
-use flexdyn::app::sim::{self, Run, Settings};
-use flexdyn::app::{Config, ModelKind, SolverKind};
+mod support;
+
+use flexdyn::app::sim::{self, Run};
+use flexdyn::app::{Config, SolverKind};
 use flexdyn::runtime::nalgebra::{DMatrix, SVector};
+use support::default_run;
 
 fn run(solver: SolverKind, rtol: f64, atol: f64) -> Run {
-    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
-    let s = Settings {
-        solver,
-        rtol,
-        atol,
-        t_end: cfg.t_end(),
-        samples: 101,
-        rho_inf: 0.8,
-    };
-    sim::simulate(&cfg, &s).unwrap()
+    default_run(solver, rtol, atol).unwrap()
 }
 
 /// The reference: Dop853 at rtol 1e-12, computed once for all tests of this file.

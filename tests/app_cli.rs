@@ -1,22 +1,12 @@
 //! The `flexdyn simulate`, `sweep` and `reproduce` commands end to end, and their errors.
 
-use std::process::Command;
+mod support;
+
+use support::flexdyn;
 
 use flexdyn::app::reproduce::{Plan, reproduce};
 use flexdyn::app::table::Table;
 use flexdyn::app::{Config, ModelKind};
-
-fn flexdyn(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 #[test]
 fn simulate_writes_the_documented_columns() {

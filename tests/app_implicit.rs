@@ -3,20 +3,14 @@
 //! (midpoint deflections of the three links, relative to the peak), and reports its
 //! statistics in the JSON summary.
 
-use flexdyn::app::sim::{self, Run, Settings};
+mod support;
+
+use flexdyn::app::sim::{Run, Settings};
 use flexdyn::app::{Config, ModelKind, SolverKind};
+use support::default_run;
 
 fn run(solver: SolverKind, rtol: f64, atol: f64) -> Run {
-    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
-    let s = Settings {
-        solver,
-        rtol,
-        atol,
-        t_end: cfg.t_end(),
-        samples: 101,
-        rho_inf: 0.8,
-    };
-    sim::simulate(&cfg, &s).unwrap_or_else(|e| panic!("{solver}: {e}"))
+    default_run(solver, rtol, atol).unwrap_or_else(|e| panic!("{solver}: {e}"))
 }
 
 /// Largest difference of the midpoint deflections over the largest deflection of `reference`.

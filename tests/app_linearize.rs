@@ -14,7 +14,9 @@
 //! `ω_j² ≈ ω₀j² − κ_j Ω²` with `κ_j = (M_φ)_jj / M_jj < 1`, and the critical speed,
 //! `Ω_c² = λ_min(K0, M_φ)`, lies above ω₀1.
 
-use std::process::Command;
+mod support;
+
+use support::flexdyn;
 
 use flexdyn::app::linearize::{self, Override, Request, critical_spin};
 use flexdyn::app::sim;
@@ -23,18 +25,6 @@ use flexdyn_runtime::ModeShapes;
 use flexdyn_runtime::basis::{Basis, Normalisation, Theory};
 use flexdyn_runtime::nalgebra::{DMatrix, SymmetricEigen};
 use flexdyn_runtime::quadrature::GaussLegendre;
-
-fn flexdyn(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn json(args: &[&str]) -> serde_json::Value {
     let (ok, out, err) = flexdyn(args);

@@ -12,8 +12,11 @@
 //! `FLEXDYN_UPDATE_DOCS=1 cargo test --test docs_cli` rewrites the output of every exact
 //! example that succeeds, and adds a `--help` block for every subcommand that has none.
 
+mod support;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+use support::flexdyn;
 
 /// One `$ flexdyn …` example.
 struct Example {
@@ -98,19 +101,6 @@ fn unwrapped(text: &str) -> String {
         .join(" ")
 }
 
-fn run(args: &[String]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
-        .args(args)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
 fn doc_files() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files = vec![root.join("docs/cli.md")];
@@ -149,7 +139,7 @@ fn check_file(path: &Path) -> Vec<String> {
             shown.display(),
             ex.args
         );
-        let (ok, stdout, stderr) = run(&ex.args);
+        let (ok, stdout, stderr) = flexdyn(&ex.args);
         let doc: Vec<&str> = lines[ex.output.clone()]
             .iter()
             .map(String::as_str)
@@ -214,7 +204,7 @@ fn check_file(path: &Path) -> Vec<String> {
 
 /// The subcommands `flexdyn --help` lists (without `help`).
 fn subcommands() -> Vec<String> {
-    let (ok, help, err) = run(&["--help".to_string()]);
+    let (ok, help, err) = flexdyn(&["--help".to_string()]);
     assert!(ok, "{err}");
     help.lines()
         .skip_while(|l| !l.starts_with("Commands:"))

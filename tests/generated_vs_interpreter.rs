@@ -77,49 +77,12 @@ fn random_point(d: &Derived, rng: &mut Rng) -> BTreeMap<String, f64> {
     v
 }
 
-/// The derivative of `f` at 0 by Ridders' method: central differences at steps `h0 / 1.4^k`
-/// extrapolated to zero step in a Neville tableau; the estimate with the smallest estimated
-/// error, with that estimate (elementwise in the max norm).
+#[path = "../codegen/tests/ridders/mod.rs"]
+mod ridders;
+
+/// The derivative of `f` at 0 by Ridders' method, with its error estimate.
 fn ridders(f: &dyn Fn(f64) -> Vec<f64>, h0: f64) -> (Vec<f64>, f64) {
-    const SHRINK: f64 = 1.4;
-    let dist = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
-    };
-    let central = |h: f64| -> Vec<f64> {
-        let (p, m) = (f(h), f(-h));
-        p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect()
-    };
-    let mut h = h0;
-    let mut table: Vec<Vec<Vec<f64>>> = vec![vec![central(h)]];
-    let (mut best, mut best_err) = (table[0][0].clone(), f64::INFINITY);
-    for i in 1..10 {
-        h /= SHRINK;
-        let mut row = vec![central(h)];
-        let mut fac = SHRINK * SHRINK;
-        for j in 1..=i {
-            let (prev, cur) = (&table[i - 1][j - 1], &row[j - 1]);
-            let next: Vec<f64> = cur
-                .iter()
-                .zip(prev)
-                .map(|(c, p)| (c * fac - p) / (fac - 1.0))
-                .collect();
-            fac *= SHRINK * SHRINK;
-            let err = dist(&next, cur).max(dist(&next, prev));
-            if err <= best_err {
-                best_err = err;
-                best = next.clone();
-            }
-            row.push(next);
-        }
-        let stalled = dist(&row[i], &table[i - 1][i - 1]) >= 2.0 * best_err;
-        table.push(row);
-        if stalled {
-            break;
-        }
-    }
-    (best, best_err)
+    ridders::ridders(|h| Some(f(h)), h0).expect("an infallible function")
 }
 
 /// `a` against the difference quotients `b` (column-major, as nalgebra stores them), to

@@ -9,6 +9,8 @@
 //! parameters: state-dependent mass, Coriolis terms, coupling to the prescribed rates and
 //! accelerations), a random potential and random generalized forces (velocity-dependent).
 
+mod ridders;
+
 use std::collections::BTreeMap;
 
 use flexdyn_codegen::{GenerateOptions, derive};
@@ -163,18 +165,13 @@ fn point(d: &flexdyn_codegen::Derived, seed: u64) -> BTreeMap<String, f64> {
     v
 }
 
-/// Column `name` of `∂q̈/∂name` by Ridders' method: central differences at steps shrinking
-/// by 1.4, extrapolated to zero step in a Neville tableau (Richardson's extrapolation repeated,
-/// the error of each order estimated from the previous one), returning the estimate with the
-/// smallest estimated error, with that estimate. `None` where the accelerations cannot be
-/// evaluated.
+/// Column `name` of `∂q̈/∂name` by Ridders' method ([`ridders::ridders`]), with its error
+/// estimate; `None` where the accelerations cannot be evaluated.
 fn fd_column(
     d: &flexdyn_codegen::Derived,
     values: &BTreeMap<String, f64>,
     name: &str,
 ) -> Option<(Vec<f64>, f64)> {
-    const SHRINK: f64 = 1.4;
-    const STEPS: usize = 10;
     let x = values[name];
     let qdd = |dx: f64| -> Option<Vec<f64>> {
         let mut v = values.clone();
@@ -183,47 +180,7 @@ fn fd_column(
             .ok()
             .map(|e| e.qddot.iter().copied().collect())
     };
-    let central = |h: f64| -> Option<Vec<f64>> {
-        let (p, m) = (qdd(h)?, qdd(-h)?);
-        Some(p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect())
-    };
-    let dist = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
-    };
-    let mut h = 0.1 * x.abs().max(1.0);
-    let mut table: Vec<Vec<Vec<f64>>> = vec![vec![central(h)?]];
-    let mut best = table[0][0].clone();
-    let mut best_err = f64::INFINITY;
-    for i in 1..STEPS {
-        h /= SHRINK;
-        let mut row = vec![central(h)?];
-        let mut fac = SHRINK * SHRINK;
-        for j in 1..=i {
-            let prev = &table[i - 1][j - 1];
-            let cur = &row[j - 1];
-            let next: Vec<f64> = cur
-                .iter()
-                .zip(prev)
-                .map(|(c, p)| (c * fac - p) / (fac - 1.0))
-                .collect();
-            fac *= SHRINK * SHRINK;
-            let err = dist(&next, cur).max(dist(&next, prev));
-            if err <= best_err {
-                best_err = err;
-                best = next.clone();
-            }
-            row.push(next);
-        }
-        // Stop when the higher order has become clearly worse (rounding took over).
-        let stalled = dist(&row[i], &table[i - 1][i - 1]) >= 2.0 * best_err;
-        table.push(row);
-        if stalled {
-            break;
-        }
-    }
-    Some((best, best_err))
+    ridders::ridders(qdd, 0.1 * x.abs().max(1.0))
 }
 
 /// The max-norm difference relative to the larger matrix, with an absolute floor of 1e-9

@@ -12,7 +12,7 @@ use ode_solvers::{Dop853, Dopri5, System};
 use super::{DiffsolMethod, DiffsolOptions, diffsol_simulate};
 use super::{
     GeneralizedAlphaOptions, OdeError, Output, Rkf45Options, Stats, Tolerances, generalized_alpha,
-    rkf45, validate_times,
+    initial_time, rkf45,
 };
 use crate::dynamics::{Dynamics, DynamicsError, Prescribed, Prescription};
 
@@ -400,25 +400,7 @@ where
     S: Dynamics<N, P>,
     Pr: Prescription<P>,
 {
-    let Some(&t0) = times.first() else {
-        return Err(OdeError::InvalidTimes {
-            reason: "no output times: the first one is the initial time".into(),
-        });
-    };
-    validate_times(t0, times)?;
-    // A non-finite initial state can never be integrated: say which coordinate, rather than
-    // letting the integrator report a bare state-component index later.
-    for (what, v) in [("q", q0), ("rate q'", qd0)] {
-        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(OdeError::Dynamics {
-                t: t0,
-                source: DynamicsError::NonFinite {
-                    t: t0,
-                    what: format!("the initial {what}[{}] = {}", S::COORDINATES[i], v[i]),
-                },
-            });
-        }
-    }
+    let t0 = initial_time(times, q0, qd0, &S::COORDINATES)?;
     let adapter = FirstOrder::<S, Pr, N, P>::new(sys, prescription);
     let (states, stats) = match method {
         Method::Rkf45 => {

@@ -20,7 +20,7 @@ use diffsol::{
 use nalgebra::SVector;
 
 use super::adapter::{FirstOrder, Method, Solution};
-use super::validate_times;
+use super::initial_time;
 use super::{OdeError, Stats, Tolerances, acceleration_jacobian, first_order_jacobian};
 use crate::dynamics::{Dynamics, DynamicsError, Prescription};
 
@@ -102,12 +102,7 @@ where
     S: Dynamics<N, P>,
     Pr: Prescription<P>,
 {
-    let Some(&t0) = times.first() else {
-        return Err(OdeError::InvalidTimes {
-            reason: "no output times: the first one is the initial time".into(),
-        });
-    };
-    validate_times(t0, times)?;
+    let t0 = initial_time(times, q0, qd0, &S::COORDINATES)?;
     let n2 = 2 * N;
     options.tolerances.validate(n2)?;
     let Some(rtol) = options.tolerances.rtol.scalar() else {
@@ -121,17 +116,6 @@ where
             value: 0.0,
             expected: "at least 1",
         });
-    }
-    for (what, v) in [("q", q0), ("rate q'", qd0)] {
-        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(OdeError::Dynamics {
-                t: t0,
-                source: DynamicsError::NonFinite {
-                    t: t0,
-                    what: format!("the initial {what}[{}] = {}", S::COORDINATES[i], v[i]),
-                },
-            });
-        }
     }
     let rtol = rtol * DIFFSOL_TOLERANCE_FACTOR;
     let atol: Vec<f64> = (0..n2)

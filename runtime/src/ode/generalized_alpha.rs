@@ -48,7 +48,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::adapter::{FirstOrder, Method, Solution};
-use super::{OdeError, Stats, Tolerances, validate_times};
+use super::{OdeError, Stats, Tolerances, initial_time};
 use crate::dynamics::{Dynamics, DynamicsError, Prescription};
 
 /// The parameters of one generalized-α scheme.
@@ -220,12 +220,7 @@ where
     S: Dynamics<N, P>,
     Pr: Prescription<P>,
 {
-    let Some(&t0) = times.first() else {
-        return Err(OdeError::InvalidTimes {
-            reason: "no output times: the first one is the initial time".into(),
-        });
-    };
-    validate_times(t0, times)?;
+    let t0 = initial_time(times, q0, qd0, &S::COORDINATES)?;
     let params = options.validate(2 * N)?;
     let drive = FirstOrder::<S, Pr, N, P>::new(sys, prescription);
     let mut solver = Integrator {
@@ -368,17 +363,6 @@ where
         let opts = self.options;
         let t0 = times[0];
         let t_end = *times.last().unwrap_or(&t0);
-        for (what, v) in [("q", q0), ("rate q'", qd0)] {
-            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(OdeError::Dynamics {
-                    t: t0,
-                    source: DynamicsError::NonFinite {
-                        t: t0,
-                        what: format!("the initial {what}[{}] = {}", S::COORDINATES[i], v[i]),
-                    },
-                });
-            }
-        }
         let qdd0 = self.accelerations(t0, q0, qd0)?;
         let mut cur = Point {
             t: t0,

@@ -52,6 +52,8 @@ pub use tangent::{
     prescribed_acceleration_jacobian,
 };
 
+use nalgebra::SVector;
+
 use crate::dynamics::DynamicsError;
 
 /// A relative or absolute tolerance: one value for every component, or one per component.
@@ -334,6 +336,35 @@ pub enum OdeError {
         /// Time of the stop, in seconds.
         t: f64,
     },
+}
+
+/// The prologue every solver shares: the initial time (the first output time) after checking
+/// the output times ([`validate_times`]) and that the initial state is finite, naming the
+/// coordinate that is not (rather than letting an integrator report a bare component later).
+pub(crate) fn initial_time<const N: usize>(
+    times: &[f64],
+    q0: &SVector<f64, N>,
+    qd0: &SVector<f64, N>,
+    coordinates: &[&'static str; N],
+) -> Result<f64, OdeError> {
+    let Some(&t0) = times.first() else {
+        return Err(OdeError::InvalidTimes {
+            reason: "no output times: the first one is the initial time".into(),
+        });
+    };
+    validate_times(t0, times)?;
+    for (what, v) in [("q", q0), ("rate q'", qd0)] {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(OdeError::Dynamics {
+                t: t0,
+                source: DynamicsError::NonFinite {
+                    t: t0,
+                    what: format!("the initial {what}[{}] = {}", coordinates[i], v[i]),
+                },
+            });
+        }
+    }
+    Ok(t0)
 }
 
 /// Checks output times: finite, non-decreasing, none before `t0`.
