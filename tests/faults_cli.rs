@@ -2,20 +2,15 @@
 //! non-zero with a message that names the offending thing, never a panic or a backtrace, and a
 //! failed run must leave no output file and no temporary file behind.
 
+mod support;
+
 use std::path::Path;
 use std::process::Command;
 
 /// Runs `flexdyn args…` and returns (exit code, stderr).
 fn run(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
-        .args(args)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("the flexdyn binary runs");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let (code, _, err) = support::flexdyn_exit(args);
+    (code, err)
 }
 
 /// Asserts that `flexdyn args…` fails cleanly and that its message contains every one of
@@ -330,16 +325,7 @@ fn the_next_run_sweeps_stale_temporaries_of_its_output() {
 
 /// Runs `flexdyn args…` and returns (exit code, stdout, stderr).
 fn run_out(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
-        .args(args)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("the flexdyn binary runs");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    support::flexdyn_exit(args)
 }
 
 /// No nonsense with exit 0: one table of ranges for every command, tolerances that give

@@ -11,13 +11,19 @@ use flexdyn::app::{AppError, Config, ModelKind, SolverKind};
 /// Runs `flexdyn args…` (without `RUST_BACKTRACE`, so an error prints as a user sees it):
 /// whether it succeeded, its standard output and its standard error.
 pub fn flexdyn<S: AsRef<OsStr>>(args: &[S]) -> (bool, String, String) {
+    let (code, out, err) = flexdyn_exit(args);
+    (code == Some(0), out, err)
+}
+
+/// As [`flexdyn`], with the exit code (`None` when a signal ended the process).
+pub fn flexdyn_exit<S: AsRef<OsStr>>(args: &[S]) -> (Option<i32>, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
         .args(args)
         .env_remove("RUST_BACKTRACE")
         .output()
         .expect("the flexdyn binary runs");
     (
-        out.status.success(),
+        out.status.code(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
