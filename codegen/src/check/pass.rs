@@ -69,7 +69,7 @@ impl Info {
 
 /// Where an expression sits, for the wording of unbound-index errors.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Ctx {
+enum Site {
     Kinetic,
     Potential,
     Force,
@@ -79,7 +79,7 @@ enum Ctx {
 
 #[derive(Clone, Debug)]
 struct Scope<'a> {
-    ctx: Ctx,
+    site: Site,
     /// Index names bound here, with their ranges.
     bound: Vec<(String, IndexRange)>,
     /// Variables over which an enclosing integral runs (or a field's arguments).
@@ -914,7 +914,7 @@ impl<'a> Pass<'a> {
                 }
             }
             let mut scope = Scope {
-                ctx: Ctx::Field,
+                site: Site::Field,
                 bound,
                 vars: sym.args.clone(),
                 integrals: Vec::new(),
@@ -996,13 +996,13 @@ impl<'a> Pass<'a> {
         for item in &model.items {
             match item {
                 Item::Kinetic { value, .. } | Item::Potential { value, .. } => {
-                    let ctx = if matches!(item, Item::Kinetic { .. }) {
-                        Ctx::Kinetic
+                    let site = if matches!(item, Item::Kinetic { .. }) {
+                        Site::Kinetic
                     } else {
-                        Ctx::Potential
+                        Site::Potential
                     };
                     let mut scope = Scope {
-                        ctx,
+                        site,
                         bound: Vec::new(),
                         vars: Vec::new(),
                         integrals: Vec::new(),
@@ -1013,7 +1013,7 @@ impl<'a> Pass<'a> {
                 Item::Force { target, value, .. } => {
                     let bound = self.force_target(target);
                     let mut scope = Scope {
-                        ctx: Ctx::Force,
+                        site: Site::Force,
                         bound,
                         vars: Vec::new(),
                         integrals: Vec::new(),
@@ -1027,7 +1027,7 @@ impl<'a> Pass<'a> {
                         .filter_map(|i| Some((i.name.clone(), *self.indices.get(&i.name)?)))
                         .collect();
                     let mut scope = Scope {
-                        ctx: Ctx::Constraint,
+                        site: Site::Constraint,
                         bound,
                         vars: Vec::new(),
                         integrals: Vec::new(),
@@ -1163,20 +1163,20 @@ impl<'a> Pass<'a> {
     }
 
     fn unbound(&mut self, n: &Ident, scope: &Scope<'a>) {
-        let d = match scope.ctx {
-            Ctx::Kinetic => msg::not_scalar(n, "the kinetic energy"),
-            Ctx::Potential => msg::not_scalar(n, "the potential energy"),
-            Ctx::Force => msg::unbound_index(
+        let d = match scope.site {
+            Site::Kinetic => msg::not_scalar(n, "the kinetic energy"),
+            Site::Potential => msg::not_scalar(n, "the potential energy"),
+            Site::Force => msg::unbound_index(
                 n,
                 "a force",
                 "bind it in the target, as in `force delta[i, j] = …`, or sum over it with `sum(i, …)`",
             ),
-            Ctx::Field => msg::unbound_index(
+            Site::Field => msg::unbound_index(
                 n,
                 "this field",
                 "add it to the field's indices, as in `field W[i](x) = …`, or sum over it with `sum(i, …)`",
             ),
-            Ctx::Constraint => msg::unbound_index(
+            Site::Constraint => msg::unbound_index(
                 n,
                 "a constraint",
                 "bind it in the constraint's name, as in `constraint loop_x[i] = …`, or sum over it with `sum(i, …)`",
@@ -1270,7 +1270,7 @@ impl<'a> Pass<'a> {
             }
             SymbolKind::Input => {
                 self.use_indices(e.span, &sym, indices, scope);
-                if scope.ctx != Ctx::Force {
+                if scope.site != Site::Force {
                     self.diags.push(msg::input_outside_force(name, sym.span));
                 }
                 Info {
@@ -1299,7 +1299,7 @@ impl<'a> Pass<'a> {
     /// when used in a constraint.
     fn field_use(&mut self, n: &str, span: Span, scope: &Scope<'a>) -> Info {
         let info = self.field_info.get(n).cloned().unwrap_or_default();
-        if scope.ctx == Ctx::Constraint && info.velocity {
+        if scope.site == Site::Constraint && info.velocity {
             let decl = self.symbols.get(n).map(|s| s.span);
             self.diags.push(msg::non_holonomic(span, decl));
         }
@@ -1409,7 +1409,7 @@ impl<'a> Pass<'a> {
                         }
                     }
                     let info = self.expr(&args[0], scope);
-                    if scope.ctx == Ctx::Constraint {
+                    if scope.site == Site::Constraint {
                         self.diags.push(msg::non_holonomic(e.span, None));
                     } else if info.input {
                         self.diags.push(msg::input_derivative(args[0].span));
