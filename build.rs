@@ -12,10 +12,11 @@
 //! with errors fails the build with its rendered diagnostics as `cargo::error=` lines, so
 //! they are what the user sees, without cargo's dump of the script's output.
 //!
-//! `FLEXDYN_BENCH_MODES=1,2,4,8` also generates `compliant_3rpr_r{r}` for every listed r from
-//! the shipped `models/compliant_3rpr.lag` with the generator option `const modes = r`, so
-//! that benches can time the compiled right-hand side at any r without model files of their
-//! own; `flexdyn::for_each_bench_model!(m)` calls `m!(name, r)` for each. Unset, nothing
+//! `FLEXDYN_BENCH_MODES=1,2,4,8` also generates `compliant_3rpr_r{r}` and
+//! `compliant_3rpr_damped_r{r}` for every listed r from the shipped models with the generator
+//! option `const modes = r`, so that benches can time the compiled models at any r without
+//! model files of their own; `flexdyn::for_each_bench_model!(m)` and
+//! `flexdyn::for_each_damped_bench_model!(m)` call `m!(name, r)` for each. Unset, nothing
 //! extra is compiled.
 //!
 //! The tests include this file as a module and call [`run`] on a folder of their own.
@@ -28,6 +29,10 @@ use std::path::{Path, PathBuf};
 
 /// The environment variable that lists the extra r of `compliant_3rpr_r{r}`.
 const BENCH_MODES: &str = "FLEXDYN_BENCH_MODES";
+
+/// The shipped models that `FLEXDYN_BENCH_MODES` generates at every listed r: the paper's
+/// stage and the same stage with Rayleigh damping (where implicit integrators should win).
+const BENCH_BASES: [&str; 2] = ["compliant_3rpr", "compliant_3rpr_damped"];
 
 fn main() {
     // This crate lives in `models/`, beside the model files; paths are shown from the workspace.
@@ -85,11 +90,13 @@ pub fn run(root: &Path, out: &Path, bench_modes: Option<&OsStr>, cargo: &mut imp
     match bench_variants(bench_modes) {
         Ok(modes) => {
             for r in modes {
-                let opts = flexdyn_codegen::GenerateOptions::default()
-                    .with_const("modes", r)
-                    .with_name(format!("compliant_3rpr_r{r}"));
-                let path = models_dir.join("compliant_3rpr.lag");
-                jobs.push((path, "models/compliant_3rpr.lag".into(), opts, true));
+                for stem in BENCH_BASES {
+                    let opts = flexdyn_codegen::GenerateOptions::default()
+                        .with_const("modes", r)
+                        .with_name(format!("{stem}_r{r}"));
+                    let path = models_dir.join(format!("{stem}.lag"));
+                    jobs.push((path, format!("models/{stem}.lag"), opts, true));
+                }
             }
         }
         Err(e) => errors.report(&format!("error: {BENCH_MODES}: {e}")),
@@ -138,11 +145,18 @@ pub fn run(root: &Path, out: &Path, bench_modes: Option<&OsStr>, cargo: &mut imp
             m = generated.module
         ));
     }
-    index.push_str("/// Calls `$m!(name, r)` once for every `compliant_3rpr_r{r}` generated from `FLEXDYN_BENCH_MODES` (none when it is unset).\n#[macro_export]\nmacro_rules! for_each_bench_model {\n    ($m:ident) => {\n");
-    for (name, r) in &bench_names {
-        index.push_str(&format!("        $m!({name}, {r});\n"));
+    for (stem, mac) in BENCH_BASES
+        .iter()
+        .zip(["for_each_bench_model", "for_each_damped_bench_model"])
+    {
+        index.push_str(&format!("/// Calls `$m!(name, r)` once for every `{stem}_r{{r}}` generated from `FLEXDYN_BENCH_MODES` (none when it is unset).\n#[macro_export]\nmacro_rules! {mac} {{\n    ($m:ident) => {{\n"));
+        for (name, r) in &bench_names {
+            if name.strip_suffix(&format!("_r{r}")) == Some(stem) {
+                index.push_str(&format!("        $m!({name}, {r});\n"));
+            }
+        }
+        index.push_str("    };\n}\n");
     }
-    index.push_str("    };\n}\n");
     // `flexdyn::for_each_model!(m)` calls `m!(name)` for every generated model, so tests and
     // tools can cover every model without listing them.
     index.push_str("/// Calls `$m!(name)` once for every generated model, in file order.\n#[macro_export]\nmacro_rules! for_each_model {\n    ($m:ident) => {\n");

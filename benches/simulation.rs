@@ -229,7 +229,7 @@ fn large_r(c: &mut Criterion) {
     let n = 101;
     let t_end = cfg.t_end();
     let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
-    let params = cfg.model_params();
+    let params = cfg.model_params().expect("model parameters");
     let mut g = c.benchmark_group("generated_r");
     g.sample_size(10)
         .warm_up_time(Duration::from_millis(300))

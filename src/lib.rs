@@ -12,4 +12,6 @@ pub mod output;
 
 /// The generated models, one module per `models/*.lag` file (the crate `flexdyn-models`).
 pub use flexdyn_models as models;
-pub use flexdyn_models::{for_each_bench_model, for_each_model, with_configured_models};
+pub use flexdyn_models::{
+    for_each_bench_model, for_each_damped_bench_model, for_each_model, with_configured_models,
+};
