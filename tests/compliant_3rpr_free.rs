@@ -192,17 +192,17 @@ fn generated_code_and_runtime_match_the_interpreter_at_consistent_states() {
                 .fold(0.0_f64, |e, (x, y)| e.max((x - y).abs()));
             assert!(err <= tol * scale, "{what}: {err:e} of {scale:e}");
         };
-        let g = model.constraint_jacobian(t, &q, &p);
+        let g = model.constraint_jacobian(t, &q);
         close("G", g.as_slice(), c.jacobian.as_slice(), 1e-13);
         close(
             "γ",
-            model.constraint_gamma(t, &q, &qd, &p).as_slice(),
+            model.constraint_gamma(t, &q, &qd).as_slice(),
             c.gamma.as_slice(),
             1e-12,
         );
         close(
             "f",
-            model.rhs(t, &q, &qd, &p).as_slice(),
+            model.rhs(t, &q, &qd).as_slice(),
             ev.rhs.as_slice(),
             1e-12,
         );
@@ -265,10 +265,9 @@ fn tracking_along_5_4_keeps_the_constraints_and_balances_the_energy() {
     let tf = drive.trajectory().t_f;
     let ts = times(201, tf);
     let run = tracked(&model, &drive, base_gains(&model), &ts, (1e-9, 1e-15));
-    let p = Prescribed::<0>::zero();
     // energy balance: T + V − E0 = work of the inputs (no damping in the model)
     let energy = |k: usize| {
-        let (t, v) = model.energy(ts[k], &run.q[k], &run.qd[k], &p);
+        let (t, v) = model.energy(ts[k], &run.q[k], &run.qd[k]);
         (t, v)
     };
     let (t0, v0) = energy(0);

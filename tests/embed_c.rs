@@ -522,7 +522,7 @@ fn documented_example_runs_and_matches_rust() {
     let q = SVector::from([0.6, 0.3]);
     let qd = SVector::from([0.1, -0.2]);
     let p = Prescribed::zero();
-    let acc = m.accelerations(0.0, &q, &qd, &p).unwrap();
+    let acc = m.accelerations(0.0, &q, &qd).unwrap();
     let (t_kin, v_pot) = Dynamics::energy(&m, 0.0, &q, &qd, &p);
     let values: BTreeMap<&str, f64> = printed
         .lines()

@@ -6,7 +6,7 @@
 //! integration error.
 
 use flexdyn::models::spring_pendulum as m;
-use flexdyn::runtime::Prescribed;
+use flexdyn::runtime::NoMotion;
 use flexdyn::runtime::nalgebra::SVector;
 use flexdyn::runtime::ode::{Method, Tolerances, simulate};
 
@@ -33,12 +33,11 @@ fn drift(method: Method, rtol: f64) -> f64 {
     q0[idx("theta")] = 0.9;
     qd0[idx("theta")] = -0.4;
     qd0[idx("r")] = 0.3;
-    let drive = |_t: f64| Prescribed::<{ m::P }>::zero();
     // About ten swing periods (2π√(l/g) ≈ 1.6 s) and many spring periods (0.83 s).
     let times: Vec<f64> = (0..=400).map(|k| k as f64 * 0.04).collect();
     let sol = simulate(
         &model,
-        &drive,
+        &NoMotion,
         &q0,
         &qd0,
         &times,
@@ -47,12 +46,12 @@ fn drift(method: Method, rtol: f64) -> f64 {
     )
     .expect("solves");
     let energy = |k: usize| {
-        let (t, v) = model.energy(times[k], &sol.q[k], &sol.qd[k], &Prescribed::zero());
+        let (t, v) = model.energy(times[k], &sol.q[k], &sol.qd[k]);
         t + v
     };
     let e0 = energy(0);
     let scale = {
-        let (t, v) = model.energy(0.0, &q0, &qd0, &Prescribed::zero());
+        let (t, v) = model.energy(0.0, &q0, &qd0);
         t.abs() + v.abs()
     };
     (0..times.len())

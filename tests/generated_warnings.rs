@@ -1,5 +1,6 @@
 //! The generated code compiles without a warning: every shipped model, the model variants the
-//! benches build (at 1 mode, and at 8, where constant blocks are emitted as matrices), and the
+//! benches build (at 1 mode, and at 8, where constant blocks are emitted as matrices), every
+//! test-fixture model that generates (`codegen/tests/ui`, `fuzz/corpus/derive`), and the
 //! complete models of `docs/dsl.md`, each emitted and included as
 //! `mod name { include!("name.rs"); }` (the form `docs/cli.md` recommends, private, so every
 //! item is unused) into one scratch crate with `#![deny(warnings)]`, checked once by cargo.
@@ -41,6 +42,34 @@ fn modules(root: &Path) -> Vec<(String, String)> {
         .with_const("modes", 8)
         .with_name("compliant_3rpr_r8");
     push("models/compliant_3rpr.lag", &rpr, &eight);
+    // Every test-fixture model that generates (the diagnostic catalogue's and the fuzz
+    // corpus's; most of them are bad models, which fail and are left out), under a name of
+    // its own so that fixtures copying a shipped model do not clash with it.
+    let before = out.len();
+    for dir in ["codegen/tests/ui", "fuzz/corpus/derive"] {
+        let mut fixtures: Vec<PathBuf> = std::fs::read_dir(root.join(dir))
+            .expect("a fixture folder")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "lag"))
+            .collect();
+        fixtures.sort();
+        for p in fixtures {
+            let Ok(text) = std::fs::read_to_string(&p) else {
+                continue; // a fixture that is not UTF-8 on purpose
+            };
+            let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("fixture");
+            let tag = if dir.starts_with("fuzz") {
+                "fuzz"
+            } else {
+                "ui"
+            };
+            let opts = GenerateOptions::default().with_name(format!("fixture_{tag}_{stem}"));
+            if let Ok(g) = flexdyn_codegen::generate(&p.display().to_string(), &text, &opts) {
+                out.push((g.module, g.code));
+            }
+        }
+    }
+    assert!(out.len() > before, "no test-fixture model generated");
     // The complete models of the DSL reference (the ones that derive; some are fragments).
     let doc = std::fs::read_to_string(root.join("docs/dsl.md")).expect("docs/dsl.md");
     for (k, block) in doc.split("```lag\n").skip(1).enumerate() {

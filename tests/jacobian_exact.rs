@@ -44,16 +44,10 @@ fn spring_pendulum_jacobian_is_the_hand_derived_one() {
         );
         let dqd = Matrix2::new(0.0, 2.0 * r * thd, -2.0 * thd / r, -2.0 * rd / r);
 
-        let (q, qd, p) = (
-            Vector2::new(r, th),
-            Vector2::new(rd, thd),
-            Prescribed::zero(),
-        );
-        let qdd = model
-            .accelerations(0.0, &q, &qd, &p)
-            .expect("accelerations");
+        let (q, qd) = (Vector2::new(r, th), Vector2::new(rd, thd));
+        let qdd = model.accelerations(0.0, &q, &qd).expect("accelerations");
         let (gq, gqd) =
-            acceleration_jacobian(&model.tangent(0.0, &q, &qd, &qdd, &p)).expect("SPD mass");
+            acceleration_jacobian(&model.tangent(0.0, &q, &qd, &qdd)).expect("SPD mass");
 
         let values: BTreeMap<String, f64> = [
             ("m", m),

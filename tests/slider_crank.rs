@@ -255,30 +255,30 @@ fn generated_code_and_runtime_match_the_interpreter() {
                 .fold(0.0_f64, |e, (x, y)| e.max((x - y).abs()));
             assert!(err <= tol * scale, "{what}: {a:?} vs {b:?}");
         };
-        let g = m.constraint_jacobian(0.0, &q, &p);
+        let g = m.constraint_jacobian(0.0, &q);
         // the interpreter's matrices are column-major like nalgebra's
         close("G", g.as_slice(), c.jacobian.as_slice(), 1e-13);
         close(
             "φ",
-            m.constraint_residual(0.0, &q, &p).as_slice(),
+            m.constraint_residual(0.0, &q).as_slice(),
             c.phi.as_slice(),
             1e-13,
         );
         close(
             "γ",
-            m.constraint_gamma(0.0, &q, &qd, &p).as_slice(),
+            m.constraint_gamma(0.0, &q, &qd).as_slice(),
             c.gamma.as_slice(),
             1e-13,
         );
         close(
             "ν",
-            m.constraint_velocity_rhs(0.0, &q, &p).as_slice(),
+            m.constraint_velocity_rhs(0.0, &q).as_slice(),
             c.velocity_rhs.as_slice(),
             1e-13,
         );
         close(
             "f",
-            m.rhs(0.0, &q, &qd, &p).as_slice(),
+            m.rhs(0.0, &q, &qd).as_slice(),
             ev.rhs.as_slice(),
             1e-13,
         );
@@ -330,7 +330,7 @@ fn inconsistent_states_and_redundant_constraints_are_refused_by_name() {
         std::f64::consts::FRAC_PI_2,
         0.0,
     );
-    let g = dead.constraint_jacobian(0.0, &q, &p);
+    let g = dead.constraint_jacobian(0.0, &q);
     assert!(g[(1, 0)].abs() < 1e-15 && g[(1, 1)].abs() < 1e-15, "{g}");
     match constrained::accelerations(&dead, 2.5, &q, &SVector::zeros(), &p) {
         Err(ConstraintError::Redundant { t, constraint, .. }) => {
@@ -432,7 +432,7 @@ fn a_driven_run_matches_the_minimal_model_conserves_energy_and_does_not_drift() 
     let (rt, ry) = (reference.x_out(), reference.y_out());
 
     let e0 = {
-        let (t, v) = m.energy(0.0, &q0, &qd0, &p);
+        let (t, v) = m.energy(0.0, &q0, &qd0);
         t + v
     };
     assert!((e0 - MECH.energy(th0, thd0)).abs() < 1e-12 * e0.abs());
@@ -445,7 +445,7 @@ fn a_driven_run_matches_the_minimal_model_conserves_energy_and_does_not_drift() 
         let theta_ref = ry[j][0];
         worst_theta = worst_theta.max((run.q[i][0] - theta_ref).abs());
         // the work of the constant torque is τ Δθ
-        let (tk, vk) = m.energy(t, &run.q[i], &run.qd[i], &p);
+        let (tk, vk) = m.energy(t, &run.q[i], &run.qd[i]);
         let balance = tk + vk - e0 - tau * (run.q[i][0] - th0);
         worst_energy = worst_energy.max(balance.abs() / e0.abs().max(tk + vk.abs()));
         // the work the run integrated from the inputs' power is that τ Δθ

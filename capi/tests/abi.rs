@@ -108,7 +108,7 @@ fn results_are_the_generated_models() {
             0
         );
     }
-    assert_eq!(acc, m.accelerations(0.2, &qv, &qdv, &p).unwrap().as_slice());
+    assert_eq!(acc, m.accelerations(0.2, &qv, &qdv).unwrap().as_slice());
     assert_eq!(rhs, Dynamics::rhs(&m, 0.2, &qv, &qdv, &p).as_slice());
     let mm = m.mass(0.2, &qv, &p);
     assert_eq!(mass, [mm[(0, 0)], mm[(0, 1)], mm[(1, 0)], mm[(1, 1)]]);

@@ -98,6 +98,17 @@ impl<const P: usize, F: Fn(f64) -> Prescribed<P>> Prescription<P> for F {
     }
 }
 
+/// The prescription of a model without prescribed coordinates (`P = 0`), for the solvers'
+/// `prescription` argument: `simulate(&model, &NoMotion, …)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NoMotion;
+
+impl Prescription<0> for NoMotion {
+    fn at(&self, _t: f64) -> Prescribed<0> {
+        Prescribed::zero()
+    }
+}
+
 /// Mode shapes that a model's modal integrals are evaluated with.
 ///
 /// A model declares its basis families (for example `phi` and `psi`) in order; `family` is the

@@ -33,8 +33,8 @@ pub mod quadrature;
 pub mod trajectory;
 
 pub use dynamics::{
-    Dynamics, DynamicsError, LinearParametric, ModeShapes, NotLinearParametric, ParamError,
-    Prescribed, PrescribedUse, Prescription,
+    Dynamics, DynamicsError, LinearParametric, ModeShapes, NoMotion, NotLinearParametric,
+    ParamError, Prescribed, PrescribedUse, Prescription,
 };
 pub use model::{BuildError, GeneratedModel, NoShapes, Quantity, SiUnit};
 

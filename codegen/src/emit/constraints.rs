@@ -47,7 +47,9 @@ impl Emitter<'_> {
         }
         let c_lit = proc_macro2::Literal::usize_unsuffixed(d.constraints.len());
         let names = d.constraints.iter().map(|e| e.entry.name.as_str());
-        let args_q = quote!(t: f64, q: &SVector<f64, N>, p: &Prescribed<P>);
+        let (pp, pa, pt) = (self.p_param(), self.p_arg(), self.p_trait());
+        let args_q = quote!(t: f64, q: &SVector<f64, N> #pp);
+        let trait_q = quote!(t: f64, q: &SVector<f64, N>, #pt);
         let phi: Vec<ExprId> = d.constraints.iter().map(|c| c.phi).collect();
         let nu: Vec<ExprId> = d.constraints.iter().map(|c| c.velocity_rhs).collect();
         let gamma: Vec<ExprId> = d.constraints.iter().map(|c| c.gamma).collect();
@@ -105,24 +107,24 @@ impl Emitter<'_> {
                 }
                 #doc_gamma
                 #[allow(unused_variables)]
-                pub fn constraint_gamma(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> SVector<f64, C> {
+                pub fn constraint_gamma(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N> #pp) -> SVector<f64, C> {
                     #gamma_body
                 }
             }
 
             impl flexdyn_runtime::constrained::Constraints<N, P, C> for Model {
                 const CONSTRAINTS: [&'static str; C] = CONSTRAINTS;
-                fn constraint_residual(&self, #args_q) -> SVector<f64, C> {
-                    Model::constraint_residual(self, t, q, p)
+                fn constraint_residual(&self, #trait_q) -> SVector<f64, C> {
+                    Model::constraint_residual(self, t, q #pa)
                 }
-                fn constraint_jacobian(&self, #args_q) -> SMatrix<f64, C, N> {
-                    Model::constraint_jacobian(self, t, q, p)
+                fn constraint_jacobian(&self, #trait_q) -> SMatrix<f64, C, N> {
+                    Model::constraint_jacobian(self, t, q #pa)
                 }
-                fn constraint_velocity_rhs(&self, #args_q) -> SVector<f64, C> {
-                    Model::constraint_velocity_rhs(self, t, q, p)
+                fn constraint_velocity_rhs(&self, #trait_q) -> SVector<f64, C> {
+                    Model::constraint_velocity_rhs(self, t, q #pa)
                 }
-                fn constraint_gamma(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> SVector<f64, C> {
-                    Model::constraint_gamma(self, t, q, qd, p)
+                fn constraint_gamma(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, #pt) -> SVector<f64, C> {
+                    Model::constraint_gamma(self, t, q, qd #pa)
                 }
             }
         });

@@ -159,6 +159,34 @@ struct Body<'p> {
 }
 
 impl<'d> Emitter<'d> {
+    /// `, p: &Prescribed<P>` for an inherent method's parameters; nothing for a model without
+    /// prescribed coordinates, so that its callers pass nothing for them.
+    pub(super) fn p_param(&self) -> TokenStream {
+        if self.d.prescribed.is_empty() {
+            TokenStream::new()
+        } else {
+            quote!(, p: &Prescribed<P>)
+        }
+    }
+
+    /// `, p` where an inherent method is called with the prescribed motion (see [`Self::p_param`]).
+    pub(super) fn p_arg(&self) -> TokenStream {
+        if self.d.prescribed.is_empty() {
+            TokenStream::new()
+        } else {
+            quote!(, p)
+        }
+    }
+
+    /// The runtime traits' `p` parameter: `_p` for a model that reads no prescribed motion.
+    pub(super) fn p_trait(&self) -> TokenStream {
+        if self.d.prescribed.is_empty() {
+            quote!(_p: &Prescribed<P>)
+        } else {
+            quote!(p: &Prescribed<P>)
+        }
+    }
+
     /// Builds, parses, splices and prints one part: its texts in output order. `summary`
     /// brings `Model`'s doc text from another thread (written here if it brings none).
     fn print(
@@ -587,12 +615,13 @@ impl<'d> Emitter<'d> {
             return self.frame(mass_const, lin_reason);
         }
         // Bodies of the methods (they fill the constant pool as they go).
+        let (pp, pa) = (self.p_param(), self.p_arg());
         let mass_fn = self.mass_fn(mass_const);
         let kt_fn = self.matrix_fn(
             quote!(parametric_stiffness),
             "The parametric stiffness `K(t)`: stiffness whose coefficients depend on the prescribed motion or on time.",
             |e: &Equation| e.kt.clone(),
-            quote!(t: f64, p: &Prescribed<P>),
+            quote!(t: f64 #pp),
             quote!(N),
             true,
         );
@@ -600,7 +629,7 @@ impl<'d> Emitter<'d> {
             quote!(coupling),
             "The coupling `N` to the prescribed accelerations: `N a_p` enters the equations.",
             |e: &Equation| e.coupling.clone(),
-            quote!(t: f64, q: &SVector<f64, N>, p: &Prescribed<P>),
+            quote!(t: f64, q: &SVector<f64, N> #pp),
             quote!(P),
             false,
         );
@@ -680,7 +709,7 @@ impl<'d> Emitter<'d> {
                 .collect()
             });
             quote! {
-                let f = self.rhs(t, q, qd, p);
+                let f = self.rhs(t, q, qd #pa);
                 let mut a = SVector::<f64, N>::zeros();
                 #(#rows)*
                 check_finite(t, &a)?;
@@ -688,15 +717,15 @@ impl<'d> Emitter<'d> {
             }
         } else if mass_const {
             quote! {
-                let f = self.rhs(t, q, qd, p);
+                let f = self.rhs(t, q, qd #pa);
                 let a = self.mass_inverse * f;
                 check_finite(t, &a)?;
                 Ok(a)
             }
         } else {
             quote! {
-                let m = self.mass_matrix(t, q, p);
-                let f = self.rhs(t, q, qd, p);
+                let m = self.mass_matrix(t, q #pa);
+                let f = self.rhs(t, q, qd #pa);
                 let chol = m.cholesky().ok_or(DynamicsError::SingularMass { t })?;
                 let a = chol.solve(&f);
                 check_finite(t, &a)?;
@@ -755,7 +784,7 @@ impl<'d> Emitter<'d> {
                 #rhs_fn
                 #excitation_fn
                 #accel_doc
-                pub fn accelerations(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> Result<SVector<f64, N>, DynamicsError> {
+                pub fn accelerations(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N> #pp) -> Result<SVector<f64, N>, DynamicsError> {
                     #accel_body
                 }
                 #tangent_fn
@@ -773,6 +802,7 @@ impl<'d> Emitter<'d> {
         lin_reason: Option<String>,
     ) -> Result<Vec<TokenStream>, EmitError> {
         let d = self.d;
+        let (pa, pt) = (self.p_arg(), self.p_trait());
         let n_lit = Literal::usize_unsuffixed(d.coords.len());
         let p_lit = Literal::usize_unsuffixed(d.prescribed.len());
         let name = &d.name;
@@ -798,11 +828,11 @@ impl<'d> Emitter<'d> {
                     fn stiffness(&self) -> SMatrix<f64, N, N> {
                         self.stiffness
                     }
-                    fn parametric_stiffness(&self, t: f64, p: &Prescribed<P>) -> SMatrix<f64, N, N> {
-                        Model::parametric_stiffness(self, t, p)
+                    fn parametric_stiffness(&self, t: f64, #pt) -> SMatrix<f64, N, N> {
+                        Model::parametric_stiffness(self, t #pa)
                     }
-                    fn excitation(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N> {
-                        Model::excitation(self, t, p)
+                    fn excitation(&self, t: f64, #pt) -> SVector<f64, N> {
+                        Model::excitation(self, t #pa)
                     }
                 }
             }
@@ -842,7 +872,7 @@ impl<'d> Emitter<'d> {
         let lin_reason_doc = doc(&lin_reason_doc);
         let [use_value, use_rate, use_accel] = self.prescribed_use(mass_const);
         let use_doc = doc(&use_doc(&presc_names, [&use_value, &use_rate, &use_accel]));
-        let tangent_methods = tangent::dynamics_methods();
+        let tangent_methods = tangent::dynamics_methods(&pt, &pa);
         if let Some(detail) = self.err.take() {
             return Err(EmitError {
                 model: d.name.clone(),
@@ -893,17 +923,17 @@ impl<'d> Emitter<'d> {
                     rate: [#(#use_rate),*],
                     accel: [#(#use_accel),*],
                 };
-                fn mass(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>) -> SMatrix<f64, N, N> {
-                    self.mass_matrix(t, q, p)
+                fn mass(&self, t: f64, q: &SVector<f64, N>, #pt) -> SMatrix<f64, N, N> {
+                    self.mass_matrix(t, q #pa)
                 }
-                fn rhs(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> SVector<f64, N> {
-                    Model::rhs(self, t, q, qd, p)
+                fn rhs(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, #pt) -> SVector<f64, N> {
+                    Model::rhs(self, t, q, qd #pa)
                 }
-                fn accelerations(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> Result<SVector<f64, N>, DynamicsError> {
-                    Model::accelerations(self, t, q, qd, p)
+                fn accelerations(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, #pt) -> Result<SVector<f64, N>, DynamicsError> {
+                    Model::accelerations(self, t, q, qd #pa)
                 }
-                fn energy(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> (f64, f64) {
-                    Model::energy(self, t, q, qd, p)
+                fn energy(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, #pt) -> (f64, f64) {
+                    Model::energy(self, t, q, qd #pa)
                 }
                 #tangent_methods
                 #lin_method
@@ -1316,11 +1346,17 @@ impl<'d> Emitter<'d> {
     }
 
     fn mass_fn(&mut self, constant: bool) -> TokenStream {
+        let pp = self.p_param();
         if constant {
+            let pp = if self.d.prescribed.is_empty() {
+                TokenStream::new()
+            } else {
+                quote!(, _p: &Prescribed<P>)
+            };
             return quote! {
                 /// The mass matrix `M` (constant for this model: computed and factored once,
                 /// in `Model::new`).
-                pub fn mass_matrix(&self, _t: f64, _q: &SVector<f64, N>, _p: &Prescribed<P>) -> SMatrix<f64, N, N> {
+                pub fn mass_matrix(&self, _t: f64, _q: &SVector<f64, N> #pp) -> SMatrix<f64, N, N> {
                     self.mass
                 }
             };
@@ -1339,7 +1375,7 @@ impl<'d> Emitter<'d> {
         quote! {
             /// The mass matrix `M(t, q)`, symmetric.
             #[allow(unused_variables)]
-            pub fn mass_matrix(&self, t: f64, q: &SVector<f64, N>, p: &Prescribed<P>) -> SMatrix<f64, N, N> {
+            pub fn mass_matrix(&self, t: f64, q: &SVector<f64, N> #pp) -> SMatrix<f64, N, N> {
                 #body
             }
         }
@@ -1489,6 +1525,7 @@ impl<'d> Emitter<'d> {
         doc_text: &str,
         pick: impl Fn(&Equation) -> ExprId,
     ) -> TokenStream {
+        let pp = self.p_param();
         let roots: Vec<ExprId> = self.d.equations.iter().map(&pick).collect();
         let plan = self.plan(&roots, Mode::Method);
         let b = Body {
@@ -1513,7 +1550,7 @@ impl<'d> Emitter<'d> {
         quote! {
             #doc
             #[allow(unused_variables)]
-            pub fn #name(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> SVector<f64, N> {
+            pub fn #name(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N> #pp) -> SVector<f64, N> {
                 #body
             }
         }
@@ -1646,6 +1683,7 @@ impl<'d> Emitter<'d> {
     }
 
     fn rhs_fn(&mut self) -> TokenStream {
+        let pp = self.p_param();
         let body = self.rhs_body(true);
         let body = self.body(body);
         quote! {
@@ -1653,20 +1691,21 @@ impl<'d> Emitter<'d> {
             /// Shared subexpressions are computed once; `K0` is the precomputed matrix, with
             /// only its non-zero entries multiplied.
             #[allow(unused_variables)]
-            pub fn rhs(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> SVector<f64, N> {
+            pub fn rhs(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N> #pp) -> SVector<f64, N> {
                 #body
             }
         }
     }
 
     fn excitation_fn(&mut self) -> TokenStream {
+        let pp = self.p_param();
         let body = self.rhs_body(false);
         let body = self.body(body);
         quote! {
             /// The excitation `f(t) = F − N a_p − C` of the form `M q̈ + K0 q + K(t) q = f(t)`
             /// (none of its terms depends on the state for this model).
             #[allow(unused_variables)]
-            pub fn excitation(&self, t: f64, p: &Prescribed<P>) -> SVector<f64, N> {
+            pub fn excitation(&self, t: f64 #pp) -> SVector<f64, N> {
                 #body
             }
         }
@@ -1732,6 +1771,7 @@ impl<'d> Emitter<'d> {
     }
 
     fn energy_fn(&mut self) -> TokenStream {
+        let pp = self.p_param();
         let d = self.d;
         let (kin_terms, kin_forms) = self.energy_split(d.kinetic);
         let (pot_terms, pot_forms) = self.energy_split(d.potential);
@@ -1772,7 +1812,7 @@ impl<'d> Emitter<'d> {
             /// The kinetic and potential energy `(T, V)` in joules, the model's own
             /// expressions with the modal integrals substituted.
             #[allow(unused_variables)]
-            pub fn energy(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, p: &Prescribed<P>) -> (f64, f64) {
+            pub fn energy(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N> #pp) -> (f64, f64) {
                 #body
             }
         }

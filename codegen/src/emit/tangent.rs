@@ -62,12 +62,13 @@ impl Emitter<'_> {
 
     /// `Model::tangent`.
     pub(super) fn tangent_fn(&mut self) -> TokenStream {
+        let (pp, pa) = (self.p_param(), self.p_arg());
         let j = &self.d.jacobians;
         let (dq, dqd) = (j.dq.clone(), j.dqd.clone());
         let body = self.matrices_body(
             &[("stiffness", &dq, quote!(N)), ("damping", &dqd, quote!(N))],
             parse_quote!(flexdyn_runtime::ode::TangentMatrices {
-                mass: self.mass_matrix(t, q, p),
+                mass: self.mass_matrix(t, q #pa),
                 stiffness,
                 damping,
             }),
@@ -79,7 +80,7 @@ impl Emitter<'_> {
             /// (with `∂(M q̈)/∂q`, which reads `qdd`, when the mass depends on `q`) and the
             /// tangent damping `∂R/∂q̇`. Only structurally non-zero entries are computed.
             #[allow(unused_variables)]
-            pub fn tangent(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, qdd: &SVector<f64, N>, p: &Prescribed<P>) -> flexdyn_runtime::ode::TangentMatrices<N> {
+            pub fn tangent(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, qdd: &SVector<f64, N> #pp) -> flexdyn_runtime::ode::TangentMatrices<N> {
                 #body
             }
         }
@@ -87,6 +88,7 @@ impl Emitter<'_> {
 
     /// `Model::prescribed_tangent`.
     pub(super) fn prescribed_tangent_fn(&mut self) -> TokenStream {
+        let pp = self.p_param();
         let j = &self.d.jacobians;
         let (value, rate, accel) = (j.value.clone(), j.rate.clone(), j.accel.clone());
         let body = self.matrices_body(
@@ -104,22 +106,23 @@ impl Emitter<'_> {
             /// the symbolic derivatives of the equations; `qdd` is read where the mass
             /// depends on a prescribed value.
             #[allow(unused_variables)]
-            pub fn prescribed_tangent(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, qdd: &SVector<f64, N>, p: &Prescribed<P>) -> flexdyn_runtime::ode::PrescribedTangent<N, P> {
+            pub fn prescribed_tangent(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, qdd: &SVector<f64, N> #pp) -> flexdyn_runtime::ode::PrescribedTangent<N, P> {
                 #body
             }
         }
     }
 }
 
-/// The `Dynamics` methods that hand the trait's tangents to the inherent ones.
-pub(super) fn dynamics_methods() -> TokenStream {
+/// The `Dynamics` methods that hand the trait's tangents to the inherent ones (`pt`, `pa`:
+/// the trait's `p` parameter and the inherent call's `p` argument, see `Emitter::p_trait`).
+pub(super) fn dynamics_methods(pt: &TokenStream, pa: &TokenStream) -> TokenStream {
     quote! {
         const EXACT_TANGENT: bool = true;
-        fn tangent(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, qdd: &SVector<f64, N>, p: &Prescribed<P>) -> flexdyn_runtime::ode::TangentMatrices<N> {
-            Model::tangent(self, t, q, qd, qdd, p)
+        fn tangent(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, qdd: &SVector<f64, N>, #pt) -> flexdyn_runtime::ode::TangentMatrices<N> {
+            Model::tangent(self, t, q, qd, qdd #pa)
         }
-        fn prescribed_tangent(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, qdd: &SVector<f64, N>, p: &Prescribed<P>) -> flexdyn_runtime::ode::PrescribedTangent<N, P> {
-            Model::prescribed_tangent(self, t, q, qd, qdd, p)
+        fn prescribed_tangent(&self, t: f64, q: &SVector<f64, N>, qd: &SVector<f64, N>, qdd: &SVector<f64, N>, #pt) -> flexdyn_runtime::ode::PrescribedTangent<N, P> {
+            Model::prescribed_tangent(self, t, q, qd, qdd #pa)
         }
     }
 }
