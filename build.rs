@@ -12,12 +12,12 @@
 //! with errors fails the build with its rendered diagnostics as `cargo::error=` lines, so
 //! they are what the user sees, without cargo's dump of the script's output.
 //!
-//! `FLEXDYN_BENCH_MODES=1,2,4,8` also generates `compliant_3rpr_r{r}` and
-//! `compliant_3rpr_damped_r{r}` for every listed r from the shipped models with the generator
-//! option `const modes = r`, so that benches can time the compiled models at any r without
-//! model files of their own; `flexdyn::for_each_bench_model!(m)` and
-//! `flexdyn::for_each_damped_bench_model!(m)` call `m!(name, r)` for each. Unset, nothing
-//! extra is compiled.
+//! `FLEXDYN_BENCH_MODES=1,2,4,8` also generates `compliant_3rpr_r{r}` for every listed r from
+//! the shipped model with the generator option `const modes = r`, and
+//! `FLEXDYN_BENCH_DAMPED_MODES` likewise `compliant_3rpr_damped_r{r}`, so that benches can time
+//! the compiled models at any r without model files of their own;
+//! `flexdyn::for_each_bench_model!(m)` and `flexdyn::for_each_damped_bench_model!(m)` call
+//! `m!(name, r)` for each. Unset, nothing extra is compiled.
 //!
 //! The tests include this file as a module and call [`run`] on a folder of their own.
 
@@ -30,9 +30,18 @@ use std::path::{Path, PathBuf};
 /// The environment variable that lists the extra r of `compliant_3rpr_r{r}`.
 const BENCH_MODES: &str = "FLEXDYN_BENCH_MODES";
 
-/// The shipped models that `FLEXDYN_BENCH_MODES` generates at every listed r: the paper's
-/// stage and the same stage with Rayleigh damping (where implicit integrators should win).
-const BENCH_BASES: [&str; 2] = ["compliant_3rpr", "compliant_3rpr_damped"];
+/// The shipped models the benches generate at other r: (model, the environment variable that
+/// lists its r, the index macro that calls `m!(name, r)` for each). The paper's stage, and the
+/// same stage with Rayleigh damping (where implicit integrators might win), each on its own
+/// switch so that a bench of one does not compile the other.
+const BENCH_BASES: [(&str, &str, &str); 2] = [
+    ("compliant_3rpr", BENCH_MODES, "for_each_bench_model"),
+    (
+        "compliant_3rpr_damped",
+        "FLEXDYN_BENCH_DAMPED_MODES",
+        "for_each_damped_bench_model",
+    ),
+];
 
 fn main() {
     // This crate lives in `models/`, beside the model files; paths are shown from the workspace.
@@ -41,17 +50,30 @@ fn main() {
             .join("..");
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR")).join("models");
     println!("cargo::rerun-if-changed=../build.rs");
-    println!("cargo::rerun-if-env-changed={BENCH_MODES}");
-    let bench = env::var_os(BENCH_MODES);
+    let bench = BENCH_BASES.map(|(_, var, _)| {
+        println!("cargo::rerun-if-env-changed={var}");
+        env::var_os(var)
+    });
     let mut stdout = std::io::stdout().lock();
     // A failure is reported through `cargo::error=`, which fails the build by itself; the
     // script exits normally so that cargo does not print its whole output after the errors.
-    run(&root, &out, bench.as_deref(), &mut stdout);
+    run(
+        &root,
+        &out,
+        bench.each_ref().map(Option::as_deref),
+        &mut stdout,
+    );
 }
 
 /// Generates every model of `root/models` into `out`, writing cargo's directives (reruns,
 /// errors) to `cargo`. Returns whether every model generated.
-pub fn run(root: &Path, out: &Path, bench_modes: Option<&OsStr>, cargo: &mut impl Write) -> bool {
+/// `bench_modes` holds the value of each of [`BENCH_BASES`]' environment variables.
+pub fn run(
+    root: &Path,
+    out: &Path,
+    bench_modes: [Option<&OsStr>; 2],
+    cargo: &mut impl Write,
+) -> bool {
     let mut errors = Errors { cargo, any: false };
     let models_dir = root.join("models");
     errors.directive(&format!("rerun-if-changed={}", models_dir.display()));
@@ -87,10 +109,10 @@ pub fn run(root: &Path, out: &Path, bench_modes: Option<&OsStr>, cargo: &mut imp
             .to_string();
         jobs.push((path.clone(), shown, Default::default(), false));
     }
-    match bench_variants(bench_modes) {
-        Ok(modes) => {
-            for r in modes {
-                for stem in BENCH_BASES {
+    for ((stem, var, _), list) in BENCH_BASES.iter().zip(bench_modes) {
+        match bench_variants(list) {
+            Ok(modes) => {
+                for r in modes {
                     let opts = flexdyn_codegen::GenerateOptions::default()
                         .with_const("modes", r)
                         .with_name(format!("{stem}_r{r}"));
@@ -98,8 +120,8 @@ pub fn run(root: &Path, out: &Path, bench_modes: Option<&OsStr>, cargo: &mut imp
                     jobs.push((path, format!("models/{stem}.lag"), opts, true));
                 }
             }
+            Err(e) => errors.report(&format!("error: {var}: {e}")),
         }
-        Err(e) => errors.report(&format!("error: {BENCH_MODES}: {e}")),
     }
     for (path, shown, opts, hidden) in &jobs {
         let generated = match flexdyn_codegen::generate_path(path, shown, opts) {
@@ -118,7 +140,7 @@ pub fn run(root: &Path, out: &Path, bench_modes: Option<&OsStr>, cargo: &mut imp
             let r = opts.consts.get("modes").copied().unwrap_or_default();
             bench_names.push((generated.module.clone(), r));
             (
-                format!("{} ({r} modes per link, from {BENCH_MODES})", generated.doc),
+                format!("{} ({r} modes per link, a bench variant)", generated.doc),
                 "#[doc(hidden)]\n",
             )
         } else {
@@ -145,11 +167,8 @@ pub fn run(root: &Path, out: &Path, bench_modes: Option<&OsStr>, cargo: &mut imp
             m = generated.module
         ));
     }
-    for (stem, mac) in BENCH_BASES
-        .iter()
-        .zip(["for_each_bench_model", "for_each_damped_bench_model"])
-    {
-        index.push_str(&format!("/// Calls `$m!(name, r)` once for every `{stem}_r{{r}}` generated from `FLEXDYN_BENCH_MODES` (none when it is unset).\n#[macro_export]\nmacro_rules! {mac} {{\n    ($m:ident) => {{\n"));
+    for (stem, var, mac) in BENCH_BASES {
+        index.push_str(&format!("/// Calls `$m!(name, r)` once for every `{stem}_r{{r}}` generated from `{var}` (none when it is unset).\n#[macro_export]\nmacro_rules! {mac} {{\n    ($m:ident) => {{\n"));
         for (name, r) in &bench_names {
             if name.strip_suffix(&format!("_r{r}")) == Some(stem) {
                 index.push_str(&format!("        $m!({name}, {r});\n"));

@@ -1,4 +1,5 @@
-//! Time to a given accuracy: for the 3-RPR stage at r = 3 and every `FLEXDYN_BENCH_MODES` r,
+//! Time to a given accuracy: for the 3-RPR stage at r = 3 and every `FLEXDYN_BENCH_MODES` r
+//! (`FLEXDYN_BENCH_DAMPED_MODES` for the damped one),
 //! undamped (`compliant_3rpr_r{r}`) and with Rayleigh damping of 1 % at the first mode
 //! (`compliant_3rpr_damped_r{r}`), each solver's run that reaches 1e-6 and 1e-9 of the peak
 //! against Dop853 at rtol 1e-13 (default trajectory (5.4), from rest, 101 outputs over 1 ms).
@@ -11,7 +12,7 @@
 //! the velocities, so the model is not linear-parametric), and the table says so.
 //!
 //! ```sh
-//! FLEXDYN_BENCH_MODES=8,16,32 cargo bench --bench accuracy
+//! FLEXDYN_BENCH_MODES=8,16,32 FLEXDYN_BENCH_DAMPED_MODES=8,16,32 cargo bench --bench accuracy
 //! ```
 
 mod common;

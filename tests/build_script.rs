@@ -9,13 +9,22 @@ use std::fs;
 use std::path::Path;
 
 fn run(models: &[(&str, &str)]) -> (tempfile::TempDir, bool, String) {
+    run_with(models, [None, None])
+}
+
+/// [`run`] with the values of the bench switches (`FLEXDYN_BENCH_MODES`,
+/// `FLEXDYN_BENCH_DAMPED_MODES`).
+fn run_with(
+    models: &[(&str, &str)],
+    bench: [Option<&std::ffi::OsStr>; 2],
+) -> (tempfile::TempDir, bool, String) {
     let dir = tempfile::tempdir().expect("a temporary folder");
     fs::create_dir(dir.path().join("models")).expect("models/");
     for (name, text) in models {
         fs::write(dir.path().join("models").join(name), text).expect("a model file");
     }
     let mut cargo = Vec::new();
-    let ok = build_script::run(dir.path(), &dir.path().join("out"), None, &mut cargo);
+    let ok = build_script::run(dir.path(), &dir.path().join("out"), bench, &mut cargo);
     let cargo = String::from_utf8(cargo).expect("UTF-8 directives");
     (dir, ok, cargo)
 }
@@ -93,4 +102,52 @@ fn a_closed_chain_with_a_default_configuration_fails_the_build() {
     // Without the configuration the same model builds (the library's solver runs it).
     let (_dir, ok, cargo) = run(&[("chain.lag", chain)]);
     assert!(ok, "{cargo}");
+}
+
+#[test]
+fn each_bench_switch_generates_its_own_models_variants() {
+    let shipped = |name: &str| {
+        fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("models")
+                .join(name),
+        )
+        .expect("a shipped model")
+    };
+    let (rpr, damped) = (
+        shipped("compliant_3rpr.lag"),
+        shipped("compliant_3rpr_damped.lag"),
+    );
+    let models = [
+        ("compliant_3rpr.lag", rpr.as_str()),
+        ("compliant_3rpr_damped.lag", damped.as_str()),
+    ];
+    let index = |dir: &tempfile::TempDir| {
+        fs::read_to_string(dir.path().join("out/index.rs")).expect("the index")
+    };
+    // The undamped switch alone: its variant, and no damped one.
+    let (dir, ok, cargo) = run_with(&models, [Some("1,2".as_ref()), None]);
+    assert!(ok, "{cargo}");
+    let text = index(&dir);
+    for r in [1, 2] {
+        assert!(
+            text.contains(&format!("$m!(compliant_3rpr_r{r}, {r});")),
+            "{text}"
+        );
+        assert!(
+            !text.contains(&format!("compliant_3rpr_damped_r{r}")),
+            "{text}"
+        );
+    }
+    // Both switches, with their own lists.
+    let (dir, ok, cargo) = run_with(&models, [Some("1".as_ref()), Some("2".as_ref())]);
+    assert!(ok, "{cargo}");
+    let text = index(&dir);
+    assert!(text.contains("$m!(compliant_3rpr_r1, 1);"), "{text}");
+    assert!(text.contains("$m!(compliant_3rpr_damped_r2, 2);"), "{text}");
+    assert!(!text.contains("compliant_3rpr_damped_r1"), "{text}");
+    // A bad list names its switch.
+    let (_dir, ok, cargo) = run_with(&models, [None, Some("0".as_ref())]);
+    assert!(!ok);
+    assert!(cargo.contains("FLEXDYN_BENCH_DAMPED_MODES"), "{cargo}");
 }
