@@ -16,7 +16,14 @@ use super::cargo::{self, CrateSpec, Dep};
 /// Why a C library could not be made.
 #[derive(Debug, thiserror::Error, miette::Diagnostic)]
 pub enum CLibError {
-    /// The model file is bad (the rendered diagnostics).
+    /// The model file is bad: its diagnostics, rendered (`path:line:column`, caret, help).
+    #[error("{}", .0.rendered.trim_end())]
+    Diagnostics(#[from] flexdyn_codegen::Failure),
+    /// The generator could not emit the model's Rust (an internal error).
+    #[error(transparent)]
+    Emit(#[from] flexdyn_codegen::EmitError),
+    /// The model does not fit this route (constraints or run-time inputs, an unknown
+    /// parameter, a drive or interface that does not fit), said in a sentence.
     #[error("{0}")]
     Model(String),
     /// Building the library failed.
@@ -118,17 +125,14 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), CLibError> {
 /// write failure.
 pub fn emit_c(req: &CLibRequest) -> Result<CLibReport, CLibError> {
     let shown = req.model.display().to_string();
-    let source = flexdyn_codegen::read_model(&req.model, &shown)
-        .map_err(|f| CLibError::Model(f.rendered.trim_end().to_string()))?;
+    let source = flexdyn_codegen::read_model(&req.model, &shown)?;
     let derived = flexdyn_codegen::derive(
         &shown,
         &source,
         &flexdyn_codegen::GenerateOptions::default(),
-    )
-    .map_err(|f| CLibError::Model(f.rendered.trim_end().to_string()))?;
+    )?;
     super::refuse_unsupported(&derived, "the C library").map_err(CLibError::Model)?;
-    let code =
-        flexdyn_codegen::emit(&derived, &shown).map_err(|e| CLibError::Model(e.to_string()))?;
+    let code = flexdyn_codegen::emit(&derived, &shown)?;
     let info = model_info(&derived);
     let name = info.name.clone();
     let lib = lib_rs(&info);
@@ -171,4 +175,38 @@ pub fn emit_c(req: &CLibRequest) -> Result<CLibReport, CLibError> {
         shared: libs[0].clone(),
         static_lib: libs[1].clone(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bad model is the generator's own error, kept whole (its positioned diagnostics), and
+    /// is refused before anything is built or written.
+    #[test]
+    fn a_bad_model_is_the_generators_failure_with_its_diagnostics() {
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        let model = dir.path().join("bad.lag");
+        std::fs::write(
+            &model,
+            "model bad\nparam m [kg]\ncoord q [m]\nkinetic = 1/2 * m * der(qq)^2\n",
+        )
+        .expect("a model file");
+        let out = dir.path().join("out");
+        let req = CLibRequest {
+            model,
+            out: out.clone(),
+            build_dir: Some(dir.path().join("build")),
+        };
+        match emit_c(&req) {
+            Err(CLibError::Diagnostics(f)) => {
+                assert!(!f.diagnostics.is_empty(), "{f}");
+                let text = CLibError::Diagnostics(f).to_string();
+                assert!(text.starts_with("error[unknown-name]"), "{text}");
+                assert!(text.contains("bad.lag:4:"), "{text}");
+            }
+            other => panic!("expected the generator's diagnostics, got {other:?}"),
+        }
+        assert!(!out.exists(), "nothing is written for a bad model");
+    }
 }

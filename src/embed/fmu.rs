@@ -22,8 +22,14 @@ use crate::app::{Config, ModelKind};
 /// Why an FMU could not be made.
 #[derive(Debug, thiserror::Error, miette::Diagnostic)]
 pub enum FmuError {
-    /// The model does not fit an FMU as asked (no recipe, drive mismatch), or values are
-    /// missing or unknown.
+    /// The model file is bad: its diagnostics, rendered (`path:line:column`, caret, help).
+    #[error("{}", .0.rendered.trim_end())]
+    Diagnostics(#[from] flexdyn_codegen::Failure),
+    /// The generator could not emit the model's Rust (an internal error).
+    #[error(transparent)]
+    Emit(#[from] flexdyn_codegen::EmitError),
+    /// The model does not fit an FMU as asked (constraints or run-time inputs, no recipe, a
+    /// drive mismatch), or values are missing or unknown, said in a sentence.
     #[error("{0}")]
     Model(String),
     /// The configuration was refused.
@@ -203,14 +209,11 @@ fn lib_rs(name: &str, guid: &str, drive: DriveKind) -> String {
 /// drive or basis that does not fit, a build or write failure.
 pub fn build_fmu(req: &FmuRequest) -> Result<FmuReport, FmuError> {
     let shown = req.model.display().to_string();
-    let source = flexdyn_codegen::read_model(&req.model, &shown)
-        .map_err(|f| FmuError::Model(f.rendered.trim_end().to_string()))?;
+    let source = flexdyn_codegen::read_model(&req.model, &shown)?;
     let opts = flexdyn_codegen::GenerateOptions::default();
-    let derived = flexdyn_codegen::derive(&shown, &source, &opts)
-        .map_err(|f| FmuError::Model(f.rendered.trim_end().to_string()))?;
+    let derived = flexdyn_codegen::derive(&shown, &source, &opts)?;
     super::refuse_unsupported(&derived, "an FMU").map_err(FmuError::Model)?;
-    let code =
-        flexdyn_codegen::emit(&derived, &shown).map_err(|e| FmuError::Model(e.to_string()))?;
+    let code = flexdyn_codegen::emit(&derived, &shown)?;
     let info = model_info(&derived);
     let drive = req
         .drive
