@@ -259,6 +259,21 @@ fn check(src: &str, seed: u64) -> Result<bool, String> {
     Ok(true)
 }
 
+/// A fixed seed, so that CI runs the same cases every time (`PROPTEST_RNG_SEED=N` explores
+/// others). With random seeds, one of this session's six full runs drew a model where Ridders'
+/// extrapolation misjudged its own error: at q1 = 0.585 the exact column of ∂q̈/∂q matched the
+/// closed form M⁻¹ (−2 E q1 sin(1 + q1²), 0) to 1e-16, the difference quotient was 7e-6 off
+/// with an estimated error of 7e-7. A sharper reference than Ridders would remove the need.
+fn rng_seed() -> proptest::test_runner::RngSeed {
+    std::env::var("PROPTEST_RNG_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .map_or(
+            proptest::test_runner::RngSeed::Fixed(0x5eed_0f_f1e7),
+            proptest::test_runner::RngSeed::Fixed,
+        )
+}
+
 fn cases() -> u32 {
     std::env::var("PROPTEST_CASES")
         .ok()
@@ -267,7 +282,11 @@ fn cases() -> u32 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: cases(),
+        rng_seed: rng_seed(),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn eval_jacobian_matches_differences_on_random_models(spec in arb_spec(), seed in any::<u64>()) {
