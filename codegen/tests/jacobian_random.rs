@@ -269,7 +269,7 @@ fn rng_seed() -> proptest::test_runner::RngSeed {
         .ok()
         .and_then(|v| v.parse().ok())
         .map_or(
-            proptest::test_runner::RngSeed::Fixed(0x5eed_0f_f1e7),
+            proptest::test_runner::RngSeed::Fixed(0x5eed_f1e7),
             proptest::test_runner::RngSeed::Fixed,
         )
 }
