@@ -97,7 +97,7 @@ pub fn run(
     let mut names: Vec<String> = Vec::new();
     // Models with a default configuration beside them (`models/<stem>.toml`): the ones the
     // application runs. (module name, absolute path of the TOML file)
-    let mut configured: Vec<(String, PathBuf)> = Vec::new();
+    let mut configured: Vec<(String, PathBuf, bool)> = Vec::new();
     let mut bench_names: Vec<(String, i64)> = Vec::new();
     let mut jobs: Vec<(PathBuf, String, flexdyn_codegen::GenerateOptions, bool)> = Vec::new();
     for path in &models {
@@ -146,19 +146,26 @@ pub fn run(
         } else {
             names.push(generated.module.clone());
             let toml = path.with_extension("toml");
-            if toml.is_file() && generated.constraints > 0 {
-                // The application's simulate/sweep/linearize paths solve M q̈ = f without
-                // constraint forces; running a closed chain through them would be wrong.
+            // The application drives a closed chain through its inputs by a controller
+            // (`app::closed`), and solves an open model with its inputs off: a configured
+            // closed chain without inputs could not move, and an open model's inputs would
+            // be silently zero, so both are refused.
+            let closed = generated.constraints > 0;
+            if toml.is_file() && closed != (generated.inputs > 0) {
+                let why = if closed {
+                    "declares constraints (a closed chain) but no run-time inputs, and the application drives a closed chain only through its inputs (a controller's forces); declare them with `input`, or"
+                } else {
+                    "declares run-time inputs but no constraints, and the application's controllers drive closed chains only (an open model would run with its inputs at zero);"
+                };
                 errors.report(&format!(
-                    "error: {}: the model declares constraints (a closed chain), which the application's commands do not solve yet; remove the configuration {} and use the library's `constrained` solver",
-                    shown,
+                    "error: {shown}: the model {why} remove the configuration {} and use the library's solvers",
                     toml.display()
                 ));
                 continue;
             }
             if toml.is_file() {
                 let toml = fs::canonicalize(&toml).unwrap_or(toml);
-                configured.push((generated.module.clone(), toml));
+                configured.push((generated.module.clone(), toml, closed));
             }
             (generated.doc.clone(), "")
         };
@@ -185,11 +192,15 @@ pub fn run(
     index.push_str("    };\n}\n");
     // `with_configured_models!(m)` calls `m!(name => "path/name.toml", …)` once with every
     // model that has a default configuration, so the application's table of the models it
-    // runs is built without a hand-written list.
-    index.push_str("/// Calls `$m!(name => \"TOML path\", …)` once, with every generated model that has a default configuration beside its `.lag` file (`models/<name>.toml`), in file order: the models the application runs.\n#[macro_export]\nmacro_rules! with_configured_models {\n    ($m:ident) => {\n        $m!(");
+    // runs is built without a hand-written list; a closed chain's entry ends in `: closed`,
+    // so the application's tables can pick its constrained solver.
+    index.push_str("/// Calls `$m!(name => \"TOML path\", …)` once, with every generated model that has a default configuration beside its `.lag` file (`models/<name>.toml`), in file order: the models the application runs. A closed chain's entry is `name => \"TOML path\": closed`.\n#[macro_export]\nmacro_rules! with_configured_models {\n    ($m:ident) => {\n        $m!(");
     let list: Vec<String> = configured
         .iter()
-        .map(|(name, toml)| format!("{name} => {:?}", toml.display().to_string()))
+        .map(|(name, toml, closed)| {
+            let kind = if *closed { ": closed" } else { "" };
+            format!("{name} => {:?}{kind}", toml.display().to_string())
+        })
         .collect();
     index.push_str(&list.join(", "));
     index.push_str(")\n    };\n}\n");

@@ -14,6 +14,10 @@
 //! ```sh
 //! FLEXDYN_BENCH_MODES=8,16,32 FLEXDYN_BENCH_DAMPED_MODES=8,16,32 cargo bench --bench accuracy
 //! ```
+//!
+//! `FLEXDYN_BENCH_SOLVERS=RKF45,perturbation` (names as the table prints them, any case)
+//! runs only those solvers, e.g. to time two of them side by side without the implicit ones'
+//! minutes at r = 32.
 
 mod common;
 
@@ -58,6 +62,26 @@ impl Solver {
         Solver::Ode(Method::GeneralizedAlpha),
         Solver::Perturbation,
     ];
+
+    /// The solvers `FLEXDYN_BENCH_SOLVERS` names (all when it is unset); a name that is not
+    /// a solver stops the bench with the valid names.
+    fn selected() -> Vec<Solver> {
+        let Ok(list) = std::env::var("FLEXDYN_BENCH_SOLVERS") else {
+            return Solver::ALL.to_vec();
+        };
+        let names: Vec<String> = Solver::ALL.iter().map(|s| s.name()).collect();
+        list.split(',')
+            .map(|w| {
+                let pos = names.iter().position(|n| n.eq_ignore_ascii_case(w.trim()));
+                pos.map(|i| Solver::ALL[i]).unwrap_or_else(|| {
+                    panic!(
+                        "FLEXDYN_BENCH_SOLVERS: `{w}` is not a solver; the solvers are {}",
+                        names.join(", ")
+                    )
+                })
+            })
+            .collect()
+    }
 
     fn name(self) -> String {
         match self {
@@ -140,7 +164,7 @@ fn at<S: Dynamics<N, 9>, const N: usize>(
     let (reference, _) =
         solve(model, pr, times, Solver::Ode(Method::Dop853), 1e-13).expect("Dop853 reference");
     for target in TARGETS {
-        for solver in Solver::ALL {
+        for solver in Solver::selected() {
             match loosest(model, pr, times, &reference, solver, target) {
                 Ok((tol, err, s)) => {
                     println!(
@@ -220,33 +244,40 @@ fn accuracy(c: &mut Criterion) {
         "| model | solver | target / peak | tolerance | error / peak | steps (rejected) | RHS evals | Jacobians | LU |"
     );
     println!("| --- | --- | --: | --: | --: | --: | --: | --: | --: |");
+    // `FLEXDYN_BENCH_MODES=3,…` also generates `compliant_3rpr_r3`, the shipped model again:
+    // each label is timed once.
+    let mut seen = std::collections::BTreeSet::new();
     macro_rules! undamped {
         ($m:ident, $r:literal) => {{
             use flexdyn::models::$m as m;
-            let shapes = common::basis(&cfg, $r);
-            let p = m::Params::from_lookup(|k| params.get(k).copied()).expect("parameters");
-            let i = m::Integrals::compute(&p, &shapes).expect("modal integrals");
-            let model = m::Model::new(p, i).expect("model");
-            at::<m::Model, { m::N }>(&mut g, &format!("r{}", $r), &model, &pr, &times);
+            if seen.insert(format!("r{}", $r)) {
+                let shapes = common::basis(&cfg, $r);
+                let p = m::Params::from_lookup(|k| params.get(k).copied()).expect("parameters");
+                let i = m::Integrals::compute(&p, &shapes).expect("modal integrals");
+                let model = m::Model::new(p, i).expect("model");
+                at::<m::Model, { m::N }>(&mut g, &format!("r{}", $r), &model, &pr, &times);
+            }
         }};
     }
     macro_rules! damped {
         ($m:ident, $r:literal) => {{
             use flexdyn::models::$m as m;
-            let shapes = common::basis(&cfg, $r);
-            let build = |b_r: f64| {
-                let p = m::Params::from_lookup(with_damping(&params, b_r)).expect("parameters");
-                let i = m::Integrals::compute(&p, &shapes).expect("modal integrals");
-                m::Model::new(p, i).expect("model")
-            };
-            let omega_1 = first_frequency::<m::Model, { m::N }>(&build(0.0));
-            let b_r = 2.0 * ZETA_1 / omega_1;
-            println!(
-                "<!-- r = {}: ω1 = {omega_1:.6e} rad/s, bR = {b_r:.6e} s -->",
-                $r
-            );
-            let model = build(b_r);
-            at::<m::Model, { m::N }>(&mut g, &format!("damped r{}", $r), &model, &pr, &times);
+            if seen.insert(format!("damped r{}", $r)) {
+                let shapes = common::basis(&cfg, $r);
+                let build = |b_r: f64| {
+                    let p = m::Params::from_lookup(with_damping(&params, b_r)).expect("parameters");
+                    let i = m::Integrals::compute(&p, &shapes).expect("modal integrals");
+                    m::Model::new(p, i).expect("model")
+                };
+                let omega_1 = first_frequency::<m::Model, { m::N }>(&build(0.0));
+                let b_r = 2.0 * ZETA_1 / omega_1;
+                println!(
+                    "<!-- r = {}: ω1 = {omega_1:.6e} rad/s, bR = {b_r:.6e} s -->",
+                    $r
+                );
+                let model = build(b_r);
+                at::<m::Model, { m::N }>(&mut g, &format!("damped r{}", $r), &model, &pr, &times);
+            }
         }};
     }
     undamped!(compliant_3rpr, 3);

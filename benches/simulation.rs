@@ -15,6 +15,8 @@ use flexdyn_runtime::ode::{Method, Tolerances, simulate};
 use flexdyn_runtime::perturbation::{PerturbationOptions, solve_dynamics};
 use flexdyn_runtime::{Dynamics, Prescription};
 
+use common::yardstick::{self, Yardstick};
+
 const RTOLS: [f64; 3] = [1e-6, 1e-8, 1e-10];
 
 /// atol follows rtol with the default configuration's ratio (1e-14 m at rtol 1e-8).
@@ -136,6 +138,41 @@ fn default_simulation(c: &mut Criterion) {
     g.finish();
 }
 
+/// The default run at rtol 1e-8 per RHS evaluation: the product's path (the generated model,
+/// the drive's prescription, the first-order adapter, the runtime's RKF45) beside the
+/// hand-written yardstick (`benches/common/yardstick.rs`), after checking the two against
+/// each other to 1e-13 (accelerations and trajectory) with the same step sequence. Both take
+/// the same evaluations, so their time ratio is the ratio per evaluation.
+fn per_evaluation(c: &mut Criterion) {
+    let cfg = common::config();
+    let model = common::generated(&cfg);
+    let drive = common::drive(&cfg);
+    let pr = common::prescription(&drive);
+    let params = cfg.model_params().expect("model parameters");
+    let hand = common::Hand::<3, 9>::new(&params, &common::basis(&cfg, 3));
+    let yard = Yardstick::new(&hand, &drive);
+    let n = cfg.samples();
+    let t_end = cfg.t_end();
+    let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
+    let found = yardstick::check(&yard, &model, &pr, &times, 1e-8);
+    println!(
+        "yardstick vs generated: accelerations {:.1e}, trajectory {:.1e} of the peak, \
+         {} evaluations each",
+        found.accelerations, found.trajectory, found.evaluations.0
+    );
+    let mut g = c.benchmark_group("per_evaluation");
+    g.sample_size(20)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    g.bench_function("generated/1e-8", |b| {
+        b.iter(|| run_ode(&model, &pr, &times, Method::Rkf45, 1e-8).1)
+    });
+    g.bench_function("yardstick/1e-8", |b| {
+        b.iter(|| yard.simulate(&times, 1e-8, 1e-14).1)
+    });
+    g.finish();
+}
+
 fn scaling_at<const R: usize, const N: usize>(
     g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
     cfg: &flexdyn::app::Config,
@@ -250,5 +287,40 @@ fn large_r(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, default_simulation, scaling, large_r);
+/// The closed chain `compliant_3rpr_free` (18 coordinates, 6 constraints, the default PD +
+/// feed-forward tracking of (5.4)) against the prescribed-motion `compliant_3rpr`, both
+/// through the application's `sim::simulate` at their defaults (RKF45 at rtol 1e-8, 1001
+/// output times), so each includes building its model (basis, modal integrals) and the free
+/// run its assembly at t = 0: the ratio is what a user of `flexdyn simulate` pays.
+fn closed_chain(c: &mut Criterion) {
+    use flexdyn::app::sim::{Settings, simulate};
+    use flexdyn::app::{Config, ModelKind};
+    let free = Config::defaults(ModelKind::FREE).expect("defaults");
+    let presc = Config::defaults(ModelKind::TIMOSHENKO).expect("defaults");
+    let run = |cfg: &Config| simulate(cfg, &Settings::from_config(cfg)).expect("a run");
+    let r = run(&free);
+    let s = r.stats.unwrap_or_default();
+    println!(
+        "compliant_3rpr_free: {} accepted steps, {} evaluations; compliant_3rpr: {} evaluations",
+        s.accepted,
+        s.evaluations,
+        run(&presc).stats.unwrap_or_default().evaluations
+    );
+    let mut g = c.benchmark_group("closed_chain");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    g.bench_function("compliant_3rpr_free/RKF45_1e-8", |b| b.iter(|| run(&free)));
+    g.bench_function("compliant_3rpr/RKF45_1e-8", |b| b.iter(|| run(&presc)));
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    default_simulation,
+    per_evaluation,
+    scaling,
+    large_r,
+    closed_chain
+);
 criterion_main!(benches);

@@ -110,7 +110,7 @@ fn check_mass<const N: usize, const P: usize, M: flexdyn::runtime::GeneratedMode
 #[test]
 fn mass_matrix_is_symmetric_positive_definite_for_every_model() {
     macro_rules! check {
-        ($($m:ident => $toml:literal),*) => {
+        ($($m:ident => $toml:literal $(: $kind:ident)?),*) => {
             $(check_mass::<{ flexdyn::models::$m::N }, { flexdyn::models::$m::P }, flexdyn::models::$m::Model>();)*
         };
     }

@@ -145,13 +145,15 @@ fn reproduce_writes_every_figure_and_a_report() {
         samples: 101,
         sweep_points: 3,
         frequency_points: 3,
+        free_points: 3,
     };
     let reports = reproduce(&cfg, dir.path(), plan).unwrap();
     let ids: Vec<&str> = reports.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(
         ids,
         [
-            "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "figspin"
+            "fig4", "fig5", "fig6", "fig7", "fig8", "fig9", "fig10", "fig10b", "figtrack",
+            "figspin"
         ]
     );
     let html = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
@@ -177,8 +179,24 @@ fn reproduce_writes_every_figure_and_a_report() {
         fig10.measured.iter().any(|m| m.contains("does not enter")),
         "{fig10:?}"
     );
+    // Figure 10b runs the free model: its deflection is the prescribed model's to within the
+    // tracking (a few percent at the default gains), and the tracking figure's verdict needs
+    // the drift ≤ 1e-12 m, the energy balance ≤ 1e-9 and the platform within 1 % of the travel.
+    let csv = std::fs::read_to_string(dir.path().join("fig10b.csv")).unwrap();
+    let t = Table::from_csv(&csv).unwrap();
+    let rel = t.column("free_over_prescribed_minus_1").unwrap();
+    assert!(rel.iter().all(|r| r.abs() < 0.05), "{rel:?}");
+    let kth = t.column("kth_nm_per_rad").unwrap();
+    assert!(kth.windows(2).all(|w| w[1] > w[0]), "{kth:?}");
+    let track = &reports[8];
+    assert_eq!(track.id, "figtrack");
+    assert_eq!(
+        track.verdict,
+        flexdyn::app::report::Verdict::Confirmed,
+        "{track:?}"
+    );
     // The spinning-link figure checks (3.24) against the linearised frequencies.
-    let spin = &reports[7];
+    let spin = &reports[9];
     assert!(
         spin.measured
             .iter()
@@ -241,5 +259,147 @@ fn sharded_sweeps_merge_into_the_single_run_byte_for_byte() {
     check_error(
         &["sweep", "h", "0.001", "0.005", "9", "--shard", "4/3"],
         "K/N with 1 ≤ K ≤ N",
+    );
+}
+
+/// A grid over two keys (`--param`, the last varying fastest) and the same points read from a
+/// CSV file (`--points`) write the same bytes; both shard and merge back into them; a grid row
+/// equals the one-key sweep with the other key set by `--set`; bad files name line and column.
+#[test]
+fn grids_and_point_files_shard_and_merge_into_the_single_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let run = |args: &[&str]| {
+        let (ok, out, err) = flexdyn(args);
+        assert!(ok, "{args:?}: {err}");
+        out
+    };
+    let read = |n: &str| std::fs::read(path(n)).unwrap();
+    let merge_into = |shards: &[String], out: &str| {
+        let mut args = vec!["sweep", "merge"];
+        args.extend(shards.iter().rev().map(String::as_str));
+        let o = path(out);
+        args.extend(["--out", &o]);
+        run(&args);
+    };
+    let grid = [
+        "sweep",
+        "--param",
+        "h=0.002:0.003:2",
+        "--param",
+        "G=1e10:3e10:3",
+        "--metric",
+        "freq1",
+    ];
+    let whole = run(&grid);
+    let t = Table::from_csv(&whole).unwrap();
+    assert_eq!(t.names(), ["link.h", "link.G", "freq1_hz"]);
+    assert_eq!(
+        t.column("link.h").unwrap(),
+        [0.002, 0.002, 0.002, 0.003, 0.003, 0.003]
+    );
+    assert_eq!(
+        t.column("link.G").unwrap(),
+        [1e10, 2e10, 3e10, 1e10, 2e10, 3e10]
+    );
+    // The grid's G = 2e10 rows are the one-key sweep at G = 2e10, to the last digit.
+    let one = Table::from_csv(&run(&[
+        "sweep", "h", "0.002", "0.003", "2", "--set", "G=2e10", "--metric", "freq1",
+    ]))
+    .unwrap();
+    let f = t.column("freq1_hz").unwrap();
+    assert_eq!([f[1], f[4]], one.column("freq1_hz").unwrap());
+    // Shearing softens: a stiffer G raises the frequency.
+    assert!(f[0] < f[1] && f[1] < f[2], "{f:?}");
+    let mut shards = Vec::new();
+    for k in 1..=4 {
+        let s = path(&format!("g{k}.csv"));
+        let mut args = grid.to_vec();
+        let shard = format!("{k}/4");
+        args.extend(["--shard", &shard, "--out", &s]);
+        run(&args);
+        shards.push(s);
+    }
+    merge_into(&shards, "grid.csv");
+    assert_eq!(read("grid.csv"), whole.as_bytes());
+    // The same points from a file (bare and dotted names, a comment, spaces).
+    let rows: Vec<String> = (0..6)
+        .map(|k| {
+            format!(
+                "{}, {}",
+                t.column("link.h").unwrap()[k],
+                t.column("link.G").unwrap()[k]
+            )
+        })
+        .collect();
+    std::fs::write(
+        path("p.csv"),
+        format!("# h × G\nh, link.G\n{}\n", rows.join("\n")),
+    )
+    .unwrap();
+    assert_eq!(
+        run(&["sweep", "--points", &path("p.csv"), "--metric", "freq1"]),
+        whole
+    );
+    // A simulated metric, over a file, sharded in two.
+    std::fs::write(path("q.csv"), "h,G\n0.002,1e10\n0.003,2e10\n0.002,3e10\n").unwrap();
+    let sim = [
+        "sweep",
+        "--points",
+        &path("q.csv"),
+        "--set",
+        "solver.samples=21",
+        "--set",
+        "solver.rtol=1e-5",
+    ];
+    let single = run(&sim);
+    assert_eq!(Table::from_csv(&single).unwrap().rows(), 3);
+    let mut shards = Vec::new();
+    for k in 1..=2 {
+        let s = path(&format!("q{k}.csv"));
+        let mut args = sim.to_vec();
+        let shard = format!("{k}/2");
+        args.extend(["--shard", &shard, "--out", &s]);
+        run(&args);
+        shards.push(s);
+    }
+    merge_into(&shards, "q-merged.csv");
+    assert_eq!(read("q-merged.csv"), single.as_bytes());
+    // Bad files and grids. miette wraps long lines with `│`: join them.
+    let fails = |args: &[&str], expected: &str| {
+        let (ok, _, err) = flexdyn(args);
+        assert!(!ok, "{args:?} should fail");
+        let words: Vec<&str> = err.split_whitespace().filter(|w| *w != "│").collect();
+        let err = words.join(" ");
+        assert!(
+            err.contains(expected),
+            "{args:?}: `{expected}` not in {err}"
+        );
+    };
+    std::fs::write(path("bad.csv"), "h,Gg\n0.002,1e10\n").unwrap();
+    fails(
+        &["sweep", "--points", &path("bad.csv")],
+        "line 1: unknown configuration key `Gg` — did you mean `G`?",
+    );
+    std::fs::write(path("bad.csv"), "h,G\n0.002,1e10\n0.003,-1\n").unwrap();
+    fails(
+        &["sweep", "--points", &path("bad.csv")],
+        "line 3, column 2 (`G`): `link.G` = -1 Pa is out of range",
+    );
+    fails(
+        &["sweep", "--param", "h=0.002:0.003", "--metric", "freq1"],
+        "FROM:TO:STEPS",
+    );
+    fails(
+        &[
+            "sweep",
+            "h",
+            "0.002",
+            "0.003",
+            "2",
+            "--param",
+            "G=1e10:2e10:2",
+        ],
+        "cannot be used with",
     );
 }

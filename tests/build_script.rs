@@ -86,22 +86,43 @@ fn good_models_write_their_modules_and_the_index_and_no_error() {
 }
 
 #[test]
-fn a_closed_chain_with_a_default_configuration_fails_the_build() {
-    // The application's commands integrate M q̈ = f without constraint forces, so a
-    // configured closed chain is refused instead of being simulated wrongly.
+fn a_configured_closed_chain_needs_inputs_and_is_listed_as_closed() {
+    // The application drives a configured closed chain through its inputs by a controller,
+    // so one without inputs (it could not move) is refused, and so is a configured open
+    // model with inputs (they would stay at zero).
     let chain = "model chain\nparam m [kg]\ncoord x [m], y [m]\nkinetic = 1/2 * m * (der(x)^2 + der(y)^2)\nconstraint tie = x - y\n";
     let (dir, ok, cargo) = run(&[("chain.lag", chain), ("chain.toml", "")]);
     assert!(!ok, "{cargo}");
     assert!(
-        cargo
-            .lines()
-            .any(|l| l.starts_with("cargo::error=") && l.contains("declares constraints")),
+        cargo.lines().any(|l| l.starts_with("cargo::error=")
+            && l.contains("declares constraints (a closed chain) but no run-time inputs")),
         "{cargo}"
     );
     assert!(!dir.path().join("out/index.rs").exists());
+    let open = "model pushed\nparam m [kg]\ninput F [N] \"push\"\ncoord x [m]\nkinetic = 1/2 * m * der(x)^2\nforce x = F\n";
+    let (_dir, ok, cargo) = run(&[("pushed.lag", open), ("pushed.toml", "")]);
+    assert!(!ok, "{cargo}");
+    assert!(
+        cargo.lines().any(|l| l.starts_with("cargo::error=")
+            && l.contains("declares run-time inputs but no constraints")),
+        "{cargo}"
+    );
     // Without the configuration the same model builds (the library's solver runs it).
     let (_dir, ok, cargo) = run(&[("chain.lag", chain)]);
     assert!(ok, "{cargo}");
+    // With inputs, the configured chain is in the application's list, marked closed.
+    let driven = format!(
+        "{}input F [N] \"push\"\nforce x = F\n",
+        chain.replace("model chain", "model driven")
+    );
+    let (dir, ok, cargo) = run(&[("driven.lag", &driven), ("driven.toml", "")]);
+    assert!(ok, "{cargo}");
+    let index = fs::read_to_string(dir.path().join("out/index.rs")).expect("index.rs");
+    let listed = index
+        .lines()
+        .find(|l| l.contains("$m!(driven =>"))
+        .unwrap_or_default();
+    assert!(listed.ends_with("driven.toml\": closed)"), "{index}");
 }
 
 #[test]

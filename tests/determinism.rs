@@ -64,6 +64,7 @@ fn small_plan() -> Plan {
         samples: 21,
         sweep_points: 3,
         frequency_points: 5,
+        free_points: 3,
     }
 }
 

@@ -558,16 +558,30 @@ fn header_from_derivation_equals_header_from_compiled_tables() {
     );
 }
 
-/// A closed chain with a run-time input (the slider-crank) is refused by `emit-c` and by
-/// `fmu`, not built into a library that would integrate it without constraint forces and
-/// with its input at zero; nothing is written.
+/// A closed chain with a run-time input (the slider-crank) is refused by `emit-c`, not built
+/// into a library that would integrate it without constraint forces and with its input at
+/// zero; `fmu` builds it (Co-Simulation only, `tests/fmu_fmpy.rs`) but only with its
+/// independent coordinates named. Nothing is written on refusal.
 #[test]
 fn closed_chain_is_refused_by_every_route() {
     let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/slider_crank.lag");
     let dir = out_dir("refused");
     let _ = std::fs::remove_dir_all(&dir);
     let fmu = out_dir("refused.fmu");
-    for (command, out, route) in [("emit-c", &dir, "the C library"), ("fmu", &fmu, "an FMU")] {
+    for (command, out, says) in [
+        (
+            "emit-c",
+            &dir,
+            "model `slider_crank` has constraints (pin_x, pin_y) and run-time inputs (tau): \
+             the C library of it would integrate M q̈ = rhs without constraint forces",
+        ),
+        (
+            "fmu",
+            &fmu,
+            "model `slider_crank` has 3 coordinates and 2 constraints (pin_x, pin_y), so 1 \
+             coordinate(s) are independent: name them with `--free NAME,…`",
+        ),
+    ] {
         let o = Command::new(env!("CARGO_BIN_EXE_flexdyn"))
             .arg(command)
             .arg(&model)
@@ -577,14 +591,7 @@ fn closed_chain_is_refused_by_every_route() {
             .unwrap();
         let err = one_line(&String::from_utf8_lossy(&o.stderr));
         assert_eq!(o.status.code(), Some(1), "{command}: {err}");
-        assert!(
-            err.contains(
-                "model `slider_crank` has constraints (pin_x, pin_y) and run-time inputs (tau)"
-            ) && err.contains(&format!(
-                "{route} of it would integrate M q̈ = rhs without constraint forces"
-            )),
-            "{command}: {err}"
-        );
+        assert!(err.contains(says), "{command}: {err}");
         assert!(!out.exists(), "{command}: nothing written on refusal");
     }
 }

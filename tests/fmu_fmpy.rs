@@ -173,6 +173,9 @@ struct Lumped<'a> {
     /// side (a ramp there is a staircase, and CVode stops just after the first
     /// communication point, its error test failing at the jump).
     input: Option<(&'a str, f64, f64)>,
+    /// A run-time input of the model (`input` statement) held at a constant value, given
+    /// through the FMU's input of that name in both ME and CS: (name, value).
+    force: Option<(&'a str, f64)>,
     /// A parameter changed through FMI (a start value), checked against the reference with
     /// that value, as `--set` would build it.
     change: Option<(&'a str, f64)>,
@@ -315,9 +318,18 @@ fn check_lumped(py: &Path, dir: &Path, case: &Lumped<'_>) -> f64 {
     cs_start.insert("solver.atol".into(), json!(1e-14));
     let interval = 0.01;
     let signal = |rate: f64| {
-        case.input.map(|(name, z0, _)| {
-            json!({"time": [0.0, case.stop], name: [z0, z0 + rate * case.stop],
-                   format!("{name}_dot"): [rate, rate], format!("{name}_ddot"): [0.0, 0.0]})
+        let mut s = serde_json::Map::new();
+        if let Some((name, z0, _)) = case.input {
+            s.insert(name.into(), json!([z0, z0 + rate * case.stop]));
+            s.insert(format!("{name}_dot"), json!([rate, rate]));
+            s.insert(format!("{name}_ddot"), json!([0.0, 0.0]));
+        }
+        if let Some((name, f)) = case.force {
+            s.insert(name.into(), json!([f, f]));
+        }
+        (!s.is_empty()).then(|| {
+            s.insert("time".into(), json!([0.0, case.stop]));
+            Value::Object(s)
         })
     };
     let me_inputs = signal(0.0);
@@ -349,7 +361,13 @@ fn check_lumped(py: &Path, dir: &Path, case: &Lumped<'_>) -> f64 {
         json!({"tag": case.tag, "fmu": fmu, "runs": runs, "bad_sequences": sequences}),
     );
     assert_eq!(result["problems"], json!([]), "{}: validate_fmu", case.tag);
-    let params: BTreeMap<String, f64> = case.set.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    // The reference reads a model input by name, like a parameter.
+    let params: BTreeMap<String, f64> = case
+        .set
+        .iter()
+        .chain(&case.force)
+        .map(|(k, v)| (k.to_string(), *v))
+        .collect();
     // The initial state [q, q̇] from the start values by name (0 where none is given).
     let given = |n: &str| {
         case.q0
@@ -463,8 +481,20 @@ fn lumped_models_match_the_interpreter_in_fmpy() {
     assert!(err.contains("m1, m2, l1, l2, g"), "{err}");
     assert!(!dir.path().join("x.fmu").exists(), "no FMU on error");
 
+    // Another, with a run-time input (an `input`, no constraint): a force on a damped mass.
+    let forced = dir.path().join("forced_mass.lag");
+    std::fs::write(
+        &forced,
+        "model forced_mass \"a damped mass on a spring, pushed by a run-time force\"\n\
+         param m [kg] \"mass\"\nparam k [N/m] \"stiffness\"\nparam c [N s/m] \"damping\"\n\
+         input f [N] \"applied force\"\n\
+         coord q [m] \"position\"\n\
+         kinetic = 1/2*m*der(q)^2\npotential = 1/2*k*q^2\n\
+         force q = f - c*der(q)\n",
+    )
+    .unwrap();
     let models = repo().join("models");
-    // Every shipped lumped model, and the unseen one.
+    // Every shipped lumped model, and the unseen ones.
     let cases = [
         Lumped {
             tag: "spring_pendulum",
@@ -473,6 +503,7 @@ fn lumped_models_match_the_interpreter_in_fmpy() {
             q0: vec![("r", 1.2), ("theta", 0.6), ("theta_dot", 0.3)],
             stop: 2.0,
             input: None,
+            force: None,
             change: Some(("k", 60.0)),
             singular: Some(("m", 0.0, false)),
         },
@@ -484,6 +515,7 @@ fn lumped_models_match_the_interpreter_in_fmpy() {
             stop: 2.0,
             // The base: 0.02 m off, moving at 0.1 m/s in Co-Simulation.
             input: Some(("z", 0.02, 0.1)),
+            force: None,
             change: Some(("c", 1.5)),
             singular: Some(("m", 0.0, true)),
         },
@@ -501,6 +533,7 @@ fn lumped_models_match_the_interpreter_in_fmpy() {
             q0: vec![("x", 0.1), ("theta", 0.7), ("x_dot", -0.1)],
             stop: 2.0,
             input: None,
+            force: None,
             change: Some(("w", 5.0)),
             singular: Some(("m", 0.0, false)),
         },
@@ -517,8 +550,20 @@ fn lumped_models_match_the_interpreter_in_fmpy() {
             q0: vec![("a", 0.9), ("b", -0.4), ("b_dot", 0.5)],
             stop: 2.0,
             input: None,
+            force: None,
             change: Some(("g", 3.7)),
             singular: Some(("m2", 0.0, false)),
+        },
+        Lumped {
+            tag: "forced_mass",
+            model: forced.clone(),
+            set: vec![("m", 0.4), ("k", 25.0), ("c", 0.2)],
+            q0: vec![("q", 0.01)],
+            stop: 2.0,
+            input: None,
+            force: Some(("f", 0.7)),
+            change: None,
+            singular: Some(("m", 0.0, true)),
         },
     ];
     for case in &cases {
@@ -683,4 +728,440 @@ fn the_documented_example_runs() {
         .unwrap_or_else(|| panic!("no drift in {out}"));
     assert!(drift < 1e-6, "energy drift {drift:e}:\n{out}");
     assert!(out.contains("CS with k = 60: r(2) = "), "{out}");
+}
+
+/// The largest |x| of a column.
+fn peak(xs: &[f64]) -> f64 {
+    xs.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
+}
+
+/// `--set NAME=VALUE` arguments, each value printed to read back exactly.
+fn set_args(values: &[(String, f64)]) -> Vec<String> {
+    values
+        .iter()
+        .flat_map(|(k, v)| ["--set".to_string(), format!("{k}={v:?}")])
+        .collect()
+}
+
+/// The slider-crank closed chain as a Co-Simulation FMU (Model Exchange refused): driven by
+/// a torque ramp that FMPy sets at every communication point (the FMU holds it over the
+/// step), from a start where only θ and θ̇ are given (ψ, x and their rates assembled when
+/// initialization ends), it matches the runtime's `constrained::simulate` run directly
+/// with each interval's torque held, at a tighter tolerance; its constraint residuals and
+/// drift outputs stay at rounding; bad call sequences and failed solves are fmi2Error with
+/// a message naming the constraint and the time.
+#[test]
+fn slider_crank_co_simulation_matches_the_runtime_in_fmpy() {
+    use flexdyn::models::slider_crank as sc;
+    use flexdyn::runtime::constrained;
+    use flexdyn::runtime::nalgebra::SVector;
+    use flexdyn::runtime::ode::Rkf45Options;
+    use flexdyn::runtime::{Prescribed, dynamics::Dynamics};
+    use std::f64::consts::FRAC_PI_2;
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let model = repo().join("models/slider_crank.lag");
+    let params: Vec<(String, f64)> = [
+        ("r", 0.1),
+        ("l", 0.35),
+        ("m1", 0.8),
+        ("m2", 1.3),
+        ("m3", 0.6),
+        ("g", 9.81),
+        ("k", 120.0),
+        ("x0", 0.38),
+        ("c", 0.05),
+    ]
+    .iter()
+    .map(|(k, v)| (k.to_string(), *v))
+    .collect();
+    let fmu = dir.path().join("slider_crank.fmu");
+    let mut extra = set_args(&params);
+    extra.extend(["--free".to_string(), "theta".to_string()]);
+    let extra: Vec<&str> = extra.iter().map(String::as_str).collect();
+    // Without `--free` the FMU is refused, saying what to name; nothing is written.
+    let o = flexdyn_fmu(&[model.to_str().unwrap(), "-o", fmu.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr)
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(!o.status.success() && !fmu.exists(), "{err}");
+    assert!(
+        err.contains("so 1 coordinate(s) are independent: name them with `--free"),
+        "{err}"
+    );
+    build(&model, &fmu, &extra);
+
+    let (stop, h) = (1.0, 0.01);
+    let tau = |t: f64| 0.2 + 0.3 * t;
+    let (th0, thd0) = (0.3, 6.0);
+    let outputs = [
+        "theta",
+        "psi",
+        "x",
+        "pin_x",
+        "pin_y",
+        "lambda_pin_x",
+        "lambda_pin_y",
+        "constraint_drift",
+        "tau",
+    ];
+    let cs = json!({"name": "cs", "fmi_type": "CoSimulation", "stop_time": stop,
+        "output_interval": h,
+        // ψ, x: deliberately rough first guesses for the assembly
+        "start_values": {"theta": th0, "theta_dot": thd0, "psi": 0.0, "x": 0.5,
+                         "solver.rtol": 1e-10, "solver.atol": 1e-12},
+        "outputs": outputs,
+        "inputs": {"time": [0.0, stop], "tau": [tau(0.0), tau(stop)]}});
+    let cs_seq = |rest: Value| {
+        let mut steps = vec![json!(["instantiate", "CoSimulation"]), json!(["setup"])];
+        steps.extend(rest.as_array().unwrap().iter().cloned());
+        Value::Array(steps)
+    };
+    let sequences = json!({
+        "model_exchange": [["instantiate", "ModelExchange"]],
+        "step_before_init": [["instantiate", "CoSimulation"], ["step", 0.0, 0.01]],
+        "nan_input": cs_seq(json!([["set", "tau", "nan"]])),
+        "negative_step": cs_seq(json!([["enter"], ["exit"], ["step", 0.0, -0.01]])),
+        // a rod shorter than r sin θ: the chain cannot be assembled
+        "no_assembly": cs_seq(json!([["set", "l", 0.05], ["set", "theta", 1.2], ["enter"],
+                                     ["exit"]])),
+        // r = l with crank and rod upright (θ = ψ = π/2, x = 0): a consistent state where
+        // both constraints' rows lose rank (a dead point), so the first step's solve fails
+        "dead_point": cs_seq(json!([["set", "l", 0.1], ["set", "theta", FRAC_PI_2],
+                                    ["set", "psi", FRAC_PI_2], ["set", "x", 0.0], ["enter"],
+                                    ["exit"], ["step", 0.0, 0.01]])),
+    });
+    let result = fmpy(
+        &py,
+        dir.path(),
+        json!({"tag": "slider_crank", "fmu": fmu, "runs": [cs], "bad_sequences": sequences}),
+    );
+    assert_eq!(result["problems"], json!([]), "validate_fmu");
+    let run = &result["runs"]["cs"];
+
+    // The runtime directly: the same assembly, then one run per communication interval with
+    // that interval's torque, at a tighter tolerance.
+    let lookup: BTreeMap<String, f64> = params.iter().cloned().collect();
+    let params = sc::Params::from_lookup(|n| lookup.get(n).copied()).unwrap();
+    let m = sc::Model::with_params(params).unwrap();
+    let p = Prescribed::<0>::zero();
+    let (mut q, mut qd) = constrained::assemble(
+        &m,
+        0.0,
+        &SVector::<f64, 3>::new(th0, 0.0, 0.5),
+        &SVector::<f64, 3>::new(thd0, 0.0, 0.0),
+        &p,
+        &[0],
+        1e-15,
+    )
+    .unwrap();
+    let times = column(run, "time");
+    let options = Rkf45Options::with_tolerances(1e-13, 1e-15);
+    let mut truth = vec![(q, f64::NAN, f64::NAN)];
+    for k in 1..times.len() {
+        let held = tau(times[k - 1]);
+        let law = move |_: f64, _: &SVector<f64, 3>, _: &SVector<f64, 3>| [held];
+        let control = constrained::Control {
+            slot: |m: &mut sc::Model| &mut m.inputs,
+            law: &law,
+        };
+        let r = constrained::simulate(
+            &m,
+            &|_t: f64| Prescribed::<0>::zero(),
+            control,
+            (times[k - 1], &q, &qd),
+            &[times[k]],
+            &options,
+            1e-15,
+        )
+        .unwrap();
+        (q, qd) = (r.q[0], r.qd[0]);
+        truth.push((q, r.lambda[0][0], r.lambda[0][1]));
+    }
+    let mut worst = [0.0_f64; 3];
+    let mut worst_lambda = 0.0_f64;
+    for (i, (qt, lx, ly)) in truth.iter().enumerate() {
+        for (k, name) in sc::Model::COORDINATES.iter().enumerate() {
+            worst[k] = worst[k].max((column(run, name)[i] - qt[k]).abs());
+        }
+        if i > 0 {
+            let got = (
+                column(run, "lambda_pin_x")[i],
+                column(run, "lambda_pin_y")[i],
+            );
+            worst_lambda = worst_lambda.max((got.0 - lx).abs().max((got.1 - ly).abs()));
+        }
+    }
+    let drift = peak(&column(run, "constraint_drift"));
+    let residual = peak(&column(run, "pin_x")).max(peak(&column(run, "pin_y")));
+    let lambda_peak = peak(&column(run, "lambda_pin_x")).max(peak(&column(run, "lambda_pin_y")));
+    eprintln!(
+        "slider-crank CS vs runtime: θ {:.2e} rad, ψ {:.2e} rad, x {:.2e} m, λ {:.2e} of \
+         {lambda_peak:.2e} N; drift before projection ≤ {drift:.2e} m, residuals ≤ \
+         {residual:.2e} m",
+        worst[0], worst[1], worst[2], worst_lambda
+    );
+    // θ moves by 0.7 rad, slowing and turning back against the spring: not a trivial run
+    let theta = column(run, "theta");
+    let swing = theta.iter().fold(f64::NEG_INFINITY, |m, x| m.max(*x)) - theta[0];
+    let turns = theta.windows(2).any(|w| w[1] < w[0]);
+    assert!(swing > 0.5 && turns, "{theta:?}");
+    // the input recorded at a communication point is the one held over the step before it
+    let tau50 = column(run, "tau")[50];
+    assert!(
+        (tau50 - tau(times[49])).abs() < 1e-12,
+        "{tau50} {} {}",
+        tau(times[49]),
+        tau(times[50])
+    );
+    assert!(worst.iter().all(|&e| e < 1e-8), "{worst:?}");
+    assert!(worst_lambda < 1e-7 * lambda_peak, "λ {worst_lambda:e}");
+    assert!(drift > 0.0 && drift < 1e-9, "drift {drift:e}");
+    assert!(residual < 1e-13, "residual {residual:e}");
+
+    let bad = &result["bad_sequences"];
+    let said = |name: &str| -> String {
+        bad[name]["messages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|m| m[1].as_str())
+            .collect::<Vec<_>>()
+            .join(" | ")
+    };
+    let me = &bad["model_exchange"];
+    assert_eq!(me["failed_at"], json!(0), "{me}");
+    assert!(
+        said("model_exchange").contains(
+            "is a closed chain (constraints pin_x, pin_y): this FMU is Co-Simulation only"
+        ),
+        "{me}"
+    );
+    for (name, at, call, says) in [
+        (
+            "step_before_init",
+            1,
+            "fmi2DoStep",
+            "not allowed in the Instantiated state",
+        ),
+        ("nan_input", 2, "fmi2SetReal", "`tau` = NaN is not finite"),
+        (
+            "negative_step",
+            4,
+            "fmi2DoStep",
+            "must be finite and non-negative",
+        ),
+        (
+            "no_assembly",
+            5,
+            "fmi2ExitInitializationMode",
+            "initialization failed: Newton's iteration onto the constraints did not converge at t = 0 s",
+        ),
+        (
+            "dead_point",
+            8,
+            "fmi2DoStep",
+            "fmi2DoStep from t = 0 s: the constraints are redundant or singular at t = 0 s: `pin_y`",
+        ),
+    ] {
+        let got = &bad[name];
+        assert_eq!(got["status"], json!(3), "{name}: {got}");
+        assert_eq!(got["failed_at"], json!(at), "{name}: {got}");
+        assert_eq!(got["call"], json!(call), "{name}: {got}");
+        let text = said(name);
+        assert!(text.contains(call) && text.contains(says), "{name}: {text}");
+        if name == "no_assembly" {
+            // the message names the constraint left unsatisfied
+            assert!(text.contains("of `pin_"), "{name}: {text}");
+        }
+        assert_eq!(got["reset"], json!(0), "{name}: fmi2Reset after it");
+    }
+}
+
+/// The free 3-RPR stage (18 coordinates, 6 loop closures, actuator forces F_i on u_i) as a
+/// Co-Simulation FMU: from a platform pose off home (u_i, β_i assembled when
+/// initialization ends) under constant actuator forces given as FMI inputs, a short run
+/// matches the runtime's `constrained::simulate` of the generated model built with the
+/// application's mode shapes (the FMU computes its own from the parameters), coordinates
+/// and link deflections to 1e-6 of their peaks; the constraints hold to rounding.
+#[test]
+fn free_3rpr_co_simulation_matches_the_runtime_in_fmpy() {
+    use flexdyn::app::sim;
+    use flexdyn::app::{Config, ModelKind};
+    use flexdyn::models::compliant_3rpr_free as free;
+    use flexdyn::runtime::Prescribed;
+    use flexdyn::runtime::basis::recipe::{chain_mode, deflection_shapes};
+    use flexdyn::runtime::constrained;
+    use flexdyn::runtime::kinematics::StageGeometry;
+    use flexdyn::runtime::nalgebra::SVector;
+    use flexdyn::runtime::ode::Rkf45Options;
+    const N: usize = free::N;
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    // The prescribed model's parameter values, plus the geometry its drive uses.
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
+    let mut values: BTreeMap<String, f64> = cfg
+        .model_params()
+        .unwrap()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    let angles = StageGeometry::default().joint_angles;
+    for (k, x) in [
+        ("C1", cfg.get("trajectory.C1")),
+        ("C2", cfg.get("trajectory.C2")),
+        ("Rb", cfg.get("geometry.Rb")),
+        ("thb_1", angles[0]),
+        ("thb_2", angles[1]),
+        ("thb_3", angles[2]),
+    ] {
+        values.insert(k.to_string(), x);
+    }
+    let values: BTreeMap<String, f64> = values
+        .into_iter()
+        .filter(|(k, _)| free::Params::NAMES.contains(&k.as_str()))
+        .collect();
+    let free_names: Vec<&str> = free::COORDINATES
+        .iter()
+        .copied()
+        .filter(|c| !c.starts_with("u_") && !c.starts_with("beta_"))
+        .collect();
+    let fmu = dir.path().join("compliant_3rpr_free.fmu");
+    let mut extra = set_args(
+        &values
+            .iter()
+            .map(|(k, v)| (k.clone(), *v))
+            .collect::<Vec<_>>(),
+    );
+    extra.extend(["--free".to_string(), free_names.join(",")]);
+    let extra: Vec<&str> = extra.iter().map(String::as_str).collect();
+    build(&repo().join("models/compliant_3rpr_free.lag"), &fmu, &extra);
+
+    let (c1, c2) = (values["C1"], values["C2"]);
+    // off home by 20 µm, −10 µm and 1 mrad; forces of a few newtons
+    let pose = [("xp", c1 + 2e-5), ("yp", c2 - 1e-5), ("thp", 1e-3)];
+    let forces = [2.0, -1.0, 1.5];
+    let (stop, h) = (2e-4, 2e-5);
+    let w: Vec<String> = ["mid", "l5"]
+        .iter()
+        .flat_map(|at| (1..=3).map(move |i| format!("w{i}_{at}")))
+        .collect();
+    let mut outputs: Vec<String> = free::COORDINATES.iter().map(|s| s.to_string()).collect();
+    outputs.extend(w.iter().cloned());
+    outputs.push("constraint_drift".into());
+    outputs.extend(free::CONSTRAINTS.iter().map(|s| s.to_string()));
+    let mut start = serde_json::Map::new();
+    for (k, v) in pose {
+        start.insert(k.into(), json!(v));
+    }
+    start.insert("solver.rtol".into(), json!(1e-10));
+    start.insert("solver.atol".into(), json!(1e-16));
+    let mut inputs = serde_json::Map::new();
+    inputs.insert("time".into(), json!([0.0, stop]));
+    for (i, f) in forces.iter().enumerate() {
+        inputs.insert(format!("F_{}", i + 1), json!([f, f]));
+    }
+    let result = fmpy(
+        &py,
+        dir.path(),
+        json!({"tag": "3rpr_free", "fmu": fmu, "runs": [
+            {"name": "cs", "fmi_type": "CoSimulation", "stop_time": stop,
+             "output_interval": h, "start_values": start, "outputs": outputs,
+             "inputs": inputs}]}),
+    );
+    assert_eq!(result["problems"], json!([]), "validate_fmu");
+    let run = &result["runs"]["cs"];
+
+    // The runtime: the generated model with the application's Timoshenko shapes.
+    let shapes = sim::basis(&cfg, ModelKind::TIMOSHENKO, 3).unwrap();
+    let params = free::Params::from_lookup(|n| values.get(n).copied()).unwrap();
+    let integrals = free::Integrals::compute(&params, &shapes).unwrap();
+    let model = free::Model::new(params, integrals).unwrap();
+    let index = |name: &str| free::COORDINATES.iter().position(|c| *c == name).unwrap();
+    let mut q0 = SVector::<f64, N>::zeros();
+    for (k, v) in pose {
+        q0[index(k)] = v;
+    }
+    let free_idx: Vec<usize> = free_names.iter().map(|n| index(n)).collect();
+    let p = Prescribed::<0>::zero();
+    let (q0, qd0) =
+        constrained::assemble(&model, 0.0, &q0, &SVector::zeros(), &p, &free_idx, 1e-15).unwrap();
+    let law = move |_: f64, _: &SVector<f64, N>, _: &SVector<f64, N>| forces;
+    let times = column(run, "time");
+    let truth = constrained::simulate(
+        &model,
+        &|_t: f64| Prescribed::<0>::zero(),
+        constrained::Control {
+            slot: |m: &mut free::Model| &mut m.inputs,
+            law: &law,
+        },
+        (0.0, &q0, &qd0),
+        &times,
+        &Rkf45Options::with_tolerances(1e-12, 1e-18),
+        1e-15,
+    )
+    .unwrap();
+    let (phi_mid, phi_l5) = deflection_shapes(&shapes, values["L"]);
+    let deflection = |q: &SVector<f64, N>, chain: usize, weights: &[f64]| -> f64 {
+        free::COORDINATES
+            .iter()
+            .enumerate()
+            .filter_map(|(k, c)| {
+                let (i, j) = chain_mode(c)?;
+                (i == chain).then(|| q[k] * weights[j - 1])
+            })
+            .sum()
+    };
+    // The largest difference over the samples, relative to the reference's peak.
+    let relative = |name: &str, got: &[f64], want: &[f64]| -> f64 {
+        let scale = peak(want);
+        assert!(scale > 0.0, "{name}: nothing moved");
+        let err = got
+            .iter()
+            .zip(want)
+            .fold(0.0_f64, |m, (g, t)| m.max((g - t).abs()));
+        err / scale
+    };
+    let mut errors = Vec::new();
+    for (k, name) in free::COORDINATES.iter().enumerate() {
+        // the motion from the start (the assembled start itself checked apart), so that
+        // the home offsets C1, C2 do not hide errors of the motion
+        let got = column(run, name);
+        assert!(
+            (got[0] - truth.q[0][k]).abs() <= 1e-12 * (1.0 + got[0].abs()),
+            "{name} at the start: {} vs {}",
+            got[0],
+            truth.q[0][k]
+        );
+        let got: Vec<f64> = got.iter().map(|g| g - got[0]).collect();
+        let want: Vec<f64> = truth.q.iter().map(|q| q[k] - truth.q[0][k]).collect();
+        errors.push((name.to_string(), relative(name, &got, &want)));
+    }
+    for (n, name) in w.iter().enumerate() {
+        let (chain, weights) = (n % 3 + 1, if n < 3 { &phi_mid } else { &phi_l5 });
+        let want: Vec<f64> = truth
+            .q
+            .iter()
+            .map(|q| deflection(q, chain, weights))
+            .collect();
+        errors.push((name.clone(), relative(name, &column(run, name), &want)));
+    }
+    let worst = errors.iter().fold(0.0_f64, |m, (_, e)| m.max(*e));
+    let report: Vec<String> = errors.iter().map(|(n, e)| format!("{n} {e:.1e}")).collect();
+    let drift = peak(&column(run, "constraint_drift"));
+    let residual = free::CONSTRAINTS
+        .iter()
+        .map(|c| peak(&column(run, c)))
+        .fold(0.0_f64, f64::max);
+    eprintln!(
+        "free 3-RPR CS vs runtime: worst coordinate or deflection error {worst:.2e} of its \
+         peak ({}); w1_mid peak {:.2e} m; drift before projection ≤ {drift:.2e} m, \
+         residuals ≤ {residual:.2e} m",
+        report.join(", "),
+        peak(&column(run, "w1_mid"))
+    );
+    assert!(worst <= 1e-6, "worst {worst:e}");
+    assert!(drift < 1e-12, "drift {drift:e}");
+    assert!(residual < 1e-14, "residual {residual:e}");
 }

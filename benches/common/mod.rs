@@ -7,6 +7,8 @@
 //! with the generated one (r = 3) or with the interpreter (other r) to 1e-12.
 #![allow(dead_code)]
 
+pub mod yardstick;
+
 use std::collections::BTreeMap;
 
 use flexdyn::app::sim;

@@ -91,6 +91,8 @@ pub struct RustModule {
     pub code: String,
     /// How many holonomic constraints the model declares (a closed chain when non-zero).
     pub constraints: usize,
+    /// How many run-time inputs (`input` statements, indexed ones counted per index).
+    pub inputs: usize,
 }
 
 fn fail(diags: Vec<Diagnostic>, path: &str, source: &str) -> Failure {
@@ -183,6 +185,7 @@ pub fn generate(path: &str, source: &str, opts: &GenerateOptions) -> Result<Rust
             .unwrap_or_else(|| format!("The model `{}`.", derived.name)),
         code,
         constraints: derived.constraints.len(),
+        inputs: derived.inputs.len(),
     })
 }
 

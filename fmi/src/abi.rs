@@ -18,7 +18,8 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use flexdyn_runtime::GeneratedModel;
 
-use crate::instance::{FmiError, Instance, Kind, Phase, Status};
+use crate::chain::Chain;
+use crate::instance::{Build, FmiError, Instance, Kind, Phase, Status};
 use crate::layout::DriveKind;
 
 /// `fmi2Component`.
@@ -92,17 +93,19 @@ pub struct Spec {
     pub guid: &'static str,
     /// The drive the FMU was built with.
     pub drive: DriveKind,
+    /// A closed chain's independent coordinates (`flexdyn fmu --free`); empty otherwise.
+    pub free: &'static [&'static str],
 }
 
 /// One instance behind an `fmi2Component`.
-struct Slot<M, const N: usize, const P: usize> {
-    instance: Instance<M, N, P>,
+struct Slot<M, const N: usize, const P: usize, K> {
+    instance: Instance<M, N, P, K>,
     name: CString,
     callbacks: CallbackFunctions,
     logging: bool,
 }
 
-impl<M, const N: usize, const P: usize> Slot<M, N, P> {
+impl<M, const N: usize, const P: usize, K> Slot<M, N, P, K> {
     fn log(&self, status: Status, category: &CStr, message: &str) {
         if status == Status::Ok && !self.logging {
             return;
@@ -146,10 +149,19 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "a panic".into())
 }
 
-/// The generic implementations of the exported functions for model `M`.
-pub struct Fmu<M, const N: usize, const P: usize>(PhantomData<M>);
+/// An instance method that fills a slice of `nx` values (states, derivatives, nominals).
+type Filler<M, const N: usize, const P: usize, K> =
+    fn(&mut Instance<M, N, P, K>, &mut [f64]) -> Result<(), FmiError>;
 
-impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Fmu<M, N, P> {
+/// The generic implementations of the exported functions for model `M`, an open or a closed
+/// chain (`K`, see [`crate::chain`]).
+pub struct Fmu<M, const N: usize, const P: usize, K>(PhantomData<(M, K)>);
+
+impl<M, const N: usize, const P: usize, K> Fmu<M, N, P, K>
+where
+    M: GeneratedModel<N, P>,
+    K: Chain<M, N, P>,
+{
     /// Runs `f` on the instance behind `c`, inside `catch_unwind`, logging its error.
     ///
     /// # Safety
@@ -158,14 +170,14 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Fmu<M, N, P> {
     unsafe fn with(
         c: Component,
         call: &str,
-        f: impl FnOnce(&mut Instance<M, N, P>) -> Result<(), FmiError>,
+        f: impl FnOnce(&mut Instance<M, N, P, K>) -> Result<(), FmiError>,
     ) -> StatusCode {
         if c.is_null() {
             return Status::Error as StatusCode;
         }
-        // SAFETY: per this function's contract `c` points to a live `Slot<M, N, P>` that
+        // SAFETY: per this function's contract `c` points to a live `Slot<M, N, P, K>` that
         // `instantiate` leaked from a Box, and no other reference to it exists during the call.
-        let slot = unsafe { &mut *(c as *mut Slot<M, N, P>) };
+        let slot = unsafe { &mut *(c as *mut Slot<M, N, P, K>) };
         match catch_unwind(AssertUnwindSafe(|| f(&mut slot.instance))) {
             Ok(Ok(())) => Status::Ok as StatusCode,
             Ok(Err(e)) => {
@@ -236,7 +248,11 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Fmu<M, N, P> {
                 ));
             }
             let resources = text(resource_location).unwrap_or_default();
-            let instance = Instance::<M, N, P>::from_resources(kind, spec.drive, &resources)
+            let build = Build {
+                drive: spec.drive,
+                free: spec.free,
+            };
+            let instance = Instance::<M, N, P, K>::from_resources(kind, &build, &resources)
                 .map_err(|e| format!("fmi2Instantiate: {}", e.message))?;
             let slot = Box::new(Slot {
                 instance,
@@ -274,7 +290,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Fmu<M, N, P> {
         }
         // SAFETY: `c` came from `Box::into_raw` in `instantiate` and is freed once (FMI 2.0
         // forbids any use after fmi2FreeInstance).
-        let slot = unsafe { Box::from_raw(c as *mut Slot<M, N, P>) };
+        let slot = unsafe { Box::from_raw(c as *mut Slot<M, N, P, K>) };
         let _ = catch_unwind(AssertUnwindSafe(move || drop(slot)));
     }
 
@@ -292,7 +308,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Fmu<M, N, P> {
             return Status::Error as StatusCode;
         }
         // SAFETY: as in `with`: a live slot, used by one thread.
-        let slot = unsafe { &mut *(c as *mut Slot<M, N, P>) };
+        let slot = unsafe { &mut *(c as *mut Slot<M, N, P, K>) };
         slot.logging = logging_on != 0;
         Status::Ok as StatusCode
     }
@@ -320,7 +336,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Fmu<M, N, P> {
     pub unsafe fn simple(
         c: Component,
         call: &str,
-        f: fn(&mut Instance<M, N, P>) -> Result<(), FmiError>,
+        f: fn(&mut Instance<M, N, P, K>) -> Result<(), FmiError>,
     ) -> StatusCode {
         // SAFETY: forwarded contract.
         unsafe { Self::with(c, call, f) }
@@ -465,7 +481,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Fmu<M, N, P> {
         call: &str,
         x: *mut f64,
         nx: usize,
-        f: fn(&mut Instance<M, N, P>, &mut [f64]) -> Result<(), FmiError>,
+        f: Filler<M, N, P, K>,
     ) -> StatusCode {
         if nx > 0 && x.is_null() {
             return Status::Error as StatusCode;
@@ -574,12 +590,19 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Fmu<M, N, P> {
 
 /// Defines the 44 exported `fmi2*` functions of FMI 2.0 for one generated model.
 ///
-/// `export_fmi2!(path::Model, N, P, SPEC)` with `SPEC` a `flexdyn_fmi::abi::Spec` constant.
-/// Written into the FMU crate by `flexdyn fmu`.
+/// `export_fmi2!(path::Model, N, P, SPEC)` with `SPEC` a `flexdyn_fmi::abi::Spec` constant,
+/// for an open chain; `export_fmi2!(path::Model, N, P, SPEC, constraints = C)` for a closed
+/// one (Co-Simulation only). Written into the FMU crate by `flexdyn fmu`.
 #[macro_export]
 macro_rules! export_fmi2 {
     ($model:ty, $n:expr, $p:expr, $spec:expr) => {
-        type __Fmu = $crate::abi::Fmu<$model, { $n }, { $p }>;
+        $crate::export_fmi2!(@chain $model, $n, $p, $spec, $crate::chain::Open);
+    };
+    ($model:ty, $n:expr, $p:expr, $spec:expr, constraints = $c:expr) => {
+        $crate::export_fmi2!(@chain $model, $n, $p, $spec, $crate::chain::Closed<{ $c }>);
+    };
+    (@chain $model:ty, $n:expr, $p:expr, $spec:expr, $chain:ty) => {
+        type __Fmu = $crate::abi::Fmu<$model, { $n }, { $p }, $chain>;
         use $crate::abi::{
             Boolean as __B, CallbackFunctions as __Cb, Component as __C, EventInfo as __Ei,
             FmiString as __S, FmuState as __St, FmuType as __T, Integer as __I,

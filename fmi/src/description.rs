@@ -102,10 +102,14 @@ pub fn model_description(layout: &Layout, opts: &DescriptionOptions<'_>) -> Resu
         esc(&layout.info.description),
         esc(opts.tool)
     );
-    let _ = writeln!(
-        x,
-        r#"  <ModelExchange modelIdentifier="{name}" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#
-    );
+    // A closed chain is Co-Simulation only: Model Exchange would hand the importer's
+    // integrator the redundant state [q, q̇], which it would let drift off the constraints.
+    if !layout.closed() {
+        let _ = writeln!(
+            x,
+            r#"  <ModelExchange modelIdentifier="{name}" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#
+        );
+    }
     let _ = writeln!(
         x,
         r#"  <CoSimulation modelIdentifier="{name}" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#
@@ -139,9 +143,15 @@ pub fn model_description(layout: &Layout, opts: &DescriptionOptions<'_>) -> Resu
     let index = |role: Role| layout.vr(role).map(|vr| vr + 1);
     let _ = writeln!(x, "  <ModelVariables>");
     for (vr, v) in layout.vars.iter().enumerate() {
+        let dependent = match v.role {
+            Role::Q(k) | Role::Qd(k) => !layout.free[k],
+            _ => false,
+        };
         let (variability, initial) = match v.causality {
             Causality::Parameter => ("tunable", Some("exact")),
             Causality::Input => ("continuous", None),
+            // A dependent coordinate's start is the assembly's first guess.
+            _ if dependent => ("continuous", Some("approx")),
             _ if v.has_start() => ("continuous", Some("exact")),
             _ => ("continuous", Some("calculated")),
         };
@@ -185,7 +195,12 @@ pub fn model_description(layout: &Layout, opts: &DescriptionOptions<'_>) -> Resu
         .map(|i| i + 1)
         .collect();
     let inputs: Vec<usize> = (0..layout.vars.len())
-        .filter(|&i| matches!(layout.vars[i].role, Role::Input { .. }))
+        .filter(|&i| {
+            matches!(
+                layout.vars[i].role,
+                Role::Input { .. } | Role::ModelInput(_)
+            )
+        })
         .map(|i| i + 1)
         .collect();
     let params: Vec<usize> = (0..layout.vars.len())
@@ -251,17 +266,36 @@ pub fn model_description(layout: &Layout, opts: &DescriptionOptions<'_>) -> Resu
         }
         let _ = writeln!(x, "    </Derivatives>");
     }
-    // Initial unknowns: the calculated outputs and the derivatives, in index order.
+    // Initial unknowns: the calculated outputs and the derivatives, and a closed chain's
+    // dependent coordinates and rates (initial="approx"), in index order.
+    let dependent = |i: usize| match layout.vars[i].role {
+        Role::Q(k) | Role::Qd(k) => !layout.free[k],
+        _ => false,
+    };
     let initial: Vec<usize> = (0..layout.vars.len())
         .filter(|&i| {
             let v = &layout.vars[i];
-            !v.has_start() && (v.causality == Causality::Output || derivatives.contains(&i))
+            dependent(i)
+                || (!v.has_start()
+                    && (v.causality == Causality::Output || derivatives.contains(&i)))
         })
+        .collect();
+    // After the assembly of a closed chain, everything follows from the independent
+    // coordinates and rates (and the inputs and parameters).
+    let assembled: Vec<usize> = states
+        .iter()
+        .copied()
+        .filter(|&i| !dependent(i - 1))
+        .chain(inputs.iter().copied())
         .collect();
     if !initial.is_empty() {
         let _ = writeln!(x, "    <InitialUnknowns>");
         for &i in &initial {
-            let mut deps = continuous(&layout.vars[i]);
+            let mut deps = if layout.closed() {
+                assembled.clone()
+            } else {
+                continuous(&layout.vars[i])
+            };
             deps.extend(&params);
             deps.sort_unstable();
             deps.dedup();

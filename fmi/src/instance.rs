@@ -4,10 +4,10 @@
 
 use flexdyn_runtime::basis::recipe::{chain_mode, deflection_shapes, model_from_params};
 use flexdyn_runtime::nalgebra::SVector;
-use flexdyn_runtime::ode::{Method, Tolerances};
 use flexdyn_runtime::trajectory::{Drive, Paper54};
 use flexdyn_runtime::{GeneratedModel, Prescribed};
 
+use crate::chain::{Chain, Open};
 use crate::layout::{DriveKind, Layout, ModelInfo, Role, Setting};
 use crate::recipe::{self, DriveSettings};
 
@@ -85,9 +85,12 @@ struct Built<M> {
     phi_l5: Vec<f64>,
 }
 
-/// One instance of the FMU of model `M`.
-pub struct Instance<M, const N: usize, const P: usize> {
+/// One instance of the FMU of model `M`, an open chain or (`K = Closed<C>`) a closed one.
+pub struct Instance<M, const N: usize, const P: usize, K = Open> {
     layout: Layout,
+    chain: std::marker::PhantomData<K>,
+    /// The largest |φ| the last step built up before its projection.
+    drift: f64,
     kind: Kind,
     phase: Phase,
     /// Values by value reference: parameters, settings, inputs and states are stored here.
@@ -111,15 +114,56 @@ fn role_names(layout: &Layout) -> String {
         .join(", ")
 }
 
-impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> {
+/// What an FMU binary was built as: its drive and, for a closed chain, its independent
+/// coordinates (the `Spec` that `flexdyn fmu` writes into the FMU crate).
+#[derive(Clone, Copy, Debug)]
+pub struct Build<'a> {
+    /// The drive.
+    pub drive: DriveKind,
+    /// The independent coordinates of a closed chain (empty for an open one).
+    pub free: &'a [&'a str],
+}
+
+impl Build<'_> {
+    fn layout<M: GeneratedModel<N, P>, const N: usize, const P: usize>(
+        &self,
+    ) -> Result<Layout, FmiError> {
+        let free: Vec<String> = self.free.iter().map(|s| s.to_string()).collect();
+        Layout::new(ModelInfo::of::<N, P, M>(), self.drive, &free).map_err(FmiError::error)
+    }
+}
+
+impl<M, const N: usize, const P: usize, K> Instance<M, N, P, K>
+where
+    M: GeneratedModel<N, P>,
+    K: Chain<M, N, P>,
+{
     /// A new instance with the start values `starts` (by value reference; the FMU's
     /// description carries the same).
     ///
     /// # Errors
-    /// A layout that cannot be made for `M` with `drive` (the FMU was built for it, so only a
-    /// mismatched binary can fail here).
-    pub fn new(kind: Kind, drive: DriveKind, starts: &[f64]) -> Result<Self, FmiError> {
-        let layout = Layout::new(ModelInfo::of::<N, P, M>(), drive).map_err(FmiError::error)?;
+    /// A layout that cannot be made for `M` as built (the FMU was built for it, so only a
+    /// mismatched binary can fail here); Model Exchange of a closed chain.
+    pub fn new(kind: Kind, build: &Build<'_>, starts: &[f64]) -> Result<Self, FmiError> {
+        let layout = build.layout::<M, N, P>()?;
+        if K::CLOSED == layout.info.constraints.is_empty() {
+            return Err(FmiError::error(format!(
+                "the binary integrates model `{}` as {} chain, but the model has {} \
+                 constraints (a mismatched build)",
+                M::NAME,
+                if K::CLOSED { "a closed" } else { "an open" },
+                layout.info.constraints.len()
+            )));
+        }
+        if K::CLOSED && kind == Kind::ModelExchange {
+            return Err(FmiError::error(format!(
+                "model `{}` is a closed chain (constraints {}): this FMU is Co-Simulation \
+                 only, since Model Exchange would let the importer's integrator drift off \
+                 the constraints; instantiate it as fmi2CoSimulation",
+                M::NAME,
+                layout.info.constraints.join(", ")
+            )));
+        }
         if starts.len() != layout.vars.len() {
             return Err(FmiError::error(format!(
                 "the FMU's start values ({}) do not match its {} variables",
@@ -131,6 +175,8 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
         let qd0 = layout.vr(Role::Qd(0)).unwrap_or(0);
         Ok(Self {
             layout,
+            chain: std::marker::PhantomData,
+            drift: 0.0,
             kind,
             phase: Phase::Instantiated,
             values: starts.to_vec(),
@@ -147,8 +193,8 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
     ///
     /// # Errors
     /// A missing or malformed start-value file.
-    pub fn from_resources(kind: Kind, drive: DriveKind, location: &str) -> Result<Self, FmiError> {
-        let layout = Layout::new(ModelInfo::of::<N, P, M>(), drive).map_err(FmiError::error)?;
+    pub fn from_resources(kind: Kind, build: &Build<'_>, location: &str) -> Result<Self, FmiError> {
+        let layout = build.layout::<M, N, P>()?;
         let dir = crate::description::path_of_uri(location).ok_or_else(|| {
             FmiError::error(format!(
                 "fmuResourceLocation `{location}` is not a file URI (file:///…)"
@@ -163,7 +209,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
         })?;
         let starts = crate::description::parse_start_values(&text, &layout)
             .map_err(|e| FmiError::error(format!("{}: {e}", file.display())))?;
-        Self::new(kind, drive, &starts)
+        Self::new(kind, build, &starts)
     }
 
     /// The current phase.
@@ -216,7 +262,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
     /// built from the parameter values.
     pub fn exit_initialization(&mut self) -> Result<(), FmiError> {
         self.require(&[Phase::Initialization], "fmi2ExitInitializationMode")?;
-        if let Err(e) = self.build() {
+        if let Err(e) = self.build().and_then(|()| self.assemble()) {
             return self.fail(e);
         }
         self.phase = match self.kind {
@@ -236,10 +282,57 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
         Ok(())
     }
 
+    /// A closed chain's consistent initial state: the independent coordinates and rates keep
+    /// their values, the dependent ones are solved for (the runtime's `assemble`).
+    fn assemble(&mut self) -> Result<(), FmiError> {
+        if !K::CLOSED {
+            return Ok(());
+        }
+        let (q, qd) = self.state();
+        let t = self.t;
+        let p = self.prescribed(t)?;
+        let free = self.layout.free_indices();
+        let b = self.model_with_inputs()?;
+        let (q, qd) = K::assemble(&b.model, t, (&q, &qd), &p, &free)
+            .map_err(|e| FmiError::error(format!("initialization failed: {e}")))?;
+        self.values[self.q0..self.q0 + N].copy_from_slice(q.as_slice());
+        self.values[self.qd0..self.qd0 + N].copy_from_slice(qd.as_slice());
+        Ok(())
+    }
+
+    /// The built model with the FMU's current input values set in it (built first when a
+    /// parameter changed).
+    fn model_with_inputs(&mut self) -> Result<&Built<M>, FmiError> {
+        self.ensure_built()?;
+        let inputs: Vec<f64> = self
+            .layout
+            .vars
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| matches!(v.role, Role::ModelInput(_)))
+            .map(|(vr, _)| self.values[vr])
+            .collect();
+        let b = self
+            .built
+            .as_mut()
+            .ok_or_else(|| FmiError::error("the model is not built"))?;
+        let slot = b.model.inputs_mut();
+        if slot.len() != inputs.len() {
+            return Err(FmiError::error(format!(
+                "the model has {} inputs but the FMU {} (a mismatched build)",
+                slot.len(),
+                inputs.len()
+            )));
+        }
+        slot.copy_from_slice(&inputs);
+        Ok(b)
+    }
+
     /// `fmi2Reset`: back to the start values, as after `fmi2Instantiate`.
     pub fn reset(&mut self) {
         self.values.clone_from(&self.starts);
         self.built = None;
+        self.drift = 0.0;
         self.t = 0.0;
         self.phase = Phase::Instantiated;
     }
@@ -357,7 +450,7 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
                     )
                 }
                 Role::Q(_) | Role::Qd(_) => matches!(self.phase, Instantiated | Initialization),
-                Role::Input { .. } => true,
+                Role::Input { .. } | Role::ModelInput(_) => true,
                 _ => false,
             };
             if !allowed {
@@ -416,9 +509,11 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
                 Role::Param(_)
                 | Role::Setting(_)
                 | Role::Input { .. }
+                | Role::ModelInput(_)
                 | Role::Q(_)
                 | Role::Qd(_) => self.values[vr as usize],
                 Role::DerQ(k) => self.values[self.qd0 + k],
+                Role::Drift => self.drift,
                 _ => {
                     if eval.is_none() {
                         eval = Some(self.evaluate()?);
@@ -428,6 +523,8 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
                         .ok_or_else(|| FmiError::error("no evaluation"))?;
                     match role {
                         Role::DerQd(k) => e.accel[k],
+                        Role::Residual(k) => e.residuals.get(k).copied().unwrap_or(f64::NAN),
+                        Role::Multiplier(k) => e.lambda.get(k).copied().unwrap_or(f64::NAN),
                         Role::Kinetic => e.t,
                         Role::Potential => e.v,
                         Role::Deflection { chain, at_l5 } => self.deflection(chain, at_l5),
@@ -497,23 +594,21 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
         Ok(p)
     }
 
-    /// Accelerations and energies at the current time and state.
+    /// Accelerations (and multipliers, residuals) and energies at the current time, state
+    /// and inputs.
     fn evaluate(&mut self) -> Result<Eval<N>, FmiError> {
         self.ensure_built()?;
         let (q, qd) = self.state();
         let t = self.t;
         let p = self.prescribed(t)?;
-        let b = self
-            .built
-            .as_ref()
-            .ok_or_else(|| FmiError::error("the model is not built"))?;
-        let accel = b
-            .model
-            .accelerations(t, &q, &qd, &p)
-            .map_err(|e| FmiError::error(e.to_string()))?;
+        let b = self.model_with_inputs()?;
+        let motion = K::motion(&b.model, t, &q, &qd, &p).map_err(FmiError::error)?;
+        let residuals = K::residuals(&b.model, t, &q, &p);
         let (kin, pot) = b.model.energy(t, &q, &qd, &p);
         Ok(Eval {
-            accel,
+            accel: motion.qdd,
+            lambda: motion.lambda,
+            residuals,
             t: kin,
             v: pot,
         })
@@ -620,7 +715,9 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
     // ----- Co-Simulation ----------------------------------------------------------------
 
     /// `fmi2DoStep`: integrates `[t, t + h]` with RKF45 to `solver.rtol`, `solver.atol`
-    /// (inputs extended from the start of the step by their rate and acceleration inputs).
+    /// (prescribed-motion inputs extended from the start of the step by their rate and
+    /// acceleration inputs; the model's own inputs held); a closed chain's state projected
+    /// onto the constraints at the end.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), FmiError> {
         self.require(&[Phase::StepComplete], "fmi2DoStep")?;
         if !(h >= 0.0 && h.is_finite()) {
@@ -637,11 +734,11 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
         if h == 0.0 {
             return Ok(());
         }
-        if let Err(e) = self.ensure_built() {
+        if let Err(e) = self.model_with_inputs() {
             return self.fail(e);
         }
         let (q, qd) = self.state();
-        let tol = Tolerances::new(self.setting(Setting::Rtol), self.setting(Setting::Atol));
+        let tol = (self.setting(Setting::Rtol), self.setting(Setting::Atol));
         let held = match self.layout.drive {
             Some(DriveKind::Trajectory) => None,
             _ => Some(self.prescribed(t)?),
@@ -671,20 +768,13 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
                     }
                 }),
             };
-            flexdyn_runtime::ode::simulate(
-                &b.model,
-                &prescription,
-                &q,
-                &qd,
-                &[t, t + h],
-                Method::Rkf45,
-                tol,
-            )
+            K::step(&b.model, &prescription, (t, h), (&q, &qd), tol)
         };
         match result {
-            Ok(sol) => {
-                self.values[self.q0..self.q0 + N].copy_from_slice(sol.q[1].as_slice());
-                self.values[self.qd0..self.qd0 + N].copy_from_slice(sol.qd[1].as_slice());
+            Ok(s) => {
+                self.values[self.q0..self.q0 + N].copy_from_slice(s.q.as_slice());
+                self.values[self.qd0..self.qd0 + N].copy_from_slice(s.qd.as_slice());
+                self.drift = s.drift;
                 self.t = t + h;
                 Ok(())
             }
@@ -695,6 +785,8 @@ impl<M: GeneratedModel<N, P>, const N: usize, const P: usize> Instance<M, N, P> 
 
 struct Eval<const N: usize> {
     accel: SVector<f64, N>,
+    lambda: Vec<f64>,
+    residuals: Vec<f64>,
     t: f64,
     v: f64,
 }

@@ -49,6 +49,10 @@ pub struct ModelInfo {
     pub prescribed: Vec<Named>,
     /// Basis family names.
     pub families: Vec<String>,
+    /// The run-time inputs (`input` statements), in the order of the model's inputs.
+    pub inputs: Vec<Named>,
+    /// The holonomic constraints' names, in the order of φ and λ (empty: an open chain).
+    pub constraints: Vec<String>,
 }
 
 impl ModelInfo {
@@ -61,6 +65,8 @@ impl ModelInfo {
             coords: M::COORDINATE_QUANTITIES.iter().map(Named::from).collect(),
             prescribed: M::PRESCRIBED_QUANTITIES.iter().map(Named::from).collect(),
             families: M::BASIS_FAMILIES.iter().map(|s| s.to_string()).collect(),
+            inputs: M::INPUT_QUANTITIES.iter().map(Named::from).collect(),
+            constraints: M::CONSTRAINT_NAMES.iter().map(|s| s.to_string()).collect(),
         }
     }
 }
@@ -197,6 +203,16 @@ pub enum Role {
     DerQ(usize),
     /// `der(q̇_k)`, the acceleration.
     DerQd(usize),
+    /// A run-time input of the model (`input` statement) `k`: an actuator force, a
+    /// controller's output; held constant over a Co-Simulation step.
+    ModelInput(usize),
+    /// The residual φ of constraint `k` (zero on the constraint).
+    Residual(usize),
+    /// The multiplier λ of constraint `k` (`Gᵀλ` is the constraint force on the left of
+    /// `M q̈ + Gᵀλ = f`).
+    Multiplier(usize),
+    /// The largest |φ| the last communication step built up before its projection.
+    Drift,
     /// Input: prescribed coordinate `slot`, derivative `order` (0 value, 1 rate, 2 accel).
     Input {
         /// Prescribed slot.
@@ -264,9 +280,72 @@ impl Variable {
     pub fn has_start(&self) -> bool {
         matches!(
             self.role,
-            Role::Param(_) | Role::Setting(_) | Role::Q(_) | Role::Qd(_) | Role::Input { .. }
+            Role::Param(_)
+                | Role::Setting(_)
+                | Role::Q(_)
+                | Role::Qd(_)
+                | Role::Input { .. }
+                | Role::ModelInput(_)
         )
     }
+}
+
+/// Which coordinates are independent: all for an open chain; for a closed one, the names
+/// `free`, one fewer than the coordinates per constraint.
+fn independent(info: &ModelInfo, free: &[String]) -> Result<Vec<bool>, String> {
+    let (n, c) = (info.coords.len(), info.constraints.len());
+    let names = || {
+        info.coords
+            .iter()
+            .map(|x| x.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if c == 0 {
+        if !free.is_empty() {
+            return Err(format!(
+                "model `{}` has no constraints, so every coordinate is independent: \
+                 `--free` is for closed chains",
+                info.name
+            ));
+        }
+        return Ok(vec![true; n]);
+    }
+    let mut out = vec![false; n];
+    for f in free {
+        let k = info
+            .coords
+            .iter()
+            .position(|x| x.name == *f)
+            .ok_or_else(|| {
+                format!(
+                    "`{f}` (in `--free`) is not a coordinate of model `{}`; its coordinates \
+                     are: {}",
+                    info.name,
+                    names()
+                )
+            })?;
+        out[k] = true;
+    }
+    let given = out.iter().filter(|&&x| x).count();
+    if given + c != n {
+        return Err(format!(
+            "model `{}` has {n} coordinates and {c} constraints ({}), so {} coordinate(s) are \
+             independent: name them with `--free NAME,…` (their start values are kept when \
+             initialization ends; the other {c} are solved for from the constraints); {} \
+             named; the coordinates are: {}",
+            info.name,
+            info.constraints.join(", "),
+            n - c,
+            if given == 0 {
+                "none is".to_string()
+            } else {
+                format!("{given} distinct are")
+            },
+            names()
+        ));
+    }
+    Ok(out)
 }
 
 /// Every variable of one FMU, in value-reference order.
@@ -278,6 +357,10 @@ pub struct Layout {
     pub drive: Option<DriveKind>,
     /// How mode shapes and the drive follow from the parameters.
     pub recipe: ShapeRecipe,
+    /// Which coordinates are independent (a closed chain: their start values are kept
+    /// when initialization ends, the others are solved for from the constraints); all of
+    /// them for an open chain.
+    pub free: Vec<bool>,
     /// The variables; the value reference is the position.
     pub vars: Vec<Variable>,
 }
@@ -300,14 +383,18 @@ fn rate_si(si: SiUnit, order: u8) -> SiUnit {
 
 impl Layout {
     /// The variables of `info`'s FMU with prescribed coordinates from `drive` (ignored
-    /// when the model has none).
+    /// when the model has none) and, for a closed chain, the independent coordinates
+    /// `free` (one fewer than the coordinates per constraint).
     ///
     /// # Errors
-    /// A model with bases but no known recipe for its mode shapes, or `--drive trajectory`
-    /// for a model the 3-RPR drive does not fit; the message says why and what to do.
-    pub fn new(info: ModelInfo, drive: DriveKind) -> Result<Self, String> {
+    /// A model with bases but no known recipe for its mode shapes, `--drive trajectory`
+    /// for a model the 3-RPR drive does not fit, or independent coordinates that are
+    /// unknown, of the wrong number, or given for an open chain; the message says why and
+    /// what to do.
+    pub fn new(info: ModelInfo, drive: DriveKind, free: &[String]) -> Result<Self, String> {
         let drive = (!info.prescribed.is_empty()).then_some(drive);
         let recipe = crate::recipe::detect(&info, drive)?;
+        let free = independent(&info, free)?;
         let mut vars = Vec::new();
         let mut push = |name: String, role, causality, unit: &str, si, doc: &str| {
             vars.push(Variable {
@@ -344,6 +431,16 @@ impl Layout {
                 s.doc(),
             );
         }
+        for (k, u) in info.inputs.iter().enumerate() {
+            push(
+                u.name.clone(),
+                Role::ModelInput(k),
+                Causality::Input,
+                &u.unit,
+                u.si,
+                &u.doc,
+            );
+        }
         if drive == Some(DriveKind::Inputs) {
             for (slot, p) in info.prescribed.iter().enumerate() {
                 for order in 0..3u8 {
@@ -371,6 +468,20 @@ impl Layout {
                 }
             }
         }
+        let closed = !info.constraints.is_empty();
+        // A closed chain's start values: kept (independent) or a first guess (dependent).
+        let start_role = |k: usize, rate: bool| match (closed, free[k], rate) {
+            (false, _, _) => "",
+            (true, true, _) => " (independent: its start value is kept when initialization ends)",
+            (true, false, false) => {
+                " (dependent: solved for from the constraints when initialization ends; its \
+                 start value is the first guess)"
+            }
+            (true, false, true) => {
+                " (dependent: solved for from the velocity constraints when initialization \
+                 ends; its start value is not used)"
+            }
+        };
         for (k, c) in info.coords.iter().enumerate() {
             push(
                 c.name.clone(),
@@ -378,7 +489,7 @@ impl Layout {
                 Causality::Output,
                 &c.unit,
                 c.si,
-                &c.doc,
+                &format!("{}{}", c.doc, start_role(k, false)),
             );
         }
         for (k, c) in info.coords.iter().enumerate() {
@@ -388,7 +499,7 @@ impl Layout {
                 Causality::Local,
                 &rate_unit(&c.unit, 1),
                 rate_si(c.si, 1),
-                &format!("rate of {}", c.name),
+                &format!("rate of {}{}", c.name, start_role(k, true)),
             );
         }
         for (k, c) in info.coords.iter().enumerate() {
@@ -433,6 +544,40 @@ impl Layout {
             joule,
             "potential energy",
         );
+        for (k, name) in info.constraints.iter().enumerate() {
+            push(
+                name.clone(),
+                Role::Residual(k),
+                Causality::Output,
+                "",
+                SiUnit::ONE,
+                &format!("residual φ of the constraint {name} (zero on it)"),
+            );
+        }
+        for (k, name) in info.constraints.iter().enumerate() {
+            push(
+                format!("lambda_{name}"),
+                Role::Multiplier(k),
+                Causality::Output,
+                "",
+                SiUnit::ONE,
+                &format!(
+                    "multiplier λ of the constraint {name} (G^T λ is the constraint force on \
+                     the left of M q'' + G^T λ = f)"
+                ),
+            );
+        }
+        if closed {
+            push(
+                "constraint_drift".into(),
+                Role::Drift,
+                Causality::Output,
+                "",
+                SiUnit::ONE,
+                "largest |φ| over the constraints that the last communication step built up \
+                 before its projection onto them (0 before the first step)",
+            );
+        }
         if let ShapeRecipe::Link { .. } = recipe {
             for at_l5 in [false, true] {
                 for chain in 1..=3 {
@@ -465,8 +610,19 @@ impl Layout {
             info,
             drive,
             recipe,
+            free,
             vars,
         })
+    }
+
+    /// Whether the model is a closed chain (its FMU is Co-Simulation only).
+    pub fn closed(&self) -> bool {
+        !self.info.constraints.is_empty()
+    }
+
+    /// The indices of the independent coordinates.
+    pub fn free_indices(&self) -> Vec<usize> {
+        (0..self.free.len()).filter(|&k| self.free[k]).collect()
     }
 
     /// The value reference of the variable with role `role`.

@@ -1,10 +1,11 @@
 //! FMI 2.0 export of flexdyn's generated models: one generic wrapper over the
 //! [`GeneratedModel`](flexdyn_runtime::GeneratedModel) contract serves every model, as Model
-//! Exchange and as Co-Simulation in one FMU.
+//! Exchange and as Co-Simulation in one FMU (a closed chain: Co-Simulation only).
 //!
 //! | module | what |
 //! | --- | --- |
 //! | [`layout`] | the FMU's variables and value references, from a model's names alone |
+//! | [`chain`] | open chain (`M q̈ = rhs`) or closed (the runtime's `constrained`): what `fmi2DoStep` integrates |
 //! | [`description`] | `modelDescription.xml` and the GUID |
 //! | [`recipe`] | parameters → mode shapes (3-RPR link) and the platform drive |
 //! | [`instance`] | one instance in safe Rust: values, FMI state machine, evaluation, `fmi2DoStep` |
@@ -16,6 +17,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod abi;
+pub mod chain;
 pub mod description;
 pub mod instance;
 pub mod layout;

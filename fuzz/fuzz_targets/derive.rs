@@ -1,12 +1,14 @@
-//! Fuzzes the whole front half on arbitrary bytes, as a `read`-like caller runs it:
-//! non-UTF-8 input takes the `parse_bytes` path (one positioned `invalid-utf8` diagnostic),
-//! text goes through `flexdyn_codegen::derive` (parse, check with dimensions, lower,
-//! Lagrange, classify). A panic, a hang (libFuzzer's `-timeout`), a rejection without a
-//! diagnostic or a diagnostic outside the input is a finding.
+//! Fuzzes the whole generator on arbitrary bytes, as `flexdyn emit` runs it: non-UTF-8
+//! input takes the `parse_bytes` path (one positioned `invalid-utf8` diagnostic), text goes
+//! through `flexdyn_codegen::derive` (parse, check with dimensions, lower, Lagrange,
+//! classify), and every model that derives is emitted (`flexdyn_codegen::emit`: constant
+//! hoisting, CSE, blocks, tangents, constraints, the contract, prettyplease). A panic, a hang
+//! (libFuzzer's `-timeout`), a rejection without a diagnostic, a diagnostic outside the input,
+//! or an emission error on a model that derived is a finding.
 #![no_main]
 
 use flexdyn_codegen::parse_bytes;
-use flexdyn_codegen::{GenerateOptions, Options, derive};
+use flexdyn_codegen::{GenerateOptions, Options, derive, emit};
 use libfuzzer_sys::fuzz_target;
 
 /// Inputs beyond this are skipped: models are small, and the work of a derivation grows
@@ -37,11 +39,19 @@ fuzz_target!(|data: &[u8]| {
                 limits: Options { max_terms: 20_000 },
                 ..Default::default()
             };
-            if let Err(f) = derive("fuzz.lag", text, &opts) {
-                in_input(
+            match derive("fuzz.lag", text, &opts) {
+                Err(f) => in_input(
                     f.diagnostics.iter().map(|d| (d.span.start, d.span.end)),
                     data.len(),
-                );
+                ),
+                Ok(derived) => {
+                    let code = emit(&derived, "fuzz.lag")
+                        .unwrap_or_else(|e| panic!("a derived model failed to emit: {e}"));
+                    assert!(
+                        code.contains("pub struct Model"),
+                        "emitted module without its Model"
+                    );
+                }
             }
         }
     }

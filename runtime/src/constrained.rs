@@ -486,6 +486,29 @@ pub struct Control<'a, M, L, const NI: usize> {
     pub law: &'a L,
 }
 
+/// The law of [`Control::held`]: no inputs of its own.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Held;
+
+impl<const N: usize> InputLaw<N, 0> for Held {
+    fn inputs(&self, _t: f64, _q: &SVector<f64, N>, _qd: &SVector<f64, N>) -> [f64; 0] {
+        []
+    }
+}
+
+impl<M> Control<'static, M, Held, 0> {
+    /// No law: the model's inputs stay as the caller set them in the model (a generated
+    /// model's `inputs`, or `GeneratedModel::inputs_mut`), held constant over the run —
+    /// an FMU's inputs over one communication step. Their work is not integrated (the work
+    /// column stays zero).
+    pub fn held() -> Self {
+        Self {
+            slot: |_| &mut [],
+            law: &Held,
+        }
+    }
+}
+
 impl<M, L, const NI: usize> Clone for Control<'_, M, L, NI> {
     fn clone(&self) -> Self {
         *self

@@ -120,6 +120,7 @@ impl PlatformMotion {
         }
     }
 
+    #[inline]
     fn check(&self) -> Result<(), KinematicsError> {
         // The common case, without walking the names: a sum times zero is zero exactly when
         // every term is finite (an overflowing sum of finite terms takes the slow path, which

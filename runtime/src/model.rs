@@ -117,6 +117,14 @@ pub trait GeneratedModel<const N: usize, const P: usize>: Dynamics<N, P> + Sized
     const MODES: usize;
     /// Names of the modal integrals, in table order.
     const INTEGRALS: &'static [&'static str];
+    /// The run-time inputs (`input` statements: actuator forces, a controller's outputs),
+    /// in the order of [`GeneratedModel::inputs_mut`]; empty for a model without any.
+    const INPUT_QUANTITIES: &'static [Quantity] = &[];
+    /// The names of the holonomic constraints (`constraint` statements), in the order of
+    /// `constrained::Constraints::CONSTRAINTS`; empty for an open chain. A wrapper that
+    /// integrates `M q̈ = rhs` alone must refuse a model with any (it would drop the
+    /// constraint forces).
+    const CONSTRAINT_NAMES: &'static [&'static str] = &[];
 
     /// Parameters from a lookup by name; every missing name is reported at once.
     fn params_from_lookup(
@@ -137,6 +145,12 @@ pub trait GeneratedModel<const N: usize, const P: usize>: Dynamics<N, P> + Sized
     fn build(params: Self::Params, integrals: Self::Integrals) -> Result<Self, DynamicsError>;
     /// The parameters this model was built with.
     fn params(&self) -> &Self::Params;
+    /// The model's run-time inputs, in the order of [`GeneratedModel::INPUT_QUANTITIES`]
+    /// (the generated `Model::inputs`): the forces read them at every evaluation, so a
+    /// caller sets them before one. Empty for a model without inputs.
+    fn inputs_mut(&mut self) -> &mut [f64] {
+        &mut []
+    }
 
     /// Builds the model from parameter values by name and mode shapes (ignored by a model
     /// without bases).

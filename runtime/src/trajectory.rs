@@ -459,10 +459,12 @@ impl<T: Trajectory> Drive<T> {
     ) -> Result<DrivePrescription<'_, T, P>, DriveError> {
         let slots = slots(&order)?;
         let beta = order.map(|c| matches!(c, Channel::Beta(_)));
+        let identity = slots.iter().enumerate().all(|(k, &s)| k == s);
         Ok(DrivePrescription {
             drive: self,
             slots,
             beta,
+            identity,
         })
     }
 
@@ -501,6 +503,9 @@ pub struct DrivePrescription<'a, T, const P: usize> {
     slots: [usize; P],
     /// Which slots are a β_i.
     beta: [bool; P],
+    /// Whether slot `k` reads channel `k` for every slot (the 3-RPR models' own order
+    /// `u_1..u_3, β_1..β_3, x, y, θ`): the channels are then copied without an index each.
+    identity: bool,
 }
 
 impl<T, const P: usize> Clone for DrivePrescription<'_, T, P> {
@@ -525,6 +530,14 @@ impl<T: Trajectory, const P: usize> DrivePrescription<'_, T, P> {
         }
         let platform = self.drive.trajectory.motion(t);
         match self.drive.kinematics.solve_used(&platform, beta) {
+            Ok(chains) if self.identity => {
+                let [value, rate, accel] = channels(&platform, &chains);
+                Prescribed {
+                    value: SVector::from_column_slice(&value[..P]),
+                    rate: SVector::from_column_slice(&rate[..P]),
+                    accel: SVector::from_column_slice(&accel[..P]),
+                }
+            }
             Ok(chains) => gather(&channels(&platform, &chains), &self.slots),
             Err(_) => nan(),
         }
@@ -536,7 +549,9 @@ impl<T: Trajectory, const P: usize> Prescription<P> for DrivePrescription<'_, T,
         self.eval(t, true)
     }
 
-    #[inline]
+    /// Always inlined: the solvers pass a model's constant `PRESCRIBED_USE`, so the test for
+    /// β folds away and the result is built in the caller's slot.
+    #[inline(always)]
     fn at_used(&self, t: f64, used: &PrescribedUse<P>) -> Prescribed<P> {
         let beta = used.value.iter().zip(&self.beta).any(|(&u, &b)| u & b);
         self.eval(t, beta)

@@ -1006,3 +1006,142 @@ fn chains_match_dop853_and_their_panels_do_not_grow_with_the_highest_frequency()
         "the panels should not depend on ω_max"
     );
 }
+
+/// One block of ten modes (100 … 10 000 rad/s) whose `K(t) = ε (B cos 30t + C t/T)` is a
+/// combination of two constant matrices, not one factor times one: the Chebyshev scheme's
+/// general path. Ten fast modes make order 1 take the product over its few non-zero
+/// amplitudes and the later orders the dense one; both must agree with Dop853.
+struct TenModes {
+    m: SMatrix<f64, 10, 10>,
+    k0: SMatrix<f64, 10, 10>,
+    b: SMatrix<f64, 10, 10>,
+    c: SMatrix<f64, 10, 10>,
+}
+
+impl TenModes {
+    const T: f64 = 0.05;
+    fn new() -> Self {
+        let m = SMatrix::<f64, 10, 10>::from_fn(|i, j| {
+            if i == j {
+                1.0
+            } else {
+                0.05 / (1.0 + (i + j) as f64)
+            }
+        });
+        let k0 = SMatrix::<f64, 10, 10>::from_fn(|i, j| {
+            if i == j {
+                (100.0 * ((i + 1) * (i + 1)) as f64).powi(2)
+            } else {
+                0.0
+            }
+        });
+        // Symmetric, of the size of the first mode's stiffness.
+        let b = SMatrix::<f64, 10, 10>::from_fn(|i, j| 1e4 / (1.0 + (i as f64 - j as f64).abs()));
+        let c = SMatrix::<f64, 10, 10>::from_fn(|i, j| 1e4 * ((i + j) % 3) as f64 - 5e3);
+        TenModes { m, k0, b, c }
+    }
+    fn kt(&self, t: f64) -> SMatrix<f64, 10, 10> {
+        (self.b * (30.0 * t).cos() + self.c * (t / Self::T)) * 0.02
+    }
+    fn f(t: f64) -> SVector<f64, 10> {
+        SVector::from_fn(|i, _| (1.0 + i as f64).recip() * (1.0 - (60.0 * t).cos()))
+    }
+}
+
+impl Dynamics<10, 0> for TenModes {
+    const COORDINATES: [&'static str; 10] = ["q"; 10];
+    const PRESCRIBED: [&'static str; 0] = [];
+    fn mass(&self, _t: f64, _q: &SVector<f64, 10>, _p: &Prescribed<0>) -> SMatrix<f64, 10, 10> {
+        self.m
+    }
+    fn rhs(
+        &self,
+        t: f64,
+        q: &SVector<f64, 10>,
+        _qd: &SVector<f64, 10>,
+        _p: &Prescribed<0>,
+    ) -> SVector<f64, 10> {
+        Self::f(t) - self.k0 * q - self.kt(t) * q
+    }
+    fn energy(
+        &self,
+        _t: f64,
+        q: &SVector<f64, 10>,
+        qd: &SVector<f64, 10>,
+        _p: &Prescribed<0>,
+    ) -> (f64, f64) {
+        (0.5 * qd.dot(&(self.m * qd)), 0.5 * q.dot(&(self.k0 * q)))
+    }
+}
+
+#[test]
+fn a_parametric_stiffness_of_two_time_functions_matches_dop853() {
+    let sys = TenModes::new();
+    let times = linspace(0.0, TenModes::T, 26);
+    let to_d = |m: SMatrix<f64, 10, 10>| DMatrix::from_column_slice(10, 10, m.as_slice());
+    let q0 = DVector::from_fn(10, |i, _| 1e-6 * (i as f64 - 4.5));
+    let sol = solve_matrices(
+        &to_d(sys.m),
+        &to_d(sys.k0),
+        &|t| to_d(sys.kt(t)),
+        &|t| DVector::from_column_slice(TenModes::f(t).as_slice()),
+        &q0,
+        &DVector::zeros(10),
+        &times,
+        &PerturbationOptions {
+            tol: 1e-10,
+            ..PerturbationOptions::default()
+        },
+    )
+    .unwrap();
+    let z = SVector::<f64, 10>::zeros();
+    let still = |_t: f64| Prescribed::<0>::zero();
+    let reference = simulate(
+        &sys,
+        &still,
+        &SVector::from_column_slice(q0.as_slice()),
+        &z,
+        &times,
+        Method::Dop853,
+        flexdyn_runtime::ode::Tolerances::new(1e-13, 1e-22),
+    )
+    .unwrap();
+    let peak = reference.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
+    let err = sol
+        .q
+        .iter()
+        .zip(&reference.q)
+        .map(|(a, b)| (0..10).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    // ε against its definition at the output times: the reported bound holds it from above
+    // (the output times are not the nodes, so this is a check of size, not of the bound).
+    let chol = to_d(sys.m).cholesky().unwrap();
+    let l_inv = chol.l().try_inverse().unwrap();
+    let k0_hat = &l_inv * to_d(sys.k0) * l_inv.transpose();
+    let eig = k0_hat.clone().symmetric_eigen();
+    let omega_inv = DMatrix::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l.sqrt()));
+    let phi = l_inv.transpose() * &eig.eigenvectors;
+    let exact = times
+        .iter()
+        .map(|&t| {
+            let s = &omega_inv * phi.transpose() * to_d(sys.kt(t)) * &phi * &omega_inv;
+            s.symmetric_eigenvalues().amax()
+        })
+        .fold(0.0, f64::max);
+    println!(
+        "ten modes, K(t) of two functions: order {}, terms {:?}, ε {:.3e} (max at the outputs \
+         {exact:.3e}), error {:.2e} of the peak, interpolation bound {:.2e}",
+        sol.order,
+        sol.terms,
+        sol.epsilon,
+        err / peak,
+        sol.interpolation / sol.scale
+    );
+    assert!(sol.order >= 2, "order {}", sol.order);
+    assert!(err < 1e-10 * peak, "{:e}", err / peak);
+    assert!(
+        sol.epsilon >= 0.9 * exact && sol.epsilon < 3.0 * exact,
+        "ε {} against {exact}",
+        sol.epsilon
+    );
+}

@@ -344,14 +344,71 @@ pub const SPECS: &[Spec] = &[
         1e3,
         "end of the simulated interval (default trajectory.tf)",
     )),
+    // The controller of a closed chain ([control], compliant_3rpr_free only). Zero is valid
+    // (feed-forward alone); the upper ends catch unit mistakes: kp = 1e12 N/m is 26 000 times
+    // the hinge's kx, a loop at 1.9e7 rad/s that RKF45 follows only with steps of ~0.1 ns.
+    opt(range(
+        "control.kp",
+        "N/m",
+        0.0,
+        1e12,
+        "proportional gain of the tracking controller on u_i (closed chains)",
+    )),
+    opt(range(
+        "control.kd",
+        "N s/m",
+        0.0,
+        1e8,
+        "derivative gain of the tracking controller on u_i (closed chains)",
+    )),
 ];
+
+/// How a closed chain's inputs are set (`control.law`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlLaw {
+    /// PD + feed-forward tracking of the inverse kinematics of (5.4) (the runtime's
+    /// `control::PdTracking`), gains `control.kp`, `control.kd`.
+    Pd,
+    /// No inputs: every actuator force is zero.
+    None,
+}
+
+impl ControlLaw {
+    /// Every law, in a fixed order.
+    pub const ALL: [ControlLaw; 2] = [Self::Pd, Self::None];
+
+    /// The law's name on the command line and in a configuration.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Pd => "pd",
+            Self::None => "none",
+        }
+    }
+
+    /// Parses a law's name, suggesting the nearest one when it is unknown.
+    pub fn parse(s: &str) -> Result<Self, AppError> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| AppError::UnknownName {
+                what: "control law",
+                name: input::shown(s),
+                suggestion: input::nearest(s, Self::ALL.iter().map(|k| k.name()))
+                    .map(str::to_string),
+                valid: Self::ALL.iter().map(|k| k.name().to_string()).collect(),
+            })
+    }
+}
+
+/// The numeric keys of `[control]`: only a closed chain's configuration has them.
+const CONTROL_KEYS: [&str; 2] = ["control.kp", "control.kd"];
 
 /// Generalized-α's spectral radius at infinity when `solver.rho_inf` is not set: it damps
 /// the modes a step does not resolve a little, and keeps second order.
 pub const DEFAULT_RHO_INF: f64 = 0.8;
 
 /// Keys whose values are words, not numbers.
-pub const TEXT_KEYS: &[&str] = &["model", "solver.method"];
+pub const TEXT_KEYS: &[&str] = &["model", "solver.method", "control.law"];
 
 /// The range of a numeric key (for commands that check one value at a time).
 pub fn spec(key: &str) -> Option<&'static Spec> {
@@ -365,6 +422,8 @@ pub struct Config {
     pub model: ModelKind,
     /// The default solver of `simulate`.
     pub method: SolverKind,
+    /// The control law of a closed chain (`control.law`; `None` for the other models).
+    pub control: Option<ControlLaw>,
     values: BTreeMap<&'static str, f64>,
 }
 
@@ -374,6 +433,7 @@ impl Config {
         let mut c = Config {
             model,
             method: SolverKind::Rkf45,
+            control: None,
             values: BTreeMap::new(),
         };
         c.apply_toml(
@@ -506,6 +566,10 @@ impl Config {
             self.model = ModelKind::parse(value)?;
             return Ok(());
         }
+        if key == "control.law" {
+            self.control = Some(ControlLaw::parse(value)?);
+            return Ok(());
+        }
         let s = spec(key).ok_or_else(|| unknown_key(key))?;
         let v: f64 = value.parse().map_err(|_| AppError::BadValue {
             key: key.to_string(),
@@ -528,6 +592,7 @@ impl Config {
         if !missing.is_empty() {
             return Err(AppError::MissingKeys { keys: missing });
         }
+        self.validate_control()?;
         let leg = 2.0 * self.get("hinge.Lf") + self.get("link.L");
         let rb = self.get("geometry.Rb");
         if rb <= leg {
@@ -542,6 +607,65 @@ impl Config {
             });
         }
         Ok(())
+    }
+
+    /// A closed chain needs its controller's keys; any other model has no inputs, so a
+    /// `[control]` key there is a mistake, not something to ignore.
+    fn validate_control(&self) -> Result<(), AppError> {
+        let given: Vec<&str> = CONTROL_KEYS
+            .into_iter()
+            .filter(|k| self.values.contains_key(k))
+            .chain(self.control.map(|_| "control.law"))
+            .collect();
+        if self.model.is_closed() {
+            let missing: Vec<String> = CONTROL_KEYS
+                .into_iter()
+                .chain(["control.law"])
+                .filter(|k| !given.contains(k))
+                .map(str::to_string)
+                .collect();
+            if !missing.is_empty() {
+                return Err(AppError::MissingKeys { keys: missing });
+            }
+        } else if let Some(key) = given.first() {
+            let closed: Vec<&str> = ModelKind::closed_chains().map(ModelKind::name).collect();
+            return Err(AppError::BadValue {
+                key: key.to_string(),
+                value: match *key {
+                    "control.law" => self.control.map_or("", ControlLaw::name).to_string(),
+                    k => crate::output::readable(self.get(k)),
+                },
+                expected: format!(
+                    "no value: {} has no run-time inputs (its rigid motion is prescribed); the [control] keys apply to the closed chains ({})",
+                    self.model,
+                    closed.join(", ")
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// The same values for another model: a closed chain's `[control]` keys are taken from
+    /// its defaults where this configuration has none, and an open model drops them.
+    pub fn for_model(&self, kind: ModelKind) -> Result<Config, AppError> {
+        let mut c = self.clone();
+        c.model = kind;
+        if kind.is_closed() {
+            let d = Config::defaults(kind)?;
+            c.control = c.control.or(d.control);
+            for k in CONTROL_KEYS {
+                if let (None, Some(v)) = (c.values.get(k), d.get_opt(k)) {
+                    c.values.insert(spec(k).map_or(k, |s| s.key), v);
+                }
+            }
+        } else {
+            c.control = None;
+            for k in CONTROL_KEYS {
+                c.values.remove(k);
+            }
+        }
+        c.validate()?;
+        Ok(c)
     }
 
     /// The value of a numeric key (a required key always has one after validation; an
@@ -601,7 +725,8 @@ impl Config {
         ))
     }
 
-    /// The model parameters by name: ρ0, ρ1 = ρA, ρI, EI, KAG, L, Lf, mp, Ip, kx, kth1, kth2.
+    /// The model parameters by name: ρ0, ρ1 = ρA, ρI, EI, KAG, L, Lf, mp, Ip, kx, kth1, kth2,
+    /// and the geometry C1, C2, Rb, thb_1..3 (the base joints' angles of the drive).
     /// A model takes the names it declares from this superset.
     ///
     /// # Errors
@@ -610,6 +735,7 @@ impl Config {
         let (a, i) = (self.area(), self.second_moment());
         let rho = self.get("link.rho");
         let (kx, kth1, kth2) = self.hinge_stiffness()?;
+        let angles = flexdyn_runtime::kinematics::StageGeometry::default().joint_angles;
         let rho0 = self
             .get_opt("hinge.rho0")
             .unwrap_or_else(|| rho * self.get("hinge.b") * self.get("hinge.H"));
@@ -626,6 +752,13 @@ impl Config {
             ("kx", kx),
             ("kth1", kth1),
             ("kth2", kth2),
+            // the geometry, for models that close the loops themselves (compliant_3rpr_free)
+            ("C1", self.get("trajectory.C1")),
+            ("C2", self.get("trajectory.C2")),
+            ("Rb", self.get("geometry.Rb")),
+            ("thb_1", angles[0]),
+            ("thb_2", angles[1]),
+            ("thb_3", angles[2]),
         ]))
     }
 

@@ -79,13 +79,13 @@ pub struct Linearization {
 type LinearizeFn = fn(&Config, &Request) -> Result<Linearization, AppError>;
 
 macro_rules! linearize_table {
-    ($($m:ident => $toml:literal),* $(,)?) => {
+    ($($m:ident => $toml:literal $(: $kind:ident)?),* $(,)?) => {
         &[$(linearize_model::<{ crate::models::$m::N }, { crate::models::$m::P }, crate::models::$m::Model> as LinearizeFn),*]
     };
 }
 
 macro_rules! prescribed_table {
-    ($($m:ident => $toml:literal),* $(,)?) => {
+    ($($m:ident => $toml:literal $(: $kind:ident)?),* $(,)?) => {
         &[$(&<crate::models::$m::Model as flexdyn_runtime::Dynamics<
             { crate::models::$m::N },
             { crate::models::$m::P },
@@ -221,6 +221,12 @@ pub fn deflection_rows(coordinates: &[&str], shapes: &Basis, length: f64) -> Vec
 
 /// Linearises a configuration's model as `request` says.
 pub fn linearize(cfg: &Config, request: &Request) -> Result<Linearization, AppError> {
+    if cfg.model.is_closed() {
+        return Err(AppError::ClosedChain {
+            model: cfg.model,
+            what: "linearize does not solve constraints (a linearisation on the constraint manifold is not implemented); simulate and sweep run it".into(),
+        });
+    }
     // Both tables are expanded from the same list as `ModelKind::all`, so the index is in range.
     LINEARIZE[cfg.model.index()](cfg, request)
 }

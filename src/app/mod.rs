@@ -9,7 +9,9 @@
 //! | [`plot`] | SVG line plots (plotters, no system fonts needed) |
 //! | [`report`] | the HTML report `index.html` |
 //! | [`linearize`] | a configuration's model linearised about its motion at one time: A, B, C, D and the modes |
+//! | [`closed`] | closed chains: the constrained solver with a controller's inputs, λ, drift, energy balance, tracking error |
 //! | [`sim`] | a configuration → generated model, prescribed motion, solved time series (RKF45, Dopri5, Dop853, generalized-α, BDF, ESDIRK34, perturbation) |
+//! | [`points`] | a sweep's points (grids over keys, CSV files), shards and their merge |
 //! | [`sweep`] | parameter sweeps in parallel, with a progress bar |
 //! | [`reproduce`] | Figures 4–10: data, plots, report |
 //!
@@ -18,17 +20,19 @@
 //! is the runtime's own typed error (with its time, step or component), wrapped in a
 //! [`ModelError`] that says which stage it came from.
 
+pub mod closed;
 pub mod config;
 pub mod linearize;
 pub mod models;
 pub mod plot;
+pub mod points;
 pub mod report;
 pub mod reproduce;
 pub mod sim;
 pub mod sweep;
 pub mod table;
 
-pub use config::{Config, ModelKind, SolverKind};
+pub use config::{Config, ControlLaw, ModelKind, SolverKind};
 
 use std::path::PathBuf;
 
@@ -118,7 +122,7 @@ pub enum AppError {
     /// A key at the top level of a configuration file, where only `model` belongs.
     #[error(
         "{origin}: `{key}` is at the top level, but configuration keys live in tables ([link], \
-         [hinge], [platform], [geometry], [trajectory], [solver]){}",
+         [hinge], [platform], [geometry], [trajectory], [solver], [control]){}",
         top_level_hint(dotted)
     )]
     TopLevelKey {
@@ -172,6 +176,28 @@ pub enum AppError {
         name: String,
         /// What went wrong.
         error: PlotError,
+    },
+    /// A typed number that is not a finite number.
+    #[error(transparent)]
+    Number(#[from] crate::input::NumberError),
+    /// Arguments that contradict each other, said in a sentence that tells what to give.
+    #[error("{0}")]
+    Usage(String),
+    /// An error at one place: a line of a points file, or one point of a sweep.
+    #[error("{at}: {error}")]
+    At {
+        /// Where, in words (`points.csv, line 3`, `at link.h = 0.002, link.G = 1e10`).
+        at: String,
+        /// What went wrong there.
+        error: Box<AppError>,
+    },
+    /// A closed chain asked for what the application does not do with one.
+    #[error("{model} is a closed chain: {what}")]
+    ClosedChain {
+        /// The model.
+        model: ModelKind,
+        /// What is not supported, and what is.
+        what: String,
     },
     /// Building or solving a model failed. As for [`AppError::Io`], the cause is part of the
     /// message and not a `source`, so a report says it once; match on `error` for the
@@ -232,6 +258,12 @@ pub enum ModelError {
     /// The perturbation solver refused the model or failed.
     #[error("perturbation: {0}")]
     Perturbation(#[from] PerturbationError),
+    /// The constrained solver (an evaluation, the projection, the assembly, the integrator).
+    #[error("closed chain: {0}")]
+    Constrained(#[from] flexdyn_runtime::constrained::RunError),
+    /// The controller's settings.
+    #[error("controller: {0}")]
+    Control(#[from] flexdyn_runtime::control::ControlError),
     /// A coordinate the application reads is not one of the model's.
     #[error("no coordinate `{name}`")]
     NoCoordinate {

@@ -19,10 +19,22 @@ struct Entry {
     toml: &'static str,
     /// The model's basis families, in declaration order.
     families: &'static [&'static str],
+    /// Whether it is a closed chain (constraints, and inputs a controller sets).
+    closed: bool,
+}
+
+/// `true` for an entry of `with_configured_models!` marked `: closed`.
+macro_rules! is_closed {
+    () => {
+        false
+    };
+    (closed) => {
+        true
+    };
 }
 
 macro_rules! entries {
-    ($($m:ident => $toml:literal),* $(,)?) => {
+    ($($m:ident => $toml:literal $(: $kind:ident)?),* $(,)?) => {
         &[$(Entry {
             name: <crate::models::$m::Model as GeneratedModel<
                 { crate::models::$m::N },
@@ -33,6 +45,7 @@ macro_rules! entries {
                 { crate::models::$m::N },
                 { crate::models::$m::P },
             >>::BASIS_FAMILIES,
+            closed: is_closed!($($kind)?),
         }),*]
     };
 }
@@ -50,6 +63,9 @@ impl ModelKind {
     /// `compliant_3rpr_eb`: the Euler–Bernoulli equations (3.20), which Figures 4–10 compare
     /// with (3.17).
     pub const EULER_BERNOULLI: ModelKind = ModelKind::known("compliant_3rpr_eb");
+    /// `compliant_3rpr_free`: the stage as a closed chain, its rigid motion free and driven
+    /// by actuator forces from a tracking controller (Figure 10b).
+    pub const FREE: ModelKind = ModelKind::known("compliant_3rpr_free");
 
     /// The model of a name the application's own commands rely on; a name missing from the
     /// table fails the build (this is a constant evaluation).
@@ -104,6 +120,17 @@ impl ModelKind {
         Theory::of_bases(self.entry().families).unwrap_or(Theory::Timoshenko)
     }
 
+    /// Whether the model is a closed chain: constraints, solved by the application's
+    /// constrained path (`app::closed`), with inputs set by a controller (`[control]`).
+    pub fn is_closed(self) -> bool {
+        self.entry().closed
+    }
+
+    /// The closed-chain models, in file order.
+    pub fn closed_chains() -> impl Iterator<Item = ModelKind> {
+        Self::all().filter(|k| k.is_closed())
+    }
+
     /// The default configuration text of this model (the TOML file in `models/`).
     pub fn default_toml(self) -> &'static str {
         self.entry().toml
@@ -153,8 +180,15 @@ mod tests {
         let names: Vec<&str> = ModelKind::all().map(ModelKind::name).collect();
         assert_eq!(
             names,
-            ["compliant_3rpr", "compliant_3rpr_eb", "compliant_3rpr_full"]
+            [
+                "compliant_3rpr",
+                "compliant_3rpr_eb",
+                "compliant_3rpr_free",
+                "compliant_3rpr_full"
+            ]
         );
+        let closed: Vec<&str> = ModelKind::closed_chains().map(ModelKind::name).collect();
+        assert_eq!(closed, ["compliant_3rpr_free"]);
         assert_eq!(ModelKind::TIMOSHENKO.theory(), Theory::Timoshenko);
         assert_eq!(ModelKind::EULER_BERNOULLI.theory(), Theory::EulerBernoulli);
         for k in ModelKind::all() {

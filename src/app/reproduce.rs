@@ -11,9 +11,10 @@ use rayon::prelude::*;
 use super::config::{Config, ModelKind, SolverKind};
 use super::linearize;
 use super::plot::{Mark, Plot, Series};
+use super::points::linspace;
 use super::report::{FigureReport, Verdict};
 use super::sim::{self, Run, Settings, max_abs};
-use super::sweep::{linspace, progress, with_value};
+use super::sweep::{progress, with_value};
 use super::table::Table;
 use super::{AppError, ModelError, report};
 
@@ -26,15 +27,20 @@ pub struct Plan {
     pub sweep_points: usize,
     /// Points of the frequency curves of Figure 4.
     pub frequency_points: usize,
+    /// Points of Figure 10b's sweep of the free model (odd, so that Table 2's notch is the
+    /// middle one; each is a constrained run, the costliest of the reproduction); 0 leaves
+    /// Figure 10b and the tracking figure out.
+    pub free_points: usize,
 }
 
 impl Default for Plan {
-    /// 1001 samples, 13 sweep points, 41 frequency points.
+    /// 1001 samples, 13 sweep points, 41 frequency points, 5 points of the free model.
     fn default() -> Self {
         Self {
             samples: 1001,
             sweep_points: 13,
             frequency_points: 41,
+            free_points: 5,
         }
     }
 }
@@ -42,8 +48,14 @@ impl Default for Plan {
 impl Plan {
     fn jobs(&self) -> u64 {
         // fig4: 2 theories × points; fig5–7: 2 runs; fig8: points; fig9: 3 × points;
-        // fig10: 2 × points + 1; figspin: 2 × (points + 1); assembling the report: 1.
-        (4 * self.frequency_points + 6 * self.sweep_points + 6) as u64
+        // fig10: 2 × points + 1; fig10b and figtrack: the free model's points + 2;
+        // figspin: 2 × (points + 1); assembling the report: 1.
+        let free = if self.free_points == 0 {
+            0
+        } else {
+            self.free_points + 2
+        };
+        (4 * self.frequency_points + 6 * self.sweep_points + 6 + free) as u64
     }
 }
 
@@ -758,6 +770,209 @@ fn fig10(cx: &Figures) -> Result<Figure, AppError> {
     })
 }
 
+/// A closed chain's data of a run (every run of `compliant_3rpr_free` has them).
+fn closed(r: &Run) -> Result<&super::closed::ClosedChain, AppError> {
+    r.closed.as_ref().ok_or_else(|| AppError::ClosedChain {
+        model: r.model,
+        what: "its run has no closed-chain data".to_string(),
+    })
+}
+
+/// The notch thickness range of Figure 10b, m: around Table 2's t = 0.5 mm, where Lobontiu's
+/// k_θ ∝ about t^2.5 spans a factor of 15.
+const FREE_THICKNESS: (f64, f64) = (0.25e-3, 0.75e-3);
+
+/// Figure 10b and the tracking figure: the free model (`compliant_3rpr_free`) under the
+/// default tracking control, its peak |W_1(L/2)| as the hinge stiffness varies through the
+/// notch thickness t (A.1–A.4 depend on t and R, not on the hinge length), against the
+/// prescribed model's; and the platform's tracking error along (5.4) at the defaults.
+fn fig10b(cx: &Figures) -> Result<[Figure; 2], AppError> {
+    let free = cx.base.for_model(ModelKind::FREE)?;
+    let t0 = free.get("hinge.t");
+    let ts = linspace(
+        FREE_THICKNESS.0,
+        FREE_THICKNESS.1,
+        cx.plan.free_points.max(2),
+    );
+    let centre = ts.iter().position(|t| (t - t0).abs() <= 1e-12 * t0);
+    // the sweep's runs, the base's (unless it is among them) and the prescribed reference
+    let mut jobs: Vec<Option<f64>> = ts.iter().map(|t| Some(*t)).collect();
+    if centre.is_none() {
+        jobs.push(None);
+    }
+    let runs: Vec<Run> = jobs
+        .par_iter()
+        .map(|t| {
+            let cfg = match t {
+                Some(t) => with_value(&free, "hinge.t", *t)?,
+                None => free.clone(),
+            };
+            cx.run(&cfg, SolverKind::Rkf45)
+        })
+        .collect::<Result<_, AppError>>()?;
+    let prescribed = cx.run(cx.base, SolverKind::Rkf45)?;
+    let base_run = &runs[centre.unwrap_or(ts.len())];
+    let n = ts.len();
+    let stiff: Vec<(f64, f64, f64)> = ts
+        .iter()
+        .map(|&t| with_value(&free, "hinge.t", t)?.hinge_stiffness())
+        .collect::<Result<_, AppError>>()?;
+    let kx: Vec<f64> = stiff.iter().map(|s| s.0).collect();
+    let kth: Vec<f64> = stiff.iter().map(|s| s.1).collect();
+    let peaks: Vec<f64> = runs[..n].iter().map(max_w1).collect();
+    let track: Vec<f64> = runs[..n]
+        .iter()
+        .map(|r| Ok(closed(r)?.max_tracking_error()))
+        .collect::<Result<_, AppError>>()?;
+    let rot: Vec<f64> = runs[..n]
+        .iter()
+        .map(|r| Ok(closed(r)?.max_rotation_error()))
+        .collect::<Result<_, AppError>>()?;
+    let presc_peak = max_w1(&prescribed);
+    let rel: Vec<f64> = peaks.iter().map(|p| p / presc_peak - 1.0).collect();
+    let table = Table::new()
+        .with("hinge_t_m", ts.clone())?
+        .with("kx_n_per_m", kx.clone())?
+        .with("kth_nm_per_rad", kth.clone())?
+        .with("max_w1_mid_free_m", peaks.clone())?
+        .with("max_w1_mid_prescribed_m", vec![presc_peak; n])?
+        .with("free_over_prescribed_minus_1", rel.clone())?
+        .with("max_tracking_error_m", track.clone())?
+        .with("max_rotation_error_rad", rot.clone())?;
+    let gains = closed(base_run)?.control.gains;
+    let gain_text = gains.map_or("no inputs".to_string(), |g| {
+        format!(
+            "k_p = {:.3e} N/m, k_d = {:.3e} N s/m, feed-forward k_x u* + m_u ü* (m_u = {:.3e} kg)",
+            g.kp, g.kd, g.m_ff
+        )
+    });
+    // deflection against stiffness: k_θ grows with t
+    let falls = monotonic(&peaks) == -1;
+    let change = (peaks[n - 1] / peaks[0] - 1.0).abs();
+    let measured = vec![
+        format!(
+            "With the rigid motion free and the default tracking control ({gain_text}), as the notch thickness t grows from {:.2} to {:.2} mm, Lobontiu's k_θ grows from {:.4} to {:.4} N m/rad and k_x from {:.4e} to {:.4e} N/m, and the peak midpoint deflection of link 1 {} with the stiffness: {:.4e} to {:.4e} m ({:+.3} %).",
+            ts[0] * 1e3,
+            ts[n - 1] * 1e3,
+            kth[0],
+            kth[n - 1],
+            kx[0],
+            kx[n - 1],
+            trend(&peaks)
+                .replace("increases", "rises")
+                .replace("decreases", "falls"),
+            peaks[0],
+            peaks[n - 1],
+            100.0 * (peaks[n - 1] / peaks[0] - 1.0)
+        ),
+        format!(
+            "The prescribed-motion model's peak is {presc_peak:.4e} m whatever the hinges (Figure 10): the free model's lies {:+.3} % to {:+.3} % from it across the sweep; the difference is the rigid motion's tracking error, which the links feel through β̈ and u (first order in 1/k_p, tests/compliant_3rpr_free.rs).",
+            100.0 * rel.iter().copied().fold(f64::INFINITY, f64::min),
+            100.0 * rel.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        ),
+        format!(
+            "The platform follows (5.4) to {:.3e} … {:.3e} m in position and {:.3e} … {:.3e} rad in orientation across the sweep.",
+            track.iter().copied().fold(f64::INFINITY, f64::min),
+            track.iter().copied().fold(0.0, f64::max),
+            rot.iter().copied().fold(f64::INFINITY, f64::min),
+            rot.iter().copied().fold(0.0, f64::max)
+        ),
+        if falls {
+            format!(
+                "So the direction of the paper's claim holds once the rigid motion is free (softer hinges, larger deflection), but the effect is small: {:.3} % over a {:.1}-fold range of k_θ, against the {:+.3} % by which the free model differs from the prescribed one at Table 2's hinges. Under tracking control the links are forced by the platform's motion, which the controller holds to (5.4) whatever the springs (the feed-forward compensates k_x, the feedback the rest); the hinges act only through what the controller lets stray, and not through the hinge length (Figure 10).",
+                100.0 * change,
+                kth[n - 1] / kth[0],
+                100.0 * rel[centre.unwrap_or(n / 2)]
+            )
+        } else {
+            format!(
+                "The deflection does not fall steadily as the hinges stiffen ({}), against the paper's claim.",
+                trend(&peaks)
+            )
+        },
+    ];
+    let verdict = if falls {
+        Verdict::Qualified
+    } else {
+        Verdict::NotConfirmed
+    };
+    let fig_b = Figure {
+        report: FigureReport {
+            id: "fig10b".into(),
+            title: "Deflection versus hinge stiffness, rigid motion free (closed chain)".into(),
+            caption: "Peak |W_1(L/2, t)| of compliant_3rpr_free (the closed chain: u_i, β_i and the platform pose free, six loop-closure constraints, actuator forces from PD + feed-forward tracking of (5.4) at the defaults of models/compliant_3rpr_free.toml), RKF45 with projection, as the notch thickness t varies the hinge stiffness (Lobontiu A.1, A.2); dashed: the prescribed-motion model compliant_3rpr.".into(),
+            claim: "When the hinge stiffness decreases, the deflection of the link increases.".into(),
+            measured,
+            verdict,
+        },
+        table,
+        plots: vec![Plot {
+            title: "Fig. 10b — peak midpoint deflection vs hinge stiffness (free rigid motion)".into(),
+            x_label: "hinge stiffness k_θ [N m/rad]".into(),
+            y_label: "max |W1(L/2)| [µm]".into(),
+            series: vec![
+                Series::line("free rigid motion, tracking control", kth.clone(), um(&peaks)),
+                Series::line("prescribed rigid motion (3.17)", kth.clone(), um(&vec![presc_peak; n]))
+                    .with_mark(Mark::Dashed),
+            ],
+        }],
+    };
+
+    // the tracking error along (5.4) at the defaults
+    let c = closed(base_run)?;
+    let times = ms(&base_run.times);
+    let xf = free.get("trajectory.xf");
+    let err = c.max_tracking_error();
+    let table = Table::new()
+        .with("t_s", base_run.times.clone())?
+        .with("xp_error_m", c.tracking[0].clone())?
+        .with("yp_error_m", c.tracking[1].clone())?
+        .with("thp_error_rad", c.tracking[2].clone())?
+        .with("w1_mid_free_m", base_run.w_mid[0].clone())?
+        .with("work_inputs_j", c.work.clone())?
+        .with("energy_change_j", c.energy_change.clone())?;
+    let follows = err < 0.01 * xf.abs() && c.energy_balance <= 1e-9 && c.max_drift <= 1e-12;
+    let nm = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| x * 1e9).collect() };
+    let measured = vec![
+        format!(
+            "Under the default tracking control ({gain_text}) the platform's largest position error along (5.4) is {err:.3e} m, {:.3e} of the travel x_f = {xf:e} m; the largest orientation error is {:.3e} rad.",
+            err / xf.abs(),
+            c.max_rotation_error()
+        ),
+        format!(
+            "The constraints drift by at most {:.3e} m over one output interval before each projection (largest residual after: {:.3e} m).",
+            c.max_drift, c.max_residual
+        ),
+        format!(
+            "The work of the actuator forces, {:.6e} J at the end, equals the change of T + V to {:.3e} of max(|T| + |V|) = {:.4e} J (the model has no damping).",
+            c.work.last().copied().unwrap_or(0.0),
+            c.energy_balance,
+            c.energy_scale
+        ),
+    ];
+    let fig_t = Figure {
+        report: FigureReport {
+            id: "figtrack".into(),
+            title: "Platform tracking error along (5.4), rigid motion free".into(),
+            caption: "x_p − x*(t) and y_p − y*(t) of compliant_3rpr_free at the defaults (Table 2's hinges), under PD + feed-forward tracking of the inverse kinematics of (5.4); the CSV also has θ_p − θ*, W_1(L/2), the inputs' work and the change of T + V.".into(),
+            claim: "The paper prescribes the rigid motion: the platform moves along (5.4) exactly.".into(),
+            measured,
+            verdict: if follows { Verdict::Confirmed } else { Verdict::Qualified },
+        },
+        table,
+        plots: vec![Plot {
+            title: "Fig. 10c — platform tracking error along (5.4)".into(),
+            x_label: "time [ms]".into(),
+            y_label: "tracking error [nm]".into(),
+            series: vec![
+                Series::line("x_p − x*", times.clone(), nm(&c.tracking[0])),
+                Series::line("y_p − y*", times, nm(&c.tracking[1])).with_mark(Mark::Dashed),
+            ],
+        }],
+    };
+    Ok([fig_b, fig_t])
+}
+
 /// Frequencies of the links spinning at a constant rate β̇ (every `beta_i_dot`, from the pose
 /// at t = 0), by `linearize`, for the Euler–Bernoulli and Timoshenko models, against (3.24)
 /// `ω² = ω₀² − β̇²` (with the corrected β_jL, docs/errata.md §3.23); and each model's critical
@@ -924,7 +1139,20 @@ pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figur
             Ok((rk?, pt?))
         },
         || -> Result<Vec<Figure>, AppError> {
-            Ok(vec![fig4(&cx)?, fig8(&cx)?, fig9(&cx)?, fig10(&cx)?])
+            let (open, free) = rayon::join(
+                || -> Result<Vec<Figure>, AppError> {
+                    Ok(vec![fig4(&cx)?, fig8(&cx)?, fig9(&cx)?, fig10(&cx)?])
+                },
+                || -> Result<Vec<Figure>, AppError> {
+                    if cx.plan.free_points == 0 {
+                        return Ok(Vec::new());
+                    }
+                    Ok(fig10b(&cx)?.into())
+                },
+            );
+            let mut figs = open?;
+            figs.extend(free?);
+            Ok(figs)
         },
     );
     let (rk, pt) = runs?;

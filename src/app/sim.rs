@@ -24,6 +24,7 @@ use flexdyn_runtime::perturbation::{PerturbationOptions, solve_dynamics};
 use flexdyn_runtime::trajectory::{Drive, Paper54};
 use flexdyn_runtime::{Dynamics, GeneratedModel, ModeShapes, Prescribed, Prescription};
 
+use super::closed::ClosedChain;
 use super::config::{Config, ModelKind, SolverKind};
 use super::table::Table;
 use super::{AppError, ModelError};
@@ -32,8 +33,21 @@ use super::{AppError, ModelError};
 type SimulateFn = fn(&Config, &Settings, &BTreeMap<&'static str, f64>) -> Result<Run, AppError>;
 
 macro_rules! simulate_table {
-    ($($m:ident => $toml:literal),* $(,)?) => {
-        &[$(simulate_model::<{ crate::models::$m::N }, { crate::models::$m::P }, crate::models::$m::Model> as SimulateFn),*]
+    ($($m:ident => $toml:literal $(: $kind:ident)?),* $(,)?) => {
+        &[$(simulate_table!(@ $m $($kind)?)),*]
+    };
+    (@ $m:ident) => {
+        simulate_model::<{ crate::models::$m::N }, { crate::models::$m::P }, crate::models::$m::Model> as SimulateFn
+    };
+    // a closed chain: the constrained solver with a controller (`app::closed`)
+    (@ $m:ident closed) => {
+        super::closed::simulate::<
+            { crate::models::$m::N },
+            { crate::models::$m::P },
+            { crate::models::$m::C },
+            { crate::models::$m::NI },
+            crate::models::$m::Model,
+        > as SimulateFn
     };
 }
 
@@ -185,6 +199,8 @@ pub struct Run {
     pub series: Option<SeriesInfo>,
     /// Wall time of the solve, s.
     pub wall_time: f64,
+    /// A closed chain's multipliers, inputs, energy balance, drift and tracking error.
+    pub closed: Option<ClosedChain>,
 }
 
 impl Run {
@@ -224,6 +240,22 @@ impl Run {
         for i in 0..3 {
             t.push(format!("w{}_l5", i + 1), self.w_l5[i].clone())?;
         }
+        if let Some(c) = &self.closed {
+            for (j, name) in c.constraints.iter().enumerate() {
+                t.push(
+                    format!("lambda_{name}"),
+                    c.lambda.iter().map(|l| l[j]).collect(),
+                )?;
+            }
+            for (j, name) in c.inputs.iter().enumerate() {
+                t.push(name.clone(), c.input.iter().map(|u| u[j]).collect())?;
+            }
+            t.push("work_inputs_j", c.work.clone())?;
+            t.push("energy_change_j", c.energy_change.clone())?;
+            for (j, name) in ["xp", "yp", "thp"].iter().enumerate() {
+                t.push(format!("{name}_error"), c.tracking[j].clone())?;
+            }
+        }
         Ok(t)
     }
 
@@ -248,6 +280,35 @@ impl Run {
                 "interpolation_estimate_m": s.interpolation,
             })
         });
+        let closed = self.closed.as_ref().map(|c| {
+            let lambda: serde_json::Map<String, serde_json::Value> = c
+                .constraints
+                .iter()
+                .enumerate()
+                .map(|(j, name)| {
+                    let col: Vec<f64> = c.lambda.iter().map(|l| l[j]).collect();
+                    (name.clone(), max_abs(&col).into())
+                })
+                .collect();
+            serde_json::json!({
+                "control_law": c.control.law.name(),
+                "gains": c.control.gains.map(|g| serde_json::json!({
+                    "kp_n_per_m": g.kp,
+                    "kd_n_s_per_m": g.kd,
+                    "feed_forward_stiffness_n_per_m": g.k_ff,
+                    "feed_forward_mass_kg": g.m_ff,
+                })),
+                "max_abs_lambda": lambda,
+                "max_drift_before_projection_m": c.max_drift,
+                "max_constraint_residual_m": c.max_residual,
+                "work_of_inputs_j": c.work.last().copied().unwrap_or(0.0),
+                "energy_change_j": c.energy_change.last().copied().unwrap_or(0.0),
+                "energy_balance_relative": c.energy_balance,
+                "energy_scale_j": c.energy_scale,
+                "max_tracking_error_m": c.max_tracking_error(),
+                "max_rotation_error_rad": c.max_rotation_error(),
+            })
+        });
         serde_json::json!({
             "model": self.model.name(),
             "solver": self.solver.name(),
@@ -258,6 +319,7 @@ impl Run {
             "natural_frequencies_hz": self.omega.iter().map(|w| w / (2.0 * std::f64::consts::PI)).collect::<Vec<_>>(),
             "solver_statistics": stats,
             "perturbation": series,
+            "closed_chain": closed,
             "wall_time_s": self.wall_time,
         })
     }
@@ -358,13 +420,41 @@ pub fn simulate_model<const N: usize, const P: usize, M: GeneratedModel<N, P> + 
         }
     };
     let wall_time = started.elapsed().as_secs_f64();
+    Ok(run_of(
+        kind,
+        settings.solver,
+        cfg,
+        &shapes,
+        &M::COORDINATES,
+        times,
+        &qs,
+        stats,
+        series,
+        wall_time,
+    ))
+}
 
+/// A [`Run`] from solved coordinates: the deflections `W_i(L/2)`, `W_i(L/5)` from the
+/// `delta_i_j` (read by name) and the basis.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_of<const N: usize>(
+    kind: ModelKind,
+    solver: SolverKind,
+    cfg: &Config,
+    shapes: &Basis,
+    coordinates: &[&str; N],
+    times: Vec<f64>,
+    qs: &[SVector<f64, N>],
+    stats: Option<Stats>,
+    series: Option<SeriesInfo>,
+    wall_time: f64,
+) -> Run {
     let modes = shapes.modes();
-    let (phi_mid, phi_l5) = deflection_shapes(&shapes, cfg.get("link.L"));
-    let cm: Vec<Option<(usize, usize)>> = M::COORDINATES.iter().map(|n| chain_mode(n)).collect();
+    let (phi_mid, phi_l5) = deflection_shapes(shapes, cfg.get("link.L"));
+    let cm: Vec<Option<(usize, usize)>> = coordinates.iter().map(|n| chain_mode(n)).collect();
     let mut w_mid: [Vec<f64>; 3] = Default::default();
     let mut w_l5: [Vec<f64>; 3] = Default::default();
-    for q in &qs {
+    for q in qs {
         let (mut m, mut f) = ([0.0; 3], [0.0; 3]);
         for (c, slot) in cm.iter().enumerate() {
             if let Some((i, j)) = *slot
@@ -381,11 +471,11 @@ pub fn simulate_model<const N: usize, const P: usize, M: GeneratedModel<N, P> + 
             w_l5[i].push(f[i]);
         }
     }
-    Ok(Run {
+    Run {
         model: kind,
-        solver: settings.solver,
+        solver,
         times,
-        coordinates: M::COORDINATES.iter().map(|s| s.to_string()).collect(),
+        coordinates: coordinates.iter().map(|s| s.to_string()).collect(),
         q: qs.iter().map(|q| q.iter().copied().collect()).collect(),
         w_mid,
         w_l5,
@@ -395,7 +485,8 @@ pub fn simulate_model<const N: usize, const P: usize, M: GeneratedModel<N, P> + 
         stats,
         series,
         wall_time,
-    })
+        closed: None,
+    }
 }
 
 /// Solves `model` by the perturbation series of section 4 at `times`, from rest: the series

@@ -1,5 +1,6 @@
 //! `flexdyn fmu MODEL.lag [-o OUT.fmu] [--config FILE.toml] [--set NAME=VALUE]… [--drive
-//! trajectory|inputs]`: an FMI 2.0 FMU (Model Exchange and Co-Simulation) of any model.
+//! trajectory|inputs] [--free NAME,…]`: an FMI 2.0 FMU (Model Exchange and Co-Simulation;
+//! Co-Simulation only for a closed chain) of any model.
 
 use std::path::PathBuf;
 
@@ -37,6 +38,11 @@ pub struct Args {
     /// Where the prescribed coordinates come from.
     #[arg(long, value_enum)]
     pub drive: Option<Drive>,
+    /// A closed chain's independent coordinates, one per degree of freedom (coordinates
+    /// minus constraints): their start values are kept when initialization ends, the others
+    /// are solved for from the constraints (`--free theta`).
+    #[arg(long, value_name = "NAME,…", value_delimiter = ',')]
+    pub free: Vec<String>,
     /// Where the FMU's crate is built (default: target/embed-build of the flexdyn checkout,
     /// shared by every build so dependencies compile once).
     #[arg(long, value_name = "DIR")]
@@ -60,13 +66,19 @@ pub fn run(args: Args) -> miette::Result<()> {
             Drive::Inputs => DriveKind::Inputs,
         }),
         build_dir: args.build_dir,
+        free: args.free,
     };
     let report = build_fmu(&req)?;
     let drive = report.drive.map_or(String::new(), |d| {
         format!(", prescribed motion from {}", d.name())
     });
+    let kinds = if report.co_simulation_only {
+        "Co-Simulation only: a closed chain"
+    } else {
+        "Model Exchange + Co-Simulation"
+    };
     flexdyn::output::print(format!(
-        "wrote {} (FMI 2.0 Model Exchange + Co-Simulation, modelIdentifier {}, {} variables{drive})\n",
+        "wrote {} (FMI 2.0 {kinds}, modelIdentifier {}, {} variables{drive})\n",
         report.path.display(),
         report.model_identifier,
         report.variables,

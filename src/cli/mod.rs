@@ -33,7 +33,8 @@ enum Command {
     Derive(derive::Args),
     /// Print the generated Rust module of a model (the bytes build.rs writes).
     Emit(emit::Args),
-    /// Build an FMI 2.0 FMU (Model Exchange and Co-Simulation) of any model.
+    /// Build an FMI 2.0 FMU (Model Exchange and Co-Simulation) of any model; a closed chain's
+    /// is Co-Simulation only.
     Fmu(fmu::Args),
     /// Build a C library (shared and static) of any model, with its header.
     #[command(name = "emit-c")]
@@ -46,7 +47,7 @@ enum Command {
     Hinge(hinge::Args),
     /// Simulate a compliant 3-RPR model and write the time series as CSV.
     Simulate(simulate::Args),
-    /// Sweep one parameter, in parallel, and write a metric per value as CSV.
+    /// Sweep parameters (a range, a grid over several, or points from a CSV file), in parallel, and write a metric per point as CSV.
     Sweep(sweep::Args),
     /// Reproduce the paper's Figures 4–10: CSV data, SVG plots and an HTML report.
     Reproduce(reproduce::Args),

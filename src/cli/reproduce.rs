@@ -38,7 +38,7 @@ pub fn run(args: Args) -> miette::Result<()> {
             help = "drop --model, and `model` from --set and the configuration file; the \
                     physical values of every figure come from the configuration",
             "reproduce takes no model: each figure runs the models it compares (compliant_3rpr, \
-             and compliant_3rpr_eb in Figures 4 and 9)"
+             compliant_3rpr_eb in Figures 4 and 9, compliant_3rpr_free in Figure 10b)"
         ));
     }
     let reports = reproduce(&cfg, &args.out, Plan::default())?;

@@ -13,7 +13,8 @@ use flexdyn::output;
 #[derive(Debug, Clone, clap::Args)]
 pub struct ConfigArgs {
     /// The model: compliant_3rpr (Timoshenko, (3.17)), compliant_3rpr_eb (Euler–Bernoulli,
-    /// (3.20)) or compliant_3rpr_full ((3.17) with the complete rotary inertia).
+    /// (3.20)), compliant_3rpr_full ((3.17) with the complete rotary inertia) or
+    /// compliant_3rpr_free (the closed chain, rigid motion free, driven by a controller).
     #[arg(long)]
     pub model: Option<String>,
     /// A TOML file with any subset of the keys of models/compliant_3rpr.toml.
@@ -64,10 +65,21 @@ pub struct Args {
     /// Number of uniformly spaced output times (default: solver.samples, 1001).
     #[arg(long, allow_hyphen_values = true)]
     samples: Option<f64>,
+    /// A closed chain's controller: pd (PD + feed-forward tracking of (5.4)) or none (no
+    /// inputs) (default: control.law).
+    #[arg(long)]
+    control: Option<String>,
+    /// Proportional gain of the pd controller, N/m, in [0, 1e12] (default: control.kp).
+    #[arg(long, allow_hyphen_values = true)]
+    kp: Option<f64>,
+    /// Derivative gain of the pd controller, N s/m, in [0, 1e8] (default: control.kd).
+    #[arg(long, allow_hyphen_values = true)]
+    kd: Option<f64>,
     /// Write the time series to this CSV file (default: print it on standard output).
     #[arg(long, value_name = "FILE.csv")]
     out: Option<PathBuf>,
-    /// Print a JSON summary (solver statistics, max |w| per link, ε, wall time).
+    /// Print a JSON summary (solver statistics, max |w| per link, ε, wall time; for a closed
+    /// chain also λ, drift, energy balance and tracking error).
     #[arg(long)]
     json: bool,
 }
@@ -78,12 +90,17 @@ pub fn run(args: Args) -> miette::Result<()> {
     if let Some(s) = &args.solver {
         cfg.method = SolverKind::parse(s)?;
     }
+    if let Some(law) = &args.control {
+        cfg.set(&format!("control.law={law}"))?;
+    }
     for (key, v) in [
         ("solver.rtol", args.rtol),
         ("solver.atol", args.atol),
         ("solver.t_end", args.t_end),
         ("solver.samples", args.samples),
         ("solver.rho_inf", args.rho_inf),
+        ("control.kp", args.kp),
+        ("control.kd", args.kd),
     ] {
         if let Some(v) = v {
             cfg.set_value(key, v)?;

@@ -1,4 +1,5 @@
-//! `flexdyn fmu`: a model file → an FMI 2.0 FMU (Model Exchange and Co-Simulation).
+//! `flexdyn fmu`: a model file → an FMI 2.0 FMU (Model Exchange and Co-Simulation; a closed
+//! chain, Co-Simulation only, its independent coordinates named by `--free`).
 //!
 //! The model is generated in-process; its tables (names, units, docs, bases) give the FMU's
 //! variables through `flexdyn_fmi::Layout`, the same function the binary uses, so the value
@@ -28,8 +29,9 @@ pub enum FmuError {
     /// The generator could not emit the model's Rust (an internal error).
     #[error(transparent)]
     Emit(#[from] flexdyn_codegen::EmitError),
-    /// The model does not fit an FMU as asked (constraints or run-time inputs, no recipe, a
-    /// drive mismatch), or values are missing or unknown, said in a sentence.
+    /// The model does not fit an FMU as asked (no recipe, a drive mismatch, a closed chain's
+    /// independent coordinates missing or wrong), or values are missing or unknown, said in
+    /// a sentence.
     #[error("{0}")]
     Model(String),
     /// The configuration was refused.
@@ -69,6 +71,8 @@ pub fn model_info(d: &Derived) -> ModelInfo {
         coords: d.coords.iter().map(named).collect(),
         prescribed: d.prescribed.iter().map(named).collect(),
         families: d.bases.iter().map(|b| b.name.clone()).collect(),
+        inputs: d.inputs.iter().map(named).collect(),
+        constraints: d.constraints.iter().map(|c| c.entry.name.clone()).collect(),
     }
 }
 
@@ -85,6 +89,9 @@ pub struct FmuRequest {
     pub set: Vec<(String, f64)>,
     /// The drive (default: the trajectory for 3-RPR models, inputs otherwise).
     pub drive: Option<DriveKind>,
+    /// A closed chain's independent coordinates: their start values are kept when
+    /// initialization ends, the others are solved for from the constraints.
+    pub free: Vec<String>,
     /// The build directory (default [`cargo::default_build_dir`]).
     pub build_dir: Option<PathBuf>,
 }
@@ -100,6 +107,8 @@ pub struct FmuReport {
     pub guid: String,
     /// The drive built in.
     pub drive: Option<DriveKind>,
+    /// Whether the FMU is Co-Simulation only (a closed chain).
+    pub co_simulation_only: bool,
     /// Number of variables.
     pub variables: usize,
 }
@@ -183,10 +192,25 @@ fn platform() -> (&'static str, &'static str) {
 }
 
 /// The FMU crate's `src/lib.rs`.
-fn lib_rs(name: &str, guid: &str, drive: DriveKind) -> String {
+fn lib_rs(name: &str, guid: &str, drive: DriveKind, layout: &Layout) -> String {
     let drive = match drive {
         DriveKind::Trajectory => "Trajectory",
         DriveKind::Inputs => "Inputs",
+    };
+    let free: Vec<String> = if layout.closed() {
+        layout
+            .free_indices()
+            .iter()
+            .map(|&k| format!("{:?}", layout.info.coords[k].name))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let free = free.join(", ");
+    let chain = if layout.closed() {
+        ", constraints = model::C"
+    } else {
+        ""
     };
     format!(
         "//! FMI 2.0 FMU of the model `{name}`, written by `flexdyn fmu` — do not edit.\n\
@@ -196,9 +220,10 @@ fn lib_rs(name: &str, guid: &str, drive: DriveKind) -> String {
          mod model;\n\n\
          const SPEC: flexdyn_fmi::abi::Spec = flexdyn_fmi::abi::Spec {{\n    \
              guid: \"{guid}\",\n    \
-             drive: flexdyn_fmi::DriveKind::{drive},\n\
+             drive: flexdyn_fmi::DriveKind::{drive},\n    \
+             free: &[{free}],\n\
          }};\n\n\
-         flexdyn_fmi::export_fmi2!(model::Model, model::N, model::P, SPEC);\n"
+         flexdyn_fmi::export_fmi2!(model::Model, model::N, model::P, SPEC{chain});\n"
     )
 }
 
@@ -212,21 +237,24 @@ pub fn build_fmu(req: &FmuRequest) -> Result<FmuReport, FmuError> {
     let source = flexdyn_codegen::read_model(&req.model, &shown)?;
     let opts = flexdyn_codegen::GenerateOptions::default();
     let derived = flexdyn_codegen::derive(&shown, &source, &opts)?;
-    super::refuse_unsupported(&derived, "an FMU").map_err(FmuError::Model)?;
     let code = flexdyn_codegen::emit(&derived, &shown)?;
     let info = model_info(&derived);
     let drive = req
         .drive
         .unwrap_or_else(|| flexdyn_fmi::recipe::default_drive(&info));
-    let layout = Layout::new(info, drive).map_err(FmuError::Model)?;
+    let layout = Layout::new(info, drive, &req.free).map_err(FmuError::Model)?;
     let name = layout.info.name.clone();
 
     let mut cfg = configuration(req, &name)?;
     let (starts, stop) = start_values(&layout, cfg.as_mut(), &req.set)?;
 
-    // The GUID covers what fixes the interface: the model text, the drive, this version.
+    // The GUID covers what fixes the interface: the model text, the drive, the independent
+    // coordinates of a closed chain, this version.
     let mut id = source.clone().into_bytes();
     id.extend_from_slice(format!("\0{}\0{}", drive.name(), env!("CARGO_PKG_VERSION")).as_bytes());
+    if layout.closed() {
+        id.extend_from_slice(format!("\0{}", req.free.join(",")).as_bytes());
+    }
     let guid = flexdyn_fmi::guid(&id);
     let tool = format!("flexdyn {}", env!("CARGO_PKG_VERSION"));
     let xml = flexdyn_fmi::model_description(
@@ -241,7 +269,7 @@ pub fn build_fmu(req: &FmuRequest) -> Result<FmuReport, FmuError> {
     .map_err(|e| FmuError::Model(format!("model `{name}`: {e}")))?;
     let start_text = flexdyn_fmi::description::start_values_text(&layout, &starts);
 
-    let lib = lib_rs(&name, &guid, drive);
+    let lib = lib_rs(&name, &guid, drive, &layout);
     let spec = CrateSpec {
         package: format!("fmu-{}-{}", name.replace('_', "-"), drive.name()),
         lib_name: name.clone(),
@@ -291,6 +319,7 @@ pub fn build_fmu(req: &FmuRequest) -> Result<FmuReport, FmuError> {
         model_identifier: name,
         guid,
         drive: layout.drive,
+        co_simulation_only: layout.closed(),
         variables: layout.vars.len(),
     })
 }

@@ -51,7 +51,8 @@ def bad_sequence(fmu, steps):
     told; the process going on afterwards (no crash, no abort) is the point.
 
     Steps: ["instantiate", "ModelExchange"|"CoSimulation"], ["setup"], ["enter"], ["exit"],
-    ["derivatives"], ["set", name, value], ["step", t, h]."""
+    ["derivatives"], ["set", name, value], ["step", t, h]. A refused fmi2Instantiate ends
+    the sequence there (status null, no instance to reset)."""
     from ctypes import byref, c_double
     from fmpy import calloc, free
     from fmpy.fmi1 import FMICallException
@@ -81,11 +82,14 @@ def bad_sequence(fmu, steps):
     except Exception:
         pass
     kind = steps[0][1]
+    # A Co-Simulation-only FMU (a closed chain) asked for Model Exchange: its binary's
+    # fmi2Instantiate must refuse (return NULL and say why through the logger).
+    identifier = (md.modelExchange or md.coSimulation).modelIdentifier
     if kind == "ModelExchange":
         fmu_ = FMU2Model(
             guid=md.guid,
             unzipDirectory=extract(fmu),
-            modelIdentifier=md.modelExchange.modelIdentifier,
+            modelIdentifier=identifier,
             instanceName="bad",
         )
     else:
@@ -102,7 +106,16 @@ def bad_sequence(fmu, steps):
         try:
             op = step[0]
             if op == "instantiate":
-                fmu_.instantiate(loggingOn=True, callbacks=callbacks)
+                try:
+                    fmu_.instantiate(loggingOn=True, callbacks=callbacks)
+                except FMICallException:
+                    raise
+                except Exception:
+                    # FMPy raises a plain Exception when fmi2Instantiate returns NULL.
+                    failed = {"failed_at": k, "call": "fmi2Instantiate", "status": None}
+                    failed["messages"] = messages
+                    failed["reset"] = None
+                    return failed
             elif op == "setup":
                 fmu_.setupExperiment(startTime=0.0)
             elif op == "enter":

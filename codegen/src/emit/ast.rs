@@ -30,7 +30,7 @@ thread_local! {
     /// Literals already built: `Lit::new` re-parses the literal's text, which cost a tenth
     /// of the emission; a clone is cheaper. The cache only saves work: a literal's tree is a
     /// function of its kind and value.
-    static LITS: std::cell::RefCell<std::collections::HashMap<(LitKind, u64), Lit>> =
+    static LITS: std::cell::RefCell<crate::sym::FxMap<(LitKind, u64), Lit>> =
         Default::default();
 }
 

@@ -84,6 +84,26 @@ pub fn contract_impl(d: &Derived) -> Result<String, String> {
         .max()
         .unwrap_or(0);
     let modes = proc_macro2::Literal::usize_unsuffixed(modes);
+    // Only a model with inputs or constraints gets these items (the trait's defaults say
+    // "none"), so the modules of the other models are unchanged.
+    let inputs = (!d.inputs.is_empty()).then(|| {
+        let quantities: Vec<TokenStream> = d.inputs.iter().map(quantity).collect();
+        quote! {
+            const INPUT_QUANTITIES: &'static [Quantity] = &[#(#quantities),*];
+        }
+    });
+    let inputs_mut = (!d.inputs.is_empty()).then(|| {
+        quote! {
+            fn inputs_mut(&mut self) -> &mut [f64] {
+                &mut self.inputs
+            }
+        }
+    });
+    let constraints = (!d.constraints.is_empty()).then(|| {
+        quote! {
+            const CONSTRAINT_NAMES: &'static [&'static str] = &CONSTRAINTS;
+        }
+    });
     let tokens = quote! {
         use flexdyn_runtime::{Quantity, SiUnit};
         /// The contract every generated model fulfils: names, units and constructors for
@@ -99,6 +119,8 @@ pub fn contract_impl(d: &Derived) -> Result<String, String> {
             const BASIS_FAMILIES: &'static [&'static str] = &[#(#families),*];
             const MODES: usize = #modes;
             const INTEGRALS: &'static [&'static str] = &Integrals::NAMES;
+            #inputs
+            #constraints
             fn params_from_lookup(
                 lookup: impl FnMut(&str) -> Option<f64>,
             ) -> Result<Params, ParamError> {
@@ -124,6 +146,7 @@ pub fn contract_impl(d: &Derived) -> Result<String, String> {
             fn params(&self) -> &Params {
                 &self.params
             }
+            #inputs_mut
         }
     };
     let file: syn::File =

@@ -7,7 +7,8 @@
 //! hoisted into the model's constant pool, and every other interior node used more than once
 //! becomes a `let` temporary, emitted in dependency order.
 
-use std::collections::HashMap;
+// Keyed by expression ids: the fast non-cryptographic hasher of the symbolic engine.
+use crate::sym::FxMap as HashMap;
 
 use crate::sym::{Atom, Ctx, ExprId, Node};
 
@@ -164,10 +165,10 @@ pub struct Plan {
 /// constructor, which computes the pool itself).
 pub fn plan(ctx: &Ctx, an: &mut Analysis, roots: &[ExprId], pool: &mut Pool, hoist: bool) -> Plan {
     // Use counts over the DAG restricted to what is not hoisted.
-    let mut uses: HashMap<ExprId, usize> = HashMap::new();
-    let mut hoisted: HashMap<ExprId, usize> = HashMap::new();
+    let mut uses: HashMap<ExprId, usize> = HashMap::default();
+    let mut hoisted: HashMap<ExprId, usize> = HashMap::default();
     let mut order: Vec<ExprId> = Vec::new(); // post-order of first visits
-    let mut visited: HashMap<ExprId, ()> = HashMap::new();
+    let mut visited: HashMap<ExprId, ()> = HashMap::default();
     for &r in roots {
         *uses.entry(r).or_default() += 1;
         visit(
@@ -183,7 +184,7 @@ pub fn plan(ctx: &Ctx, an: &mut Analysis, roots: &[ExprId], pool: &mut Pool, hoi
         );
     }
     let mut temps = Vec::new();
-    let mut temp_of = HashMap::new();
+    let mut temp_of = HashMap::default();
     for id in order {
         if hoisted.contains_key(&id) || is_leaf(ctx, id) {
             continue;

@@ -49,6 +49,17 @@ pub struct EmitError {
 /// Most terms summed in one emitted statement; longer sums become `let` partial sums.
 const TERMS_PER_STATEMENT: usize = 64;
 
+/// Most modal integrals that `Integrals` names one field each. A larger table (the 3-RPR
+/// model has 175 integrals at 7 modes, 224 at 8 and 3 200 at 32) is one array `values` in the
+/// order of `NAMES`: thousands of named fields, with their struct literals in `compute` and
+/// `from_lookup` and a `match` arm each in `get`, cost rustc seconds (more than half of the
+/// r = 32 module's compile time, BENCHMARKS.md) and no reader scans them; `NAMES` and
+/// `TABLE` still say what each index integrates. Small models keep the names, which are what
+/// a reader of `Model::new` wants. The bound sits at the same size as the constant blocks
+/// ([`blocks::MIN_BLOCK`], 8 modes), so one module (r = 8, compiled warning-free by the tests)
+/// exercises both.
+const NAMED_INTEGRALS_MAX: usize = 200;
+
 /// Longest list of equations written into the `Model` doc comment, in characters.
 const EQUATIONS_DOC_LIMIT: usize = 20_000;
 
@@ -62,7 +73,8 @@ pub const GENERATOR: &str = concat!("flexdyn-codegen ", env!("CARGO_PKG_VERSION"
 /// own (`syn` trees cannot cross threads): the frame (the items before and after `Model`,
 /// which need no constant pool) on a worker, `Model` and its methods here. `prettyplease`
 /// prints a file item by item, so the parts joined are the whole file's text (tested). The
-/// worker also writes `Model`'s doc text (the equations) and sends it over.
+/// worker also writes `Model`'s doc text (the equations) and sends it over, and prints the
+/// `GeneratedModel` impl.
 pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
     let (frame, model) = std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::channel();
@@ -72,7 +84,10 @@ pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
                 let e = Emitter::new(d);
                 // Dropped unsent only if the worker panics; then `Model` writes it itself.
                 let _ = tx.send(e.summary_doc());
-                e.print(Part::Frame, None)
+                let frame = e.print(Part::Frame, None);
+                // The `GeneratedModel` impl reads only the tables: printed here too, off the
+                // critical path (`Model`'s bodies on the calling thread).
+                (frame, contract::contract_impl(d))
             });
         let model = Emitter::new(d).print(Part::Model, Some(rx));
         let frame = match worker {
@@ -80,11 +95,19 @@ pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
                 .join()
                 .unwrap_or_else(|payload| std::panic::resume_unwind(payload)),
             // No thread to be had: print the frame here.
-            Err(_) => Emitter::new(d).print(Part::Frame, None),
+            Err(_) => (
+                Emitter::new(d).print(Part::Frame, None),
+                contract::contract_impl(d),
+            ),
         };
         (frame, model)
     });
-    let (frame, model) = (frame?, model?);
+    let ((frame, contract), model) = (frame, model?);
+    let frame = frame?;
+    let contract = contract.map_err(|detail| EmitError {
+        model: d.name.clone(),
+        detail,
+    })?;
     let mut out = String::with_capacity(frame.iter().map(String::len).sum::<usize>() + 200);
     let _ = writeln!(
         out,
@@ -93,10 +116,7 @@ pub fn emit(d: &Derived, source_path: &str) -> Result<String, EmitError> {
     out.push_str(&frame[0]);
     out.push_str(&model[0]);
     out.push_str(&frame[1]);
-    out.push_str(&contract::contract_impl(d).map_err(|detail| EmitError {
-        model: d.name.clone(),
-        detail,
-    })?);
+    out.push_str(&contract);
     Ok(out)
 }
 
@@ -135,7 +155,7 @@ struct Emitter<'d> {
     an: Analysis,
     pool: Pool,
     /// Grouped constant products and sums made during rendering, by their pool slot.
-    grouped: std::collections::HashMap<ExprId, usize>,
+    grouped: crate::sym::FxMap<ExprId, usize>,
     /// Function bodies built as `syn` statements, spliced into the parsed scaffolding.
     bodies: Vec<Vec<Stmt>>,
     /// Values of associated constants built as `syn` trees, spliced likewise.
@@ -241,6 +261,11 @@ impl<'d> Emitter<'d> {
         }
     }
 
+    /// Whether `Integrals` is one array rather than named fields ([`NAMED_INTEGRALS_MAX`]).
+    fn integrals_array(&self) -> bool {
+        self.d.integrals.len() > NAMED_INTEGRALS_MAX
+    }
+
     fn is_zero(&self, id: ExprId) -> bool {
         matches!(self.ctx.node(id), Node::Num(r) if r.is_zero())
     }
@@ -265,6 +290,10 @@ impl<'d> Emitter<'d> {
         };
         match *a {
             Atom::Param(i) => ast::field(owner("params"), &d.params[i as usize].name),
+            Atom::ModalIntegral(i) if self.integrals_array() => ast::index(
+                ast::field(owner("integrals"), "values"),
+                ast::usize_lit(i as usize),
+            ),
             Atom::ModalIntegral(i) => ast::field(owner("integrals"), &d.integrals[i as usize].name),
             Atom::Coord { index, order } => {
                 let i = ast::usize_lit(index as usize);
@@ -1220,6 +1249,21 @@ impl<'d> Emitter<'d> {
         } else {
             quote!(_params)
         };
+        let doc_struct = if self.integrals_array() {
+            doc(&wrap(&format!(
+                "The modal integrals of the model: one number per distinct product of basis \
+                 functions (with derivative orders) and a power of the variable, evaluated by \
+                 quadrature once per parameter set. With {} of them they are one array, in the \
+                 order of `NAMES` (`TABLE` says what each one integrates).",
+                fields.len()
+            )))
+        } else {
+            quote! {
+                /// The modal integrals of the model: one number per distinct product of basis
+                /// functions (with derivative orders) and a power of the variable, evaluated by
+                /// quadrature once per parameter set.
+            }
+        };
         let (fields_tokens, names_expr, table, compute_body, lookup_body, get_body) = if fields
             .is_empty()
         {
@@ -1235,6 +1279,36 @@ impl<'d> Emitter<'d> {
                 quote! {
                     let _ = name;
                     None
+                },
+            )
+        } else if self.integrals_array() {
+            let names_expr =
+                self.expr_slot(ast::array(names.iter().map(|n| ast::str_lit(n)).collect()));
+            let table_expr = self.expr_slot(ast::array(entries));
+            let mut compute = temps;
+            compute.push(parse_quote!(let mut values = [0.0; #ni];));
+            compute.push(parse_quote!(
+                    flexdyn_runtime::quadrature::modal_table(shapes, &Self::TABLE, &[#(#bounds),*], &mut values)?;
+                ));
+            compute.push(Stmt::Expr(parse_quote!(Ok(Self { values })), None));
+            (
+                quote!({
+                    /// The values, in the order of `NAMES` and `TABLE`.
+                    pub values: [f64; #ni],
+                }),
+                names_expr,
+                quote! {
+                    /// The table, in the order of `NAMES`: each integral's shape factors
+                    /// (family, mode, x-derivative), power of x and interval (the bounds
+                    /// `compute` passes).
+                    pub const TABLE: [ModalEntry<'static>; #ni] = #table_expr;
+                },
+                self.body(compute),
+                quote! {
+                    Ok(Self { values: flexdyn_runtime::dynamics::lookup_all(&Self::NAMES, lookup)? })
+                },
+                quote! {
+                    Self::NAMES.iter().position(|n| *n == name).map(|k| self.values[k])
                 },
             )
         } else {
@@ -1284,9 +1358,7 @@ impl<'d> Emitter<'d> {
             )
         };
         quote! {
-            /// The modal integrals of the model: one number per distinct product of basis
-            /// functions (with derivative orders) and a power of the variable, evaluated by
-            /// quadrature once per parameter set.
+            #doc_struct
             #[derive(Clone, Copy, Debug, PartialEq #default)]
             pub struct Integrals #fields_tokens
 

@@ -169,11 +169,25 @@ where
                 cache.entries[k].0 = t;
                 cache.entries[k].1 = self.prescription.at_used(t, &S::PRESCRIBED_USE);
                 let (used, p) = (&S::PRESCRIBED_USE, &cache.entries[k].1);
-                let bad_p = (0..P).find(|&i| {
+                let bad = |i: usize| {
                     (used.value[i] && !p.value[i].is_finite())
                         || (used.rate[i] && !p.rate[i].is_finite())
                         || (used.accel[i] && !p.accel[i].is_finite())
+                };
+                // The common case without a branch per slot: `x · 0` is 0 for every finite
+                // `x` and NaN otherwise, so the sum is 0 exactly when every used value is
+                // finite; the culprit is looked for only when it is not.
+                let zero = (0..P).fold(0.0, |acc, i| {
+                    let pick = |on: bool, x: f64| if on { x * 0.0 } else { 0.0 };
+                    acc + pick(used.value[i], p.value[i])
+                        + pick(used.rate[i], p.rate[i])
+                        + pick(used.accel[i], p.accel[i])
                 });
+                let bad_p = if zero == 0.0 {
+                    None
+                } else {
+                    (0..P).find(|&i| bad(i))
+                };
                 if let Some(i) = bad_p {
                     cache.entries[k].0 = f64::NAN;
                     drop(cache);
@@ -210,7 +224,7 @@ where
             dy.fill(0.0);
             return;
         }
-        if !(all_finite(y) && t.is_finite()) {
+        if !t.is_finite() {
             dy.fill(f64::NAN);
             return;
         }
@@ -221,23 +235,26 @@ where
             return;
         };
         match result {
-            Ok(a) => {
-                if let Some(i) = (!all_finite(a.as_slice()))
-                    .then(|| a.iter().position(|v| !v.is_finite()))
-                    .flatten()
-                {
-                    self.record(OdeError::Dynamics {
-                        t,
-                        source: DynamicsError::NonFinite {
-                            t,
-                            what: format!("the acceleration of {}", S::COORDINATES[i]),
-                        },
-                    });
-                    dy.fill(0.0);
-                    return;
-                }
+            // The hot path: one scan of the accelerations, none of the state.
+            Ok(a) if all_finite(a.as_slice()) => {
                 dy[..N].copy_from_slice(qd.as_slice());
                 dy[N..].copy_from_slice(a.as_slice());
+            }
+            // A non-finite state (a trial stage of a too-long step) is not the model's
+            // fault: NaN, so the solver rejects the step. Looked at only when the
+            // accelerations are not finite (a finite result from a non-finite `q̇` still
+            // carries it into `dy`).
+            _ if !all_finite(y) => dy.fill(f64::NAN),
+            Ok(a) => {
+                let i = a.iter().position(|v| !v.is_finite()).unwrap_or(0);
+                self.record(OdeError::Dynamics {
+                    t,
+                    source: DynamicsError::NonFinite {
+                        t,
+                        what: format!("the acceleration of {}", S::COORDINATES[i]),
+                    },
+                });
+                dy.fill(0.0);
             }
             Err(source) => {
                 self.record(OdeError::Dynamics { t, source });

@@ -30,6 +30,15 @@
 //! matches the value and rate at the panel's start. Polynomial forcing is therefore
 //! integrated exactly, to every order, and the cost per panel is independent of `ω_max`.
 //!
+//! **Cost.** Per block, the samples of `K(t)` are written as `Σ_a c_a(t) K_a` with as few
+//! constant matrices `K_a` as they need (Gram–Schmidt on the node matrices; the 3-RPR chains'
+//! `K(t) = −β̇ᵢ² ρ₁ Q¹` needs one, a general `K(t)` at most one per node), so `Φᵀ K_a Φ` and
+//! ε are computed once per matrix, not per node. All amplitudes of a block and order are
+//! transformed between node values and coefficients by one matrix product, the forcing
+//! products are one product per node (or, while few amplitudes are non-zero, as for order 1,
+//! only those), and the output is two products per panel and block. What Gram–Schmidt drops
+//! (at most `RANK_TOL` of a node's `K`) is added to the interpolation bound.
+//!
 //! **Error estimates.** Per order, the interpolation error is bounded from the last two
 //! Chebyshev coefficients of every interpolated forcing (`|δη| ≤ T max|δg| / ω`, or
 //! `T² max|δg| / 2`, the Duhamel bound) plus what truncating an amplitude to degree `D`
@@ -39,7 +48,7 @@
 //! the slow-mode limit the slots' particular and homogeneous parts cancel by orders of
 //! magnitude.)
 
-use nalgebra::{Complex, DMatrix, DVector};
+use nalgebra::{Complex, DMatrix, DMatrixView, DMatrixViewMut, DVector};
 
 use super::{
     PerturbationError, PerturbationOptions, PerturbationSolution, check_dim, eval_parametric,
@@ -60,8 +69,10 @@ struct Cheb {
     x: Vec<f64>,
     /// coefficients = `v2c` · values.
     v2c: DMatrix<f64>,
-    /// values = `c2v` · coefficients.
-    c2v: DMatrix<f64>,
+    /// `v2cᵀ`: many rows of values at once are transformed by one product, `rows · v2cᵀ`.
+    v2c_t: DMatrix<f64>,
+    /// `c2vᵀ`, likewise for coefficients to values.
+    c2v_t: DMatrix<f64>,
 }
 
 impl Cheb {
@@ -74,7 +85,13 @@ impl Cheb {
             let wk = if k == 0 || k == d { 0.5 } else { 1.0 };
             2.0 / d as f64 * wj * wk * (pi * (j * k) as f64 / d as f64).cos()
         });
-        Cheb { d, x, v2c, c2v }
+        Cheb {
+            d,
+            x,
+            v2c_t: v2c.transpose(),
+            c2v_t: c2v.transpose(),
+            v2c,
+        }
     }
 
     /// Complex coefficients from complex values (two real transforms).
@@ -90,37 +107,12 @@ impl Cheb {
             })
             .collect()
     }
-
-    fn values(&self, coeffs: &[C]) -> Vec<C> {
-        let n = self.d + 1;
-        (0..n)
-            .map(|j| {
-                let mut acc = C::new(0.0, 0.0);
-                for (k, c) in coeffs.iter().enumerate().take(n) {
-                    acc += c * self.c2v[(j, k)];
-                }
-                acc
-            })
-            .collect()
-    }
 }
 
 /// `|c_{D−1}| + |c_D|`: the usual estimate of a Chebyshev interpolant's error.
 fn tail(c: &[C]) -> f64 {
     let n = c.len();
     c[n - 1].norm() + c[n - 2].norm()
-}
-
-/// Coefficients of `f'` from those of `f` (same length).
-fn deriv(c: &[C]) -> Vec<C> {
-    let n = c.len();
-    let mut d = vec![C::new(0.0, 0.0); n + 1];
-    for k in (1..n).rev() {
-        d[k - 1] = d[k + 1] + c[k] * (2.0 * k as f64);
-    }
-    d[0] *= 0.5;
-    d.truncate(n);
-    d
 }
 
 /// Coefficients of `∫_{−1}^τ f` (one longer).
@@ -288,13 +280,123 @@ fn blocks(
     Ok(out)
 }
 
-/// `K(t)` and `f(t)` at every node of `panels` panels, in time order, projected on the blocks'
-/// modes; `None` if `K(t)` couples two blocks somewhere (the caller merges them).
+/// One block's `K(t)` at the nodes as `Σ_a c_a(t) K_a`, with constant matrices `K_a` found
+/// from the samples themselves (Gram–Schmidt on the node matrices, Frobenius inner product),
+/// so the modal projection `Φᵀ K_a Φ` is made once per matrix instead of once per node. A
+/// 3-RPR chain's `K(t) = −β̇ᵢ² ρ₁ Q¹` is one matrix; a general `K(t)` has at most one per node.
+struct Parametric {
+    /// `Φᵀ K_a Φ`.
+    modal: Vec<DMatrix<f64>>,
+    /// Their transposes (the dense forcing product multiplies from the right).
+    modal_t: Vec<DMatrix<f64>>,
+    /// `[panel]` → the factors `c_a` at the nodes, `R × (D + 1)`, nodes in the order of
+    /// `Cheb::x`.
+    factors: Vec<DMatrix<f64>>,
+    /// A bound on `‖Φᵀ δK Φ‖_F` for the part `δK` of a node's matrix left outside the span
+    /// (at most `RANK_TOL` of that node's own norm: rounding, for the 3-RPR models).
+    dropped: f64,
+}
+
+/// `y += a x` for matrices of one shape.
+fn add_scaled(y: &mut DMatrix<f64>, a: f64, x: &DMatrix<f64>) {
+    for (yi, xi) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
+        *yi += a * xi;
+    }
+}
+
+/// Relative size (Frobenius) below which the part of a node's `K(t)` outside the span of the
+/// matrices found so far is dropped; the dropped part enters the interpolation bound.
+const RANK_TOL: f64 = 1e-13;
+
+/// The span of a block's node matrices while they are sampled.
+#[derive(Default)]
+struct Span {
+    /// Orthonormal (Frobenius) basis, in the block's coordinates.
+    basis: Vec<DMatrix<f64>>,
+    /// `[panel][node]` → the coefficients on the basis as it was when the node was added.
+    coef: Vec<Vec<Vec<f64>>>,
+    /// The largest dropped residual (Frobenius).
+    dropped: f64,
+}
+
+impl Span {
+    /// The coefficients of `kb` on the basis, extended by `kb`'s residual when that is not
+    /// negligible (classical Gram–Schmidt, twice, for orthogonality to rounding).
+    fn add(&mut self, kb: &DMatrix<f64>) -> Vec<f64> {
+        let norm = kb.norm();
+        let mut c = vec![0.0; self.basis.len()];
+        if norm == 0.0 {
+            return c;
+        }
+        let mut r = kb.clone();
+        for _ in 0..2 {
+            for (ca, u) in c.iter_mut().zip(&self.basis) {
+                let d = u.dot(&r);
+                *ca += d;
+                add_scaled(&mut r, -d, u);
+            }
+        }
+        let rn = r.norm();
+        if rn > RANK_TOL * norm {
+            r /= rn;
+            self.basis.push(r);
+            c.push(rn);
+        } else {
+            self.dropped = self.dropped.max(rn);
+        }
+        c
+    }
+
+    /// The modal form of the span on `bl`'s modes, and the block's share of ε: the largest
+    /// `Σ_a |c_a| ‖Ω⁻¹ Φᵀ K_a Φ Ω⁻¹‖₂` over the nodes (exact when there is one matrix).
+    fn modal(self, bl: &Block, nd: usize) -> (Parametric, f64) {
+        let nb = bl.idx.len();
+        let pt = bl.phi.transpose();
+        let modal: Vec<DMatrix<f64>> = self.basis.iter().map(|u| &pt * u * &bl.phi).collect();
+        let sigma: Vec<f64> = modal
+            .iter()
+            .map(|m| {
+                let scaled =
+                    DMatrix::from_fn(nb, nb, |r, s| m[(r, s)] / (bl.omega[r] * bl.omega[s]));
+                let asym = (&scaled - scaled.transpose()).amax();
+                if asym <= 1e-12 * scaled.amax() {
+                    scaled.symmetric_eigenvalues().amax()
+                } else {
+                    scaled.singular_values().max()
+                }
+            })
+            .collect();
+        let rank = modal.len();
+        let factors: Vec<DMatrix<f64>> = self
+            .coef
+            .iter()
+            .map(|nodes| DMatrix::from_fn(rank, nd, |a, j| nodes[j].get(a).copied().unwrap_or(0.0)))
+            .collect();
+        let mut epsilon: f64 = 0.0;
+        for f in &factors {
+            for j in 0..nd {
+                let e: f64 = (0..rank).map(|a| f[(a, j)].abs() * sigma[a]).sum();
+                epsilon = epsilon.max(e);
+            }
+        }
+        let modal_t = modal.iter().map(|m| m.transpose()).collect();
+        let parametric = Parametric {
+            modal,
+            modal_t,
+            factors,
+            dropped: bl.phi.norm_squared() * self.dropped,
+        };
+        (parametric, epsilon)
+    }
+}
+
+/// `K(t)` and `f(t)` at every node of `panels` panels, projected on the blocks' modes; `None`
+/// if `K(t)` couples two blocks somewhere (the caller merges them).
 struct Sampled {
-    /// `[panel][block][node]` → `Φᵀ K Φ` (block modal), nodes in the order of `Cheb::x`.
-    b: Vec<Vec<Vec<DMatrix<f64>>>>,
-    /// `[panel][block]` → `Φᵀ f`, `n_b × (D + 1)`.
+    /// `[panel][block]` → `Φᵀ f`, `n_b × (D + 1)`, nodes in the order of `Cheb::x`.
     g: Vec<Vec<DMatrix<f64>>>,
+    /// `[block]` → its `K(t)`.
+    k: Vec<Parametric>,
     epsilon: f64,
 }
 
@@ -312,19 +414,18 @@ fn sample(
     extra: &mut Vec<(usize, usize)>,
 ) -> Result<Option<Sampled>, PerturbationError> {
     let d = cheb.d;
-    let mut bs = Vec::with_capacity(panels);
+    let nd = d + 1;
     let mut gs = Vec::with_capacity(panels);
-    let mut epsilon: f64 = 0.0;
+    let mut spans: Vec<Span> = blocks.iter().map(|_| Span::default()).collect();
     for p in 0..panels {
         let c = t0 + h * (2 * p + 1) as f64;
-        let mut bp: Vec<Vec<DMatrix<f64>>> = blocks
-            .iter()
-            .map(|bl| vec![DMatrix::zeros(bl.idx.len(), bl.idx.len()); d + 1])
-            .collect();
         let mut gp: Vec<DMatrix<f64>> = blocks
             .iter()
-            .map(|bl| DMatrix::zeros(bl.idx.len(), d + 1))
+            .map(|bl| DMatrix::zeros(bl.idx.len(), nd))
             .collect();
+        for span in &mut spans {
+            span.coef.push(vec![Vec::new(); nd]);
+        }
         // Nodes in increasing time (x from −1 up), so an error names the first bad time.
         for j in (0..=d).rev() {
             let t = if j == d {
@@ -340,9 +441,9 @@ fn sample(
                 return Err(PerturbationError::NonFiniteForcing { t, coordinate: i });
             }
             let kt = eval_parametric(parametric, t, n)?;
-            for r in 0..n {
-                for s in 0..n {
-                    if kt[(r, s)] != 0.0 && block_of[r] != block_of[s] {
+            for s in 0..n {
+                for r in 0..n {
+                    if block_of[r] != block_of[s] && kt[(r, s)] != 0.0 {
                         extra.push((r, s));
                     }
                 }
@@ -353,30 +454,21 @@ fn sample(
             for (bi, bl) in blocks.iter().enumerate() {
                 let nb = bl.idx.len();
                 let kb = DMatrix::from_fn(nb, nb, |r, s| kt[(bl.idx[r], bl.idx[s])]);
-                let modal = bl.phi.transpose() * kb * &bl.phi;
+                spans[bi].coef[p][j] = spans[bi].add(&kb);
                 let fb = DVector::from_fn(nb, |r, _| f[bl.idx[r]]);
-                let gb = bl.phi.transpose() * fb;
-                gp[bi].set_column(j, &gb);
-                let scaled =
-                    DMatrix::from_fn(nb, nb, |r, s| modal[(r, s)] / (bl.omega[r] * bl.omega[s]));
-                let asym = (&scaled - scaled.transpose()).amax();
-                let norm = if asym <= 1e-12 * scaled.amax() {
-                    scaled.symmetric_eigenvalues().amax()
-                } else {
-                    scaled.singular_values().max()
-                };
-                epsilon = epsilon.max(norm);
-                bp[bi][j] = modal;
+                gp[bi].set_column(j, &(bl.phi.tr_mul(&fb)));
             }
         }
-        bs.push(bp);
         gs.push(gp);
     }
-    Ok(Some(Sampled {
-        b: bs,
-        g: gs,
-        epsilon,
-    }))
+    let mut epsilon: f64 = 0.0;
+    let mut k = Vec::with_capacity(blocks.len());
+    for (span, bl) in spans.into_iter().zip(blocks) {
+        let (par, e) = span.modal(bl, nd);
+        epsilon = epsilon.max(e);
+        k.push(par);
+    }
+    Ok(Some(Sampled { g: gs, k, epsilon }))
 }
 
 /// The scheme's entry: [`super::solve_matrices`] with [`super::Scheme::Chebyshev`].
@@ -395,11 +487,9 @@ pub(super) fn solve(
     let cheb = Cheb::new(options.degree);
     let t0 = times[0];
     let span = times[times.len() - 1] - t0;
-    // Coupling from M and K0; K(t)'s pattern is added as it is sampled.
-    let mut extra: Vec<(usize, usize)> = Vec::new();
-    let mut pairs: Vec<(usize, usize)> = Vec::new();
-    let mut panels = 1usize;
-    loop {
+    // Coupling from M and K0; K(t)'s pattern is added as it is sampled. The blocks' modes are
+    // computed again only when that pattern merges blocks.
+    let layout = |pairs: &[(usize, usize)]| {
         let coupled = |i: usize, j: usize| {
             m[(i, j)] != 0.0
                 || k0[(i, j)] != 0.0
@@ -417,12 +507,20 @@ pub(super) fn solve(
                 block_of[i] = b;
             }
         }
+        Ok::<_, PerturbationError>((bl, block_of))
+    };
+    let mut extra: Vec<(usize, usize)> = Vec::new();
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    let (mut bl, mut block_of) = layout(&pairs)?;
+    let mut panels = 1usize;
+    loop {
         let h = 0.5 * span / panels as f64;
         let Some(sampled) = sample(
             parametric, forcing, n, &bl, &block_of, &cheb, t0, h, panels, &mut extra,
         )?
         else {
             pairs.append(&mut extra);
+            (bl, block_of) = layout(&pairs)?;
             continue;
         };
         let run = Run {
@@ -457,7 +555,6 @@ pub(super) fn solve(
         return Ok(sol);
     }
 }
-
 /// One attempt at a given number of panels.
 struct Run<'a> {
     cheb: &'a Cheb,
@@ -471,6 +568,28 @@ struct Run<'a> {
 /// One order on one panel and block: `amp[(l·S + s)·(D+1) + k]`, Chebyshev coefficients.
 type Amp = Vec<C>;
 
+/// One order of one block on one panel at the nodes, for the next order's forcing.
+struct Nodes {
+    /// Row `2(l·S + s)` (real part) and `2(l·S + s) + 1` (imaginary part): the amplitude of mode
+    /// `l` in slot `s`; column `j`: node `j`. A node's column, read as a `2S × n_b` matrix, is
+    /// what the forcing product multiplies.
+    values: DMatrix<f64>,
+    /// `[slot]` → the modes whose amplitude in it is not zero.
+    live: Vec<Vec<usize>>,
+    /// The largest `‖η‖₂` over the nodes.
+    eta_norm: f64,
+}
+
+/// The amplitudes as real rows (`2(l·S + s)`, `+ 1`) by coefficients, for transforms by one
+/// matrix product.
+fn rows_of(amp: &[C], nd: usize) -> DMatrix<f64> {
+    let pairs = amp.len() / nd;
+    DMatrix::from_fn(2 * pairs, nd, |r, k| {
+        let a = amp[(r / 2) * nd + k];
+        if r % 2 == 0 { a.re } else { a.im }
+    })
+}
+
 impl Run<'_> {
     /// Whether the interpolants of `Φᵀf` and `ΦᵀKΦ` have tails below `tol` of their size.
     fn inputs_resolved(&self, tol: f64) -> bool {
@@ -479,20 +598,31 @@ impl Run<'_> {
         let mut bmax: f64 = 0.0;
         let mut btail: f64 = 0.0;
         let d = self.cheb.d;
+        let nd = d + 1;
         for p in 0..self.panels {
             for (bi, bl) in self.blocks.iter().enumerate() {
                 let nb = bl.idx.len();
                 let g = &self.sampled.g[p][bi];
+                let gc = g * &self.cheb.v2c_t;
+                gmax = gmax.max(g.amax());
                 for l in 0..nb {
-                    let v: Vec<C> = (0..=d).map(|j| C::new(g[(l, j)], 0.0)).collect();
-                    gmax = gmax.max(v.iter().map(|x| x.re.abs()).fold(0.0, f64::max));
-                    gtail = gtail.max(tail(&self.cheb.coeffs(&v)));
-                    for i in 0..nb {
-                        let v: Vec<C> = (0..=d)
-                            .map(|j| C::new(self.sampled.b[p][bi][j][(l, i)], 0.0))
-                            .collect();
-                        bmax = bmax.max(v.iter().map(|x| x.re.abs()).fold(0.0, f64::max));
-                        btail = btail.max(tail(&self.cheb.coeffs(&v)));
+                    gtail = gtail.max(gc[(l, d)].abs() + gc[(l, d - 1)].abs());
+                }
+                // Entry (l, i) of Φᵀ K Φ at node j is Σ_a c_a[j] (Φᵀ K_a Φ)[l, i].
+                let par = &self.sampled.k[bi];
+                let f = &par.factors[p];
+                let fc = f * &self.cheb.v2c_t;
+                let rank = par.modal.len();
+                for i in 0..nb {
+                    for l in 0..nb {
+                        let entry = |a: usize| par.modal[a][(l, i)];
+                        let top: f64 = (0..rank).map(|a| fc[(a, d)] * entry(a)).sum();
+                        let next: f64 = (0..rank).map(|a| fc[(a, d - 1)] * entry(a)).sum();
+                        btail = btail.max(top.abs() + next.abs());
+                        for j in 0..nd {
+                            let v: f64 = (0..rank).map(|a| f[(a, j)] * entry(a)).sum();
+                            bmax = bmax.max(v.abs());
+                        }
                     }
                 }
             }
@@ -511,6 +641,73 @@ impl Run<'_> {
             }
         }
         (mu, slot_of)
+    }
+
+    /// The forcing of the next order, `−h² Φᵀ K Φ η`, at the nodes of panel `p` from the
+    /// previous order's node values, in their layout. One matrix product per node while most
+    /// slots are live; otherwise only the live amplitudes are multiplied (order 1, whose
+    /// source, order 0, lives in slot 0 and each mode's own slot).
+    fn forcing(&self, prev: &Nodes, p: usize, bi: usize, nb: usize, ns: usize) -> DMatrix<f64> {
+        let nd = self.cheb.d + 1;
+        let rows = 2 * nb * ns;
+        let mut g = DMatrix::<f64>::zeros(rows, nd);
+        let par = &self.sampled.k[bi];
+        let rank = par.modal.len();
+        if rank == 0 {
+            return g;
+        }
+        let f = &par.factors[p];
+        let h2 = self.h * self.h;
+        let live: usize = prev.live.iter().map(Vec::len).sum();
+        let dense = 4 * live >= nb * ns;
+        let pick = |a: usize| {
+            if dense {
+                &par.modal_t[a]
+            } else {
+                &par.modal[a]
+            }
+        };
+        let mut bj = DMatrix::<f64>::zeros(nb, nb);
+        let pv = prev.values.as_slice();
+        let gs = g.as_mut_slice();
+        for j in 0..nd {
+            let (b, alpha) = if rank == 1 {
+                (pick(0), -h2 * f[(0, j)])
+            } else {
+                bj.fill(0.0);
+                for a in 0..rank {
+                    add_scaled(&mut bj, f[(a, j)], pick(a));
+                }
+                (&bj, -h2)
+            };
+            if alpha == 0.0 {
+                continue;
+            }
+            let col_in = &pv[j * rows..(j + 1) * rows];
+            let col_out = &mut gs[j * rows..(j + 1) * rows];
+            if dense {
+                let x = DMatrixView::from_slice(col_in, 2 * ns, nb);
+                let mut y = DMatrixViewMut::from_slice(col_out, 2 * ns, nb);
+                y.gemm(alpha, &x, b, 0.0);
+            } else {
+                let bs = b.as_slice();
+                for (s, modes) in prev.live.iter().enumerate() {
+                    for &i in modes {
+                        let column = &bs[i * nb..(i + 1) * nb];
+                        for c in 0..2 {
+                            let x = alpha * col_in[2 * (i * ns + s) + c];
+                            if x == 0.0 {
+                                continue;
+                            }
+                            for (l, bli) in column.iter().enumerate() {
+                                col_out[2 * (l * ns + s) + c] += x * bli;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        g
     }
 
     /// The orders on these panels; `None` when `refine` is allowed and the interpolation bound
@@ -546,8 +743,8 @@ impl Run<'_> {
         let mut total: Vec<Vec<Amp>> = (0..self.panels)
             .map(|_| (0..self.blocks.len()).map(zero_amp).collect())
             .collect();
-        // Node values of the previous order's amplitudes, same layout.
-        let mut prev: Vec<Vec<Amp>> = total.clone();
+        // The previous order at the nodes, [panel][block].
+        let mut prev: Vec<Vec<Nodes>> = Vec::new();
         // Running node values of the physical sum, [panel][block] n_b × nodes.
         let mut node_total: Vec<Vec<DMatrix<f64>>> = (0..self.panels)
             .map(|_| {
@@ -560,11 +757,13 @@ impl Run<'_> {
         let span_tau = 2.0 * self.panels as f64;
         let mut terms = Vec::new();
         let mut interp_terms = Vec::new();
+        let mut pc = vec![C::new(0.0, 0.0); nd];
+        let mut vals = vec![C::new(0.0, 0.0); nd];
         let mut k = 0usize;
         loop {
             let mut size: f64 = 0.0;
             let mut interp: f64 = 0.0;
-            let mut cur: Vec<Vec<Amp>> = Vec::with_capacity(self.panels);
+            let mut cur: Vec<Vec<Nodes>> = Vec::with_capacity(self.panels);
             // Per block: end value and τ-rate of every mode, carried from panel to panel.
             let mut carry: Vec<Vec<(f64, f64)>> = self
                 .blocks
@@ -592,40 +791,45 @@ impl Run<'_> {
                     let nb = bl.idx.len();
                     let (mu, slot_of) = &slots[bi];
                     let ns = mu.len();
+                    // The forcing of every (mode, slot) at the nodes, τ units (h² g), and its
+                    // coefficients, in the rows of `Nodes::values`.
+                    let (gv, rank_err) = if k == 0 {
+                        let g = &self.sampled.g[p][bi];
+                        let gv = DMatrix::from_fn(2 * nb * ns, nd, |r, j| {
+                            if r % (2 * ns) == 0 {
+                                h * h * g[(r / (2 * ns), j)]
+                            } else {
+                                0.0
+                            }
+                        });
+                        (gv, 0.0)
+                    } else {
+                        let pn = &prev[p][bi];
+                        let err = h * h * self.sampled.k[bi].dropped * pn.eta_norm;
+                        (self.forcing(pn, p, bi, nb, ns), err)
+                    };
+                    let gc = &gv * &self.cheb.v2c_t;
                     let mut amp = zero_amp(bi);
                     for l in 0..nb {
                         let w = bl.omega[l] * h;
-                        for s in 0..ns {
-                            // The forcing of (l, s) at the nodes, τ units (h² g).
-                            let vals: Vec<C> = if k == 0 {
-                                if s > 0 {
-                                    continue;
-                                }
-                                (0..nd)
-                                    .map(|j| C::new(h * h * self.sampled.g[p][bi][(l, j)], 0.0))
-                                    .collect()
-                            } else {
-                                let bm = &self.sampled.b[p][bi];
-                                let pv = &prev[p][bi];
-                                (0..nd)
-                                    .map(|j| {
-                                        let mut acc = C::new(0.0, 0.0);
-                                        for i in 0..nb {
-                                            acc += pv[(i * ns + s) * nd + j] * bm[j][(l, i)];
-                                        }
-                                        acc * (-h * h)
-                                    })
-                                    .collect()
-                            };
-                            if vals.iter().all(|v| *v == C::new(0.0, 0.0)) {
+                        let mut ft: f64 = 0.0;
+                        for (s, &m) in mu.iter().enumerate() {
+                            let r = 2 * (l * ns + s);
+                            let mut any = false;
+                            for kk in 0..nd {
+                                pc[kk] = C::new(gc[(r, kk)], gc[(r + 1, kk)]);
+                                vals[kk] = C::new(gv[(r, kk)], gv[(r + 1, kk)]);
+                                any |= vals[kk] != C::new(0.0, 0.0);
+                            }
+                            if !any {
                                 continue;
                             }
-                            let pc = self.cheb.coeffs(&vals);
-                            ftail[bi][l] = ftail[bi][l].max(tail(&pc));
+                            ft = ft.max(tail(&pc));
                             let dir =
-                                self.respond(&pc, &vals, w, mu[s], s, slot_of[l], &mut amp, l, ns);
+                                self.respond(&pc, &vals, w, m, s, slot_of[l], &mut amp, l, ns);
                             direct[bi][l] += dir;
                         }
+                        ftail[bi][l] = ftail[bi][l].max(ft + rank_err);
                     }
                     // Homogeneous parts: match value and rate at τ = −1.
                     for l in 0..nb {
@@ -674,26 +878,38 @@ impl Run<'_> {
                         }
                         carry[bi][l] = (ye, ve / h);
                     }
-                    // Node values for the next order and the running physical sum.
-                    let mut vals = vec![C::new(0.0, 0.0); amp.len()];
+                    // Node values (one product for all amplitudes) for the next order and the
+                    // running physical sum.
+                    let coeffs = rows_of(&amp, nd);
+                    let values = &coeffs * &self.cheb.c2v_t;
                     let mut eta = DMatrix::<f64>::zeros(nb, nd);
+                    let mut live = vec![Vec::new(); ns];
                     for l in 0..nb {
                         for (s, ph) in phase[bi].iter().enumerate() {
-                            let r = (l * ns + s) * nd;
-                            let v = self.cheb.values(&amp[r..r + nd]);
-                            for (j, e) in ph.iter().enumerate() {
-                                eta[(l, j)] += (v[j] * e).re;
+                            let r = 2 * (l * ns + s);
+                            if coeffs.row(r).iter().all(|&v| v == 0.0)
+                                && coeffs.row(r + 1).iter().all(|&v| v == 0.0)
+                            {
+                                continue;
                             }
-                            vals[r..r + nd].copy_from_slice(&v);
+                            live[s].push(l);
+                            for (j, e) in ph.iter().enumerate() {
+                                eta[(l, j)] += values[(r, j)] * e.re - values[(r + 1, j)] * e.im;
+                            }
                         }
                     }
+                    let eta_norm = eta.column_iter().map(|c| c.norm()).fold(0.0, f64::max);
                     let phys = &bl.phi * eta;
                     size = size.max(phys.amax());
                     node_total[p][bi] += phys;
                     for (t, a) in total[p][bi].iter_mut().zip(&amp) {
                         *t += a;
                     }
-                    cur_p.push(vals);
+                    cur_p.push(Nodes {
+                        values,
+                        live,
+                        eta_norm,
+                    });
                 }
                 cur.push(cur_p);
             }
@@ -849,7 +1065,9 @@ impl Run<'_> {
         dropped + if mu != 0.0 { 2.0 * tail(&g) } else { 0.0 }
     }
 
-    /// `q` and `q̇` at the output times from the summed amplitudes.
+    /// `q` and `q̇` at the output times from the summed amplitudes: per panel and block, every
+    /// amplitude and its τ-derivative at the panel's output times by two matrix products, the
+    /// modal sums with their phases, then `Φ η`.
     #[allow(clippy::too_many_arguments)]
     fn output(
         &self,
@@ -893,60 +1111,50 @@ impl Run<'_> {
                     }
                 })
                 .collect();
-            // T_k(τ_i), (D+1) × n_t.
-            let mut tm = DMatrix::<f64>::zeros(nd, tau.len());
+            let nt = tau.len();
+            // T_k(τ_i) and T_k'(τ_i), (D+1) × n_t.
+            let mut tm = DMatrix::<f64>::zeros(nd, nt);
+            let mut dtm = DMatrix::<f64>::zeros(nd, nt);
             for (col, &x) in tau.iter().enumerate() {
                 tm[(0, col)] = 1.0;
                 if nd > 1 {
                     tm[(1, col)] = x;
+                    dtm[(1, col)] = 1.0;
                 }
                 for kk in 2..nd {
                     tm[(kk, col)] = 2.0 * x * tm[(kk - 1, col)] - tm[(kk - 2, col)];
+                    dtm[(kk, col)] =
+                        2.0 * tm[(kk - 1, col)] + 2.0 * x * dtm[(kk - 1, col)] - dtm[(kk - 2, col)];
                 }
             }
             for (bi, bl) in self.blocks.iter().enumerate() {
                 let nb = bl.idx.len();
                 let (mu, _) = &slots[bi];
                 let ns = mu.len();
-                let a = &total[p][bi];
-                // Physical amplitude coefficients and their τ-derivatives, as real rows:
-                // row ((i·S + s)·4 + {re, im, d re, d im}).
-                let mut rows = DMatrix::<f64>::zeros(nb * ns * 4, nd);
-                for s in 0..ns {
-                    for i in 0..nb {
-                        let mut cf = vec![C::new(0.0, 0.0); nd];
+                let coeffs = rows_of(&total[p][bi], nd);
+                let vals = &coeffs * &tm;
+                let dvals = &coeffs * &dtm;
+                let mut eta = DMatrix::<f64>::zeros(nb, nt);
+                let mut etad = DMatrix::<f64>::zeros(nb, nt);
+                for (col, &x) in tau.iter().enumerate() {
+                    for (s, &m) in mu.iter().enumerate() {
+                        let e = C::from_polar(1.0, m * x);
                         for l in 0..nb {
-                            let f = bl.phi[(i, l)];
-                            if f == 0.0 {
-                                continue;
-                            }
-                            let r = (l * ns + s) * nd;
-                            for kk in 0..nd {
-                                cf[kk] += a[r + kk] * f;
-                            }
-                        }
-                        let dc = deriv(&cf);
-                        let base = (i * ns + s) * 4;
-                        for kk in 0..nd {
-                            rows[(base, kk)] = cf[kk].re;
-                            rows[(base + 1, kk)] = cf[kk].im;
-                            rows[(base + 2, kk)] = dc[kk].re;
-                            rows[(base + 3, kk)] = dc[kk].im;
+                            let r = 2 * (l * ns + s);
+                            let av = C::new(vals[(r, col)], vals[(r + 1, col)]);
+                            let dv = C::new(dvals[(r, col)], dvals[(r + 1, col)]);
+                            eta[(l, col)] += (av * e).re;
+                            etad[(l, col)] += ((dv + C::new(0.0, m) * av) * e).re;
                         }
                     }
                 }
-                let vals = rows * &tm;
+                let qb = &bl.phi * eta;
+                let qdb = &bl.phi * etad;
                 for (col, &oi) in idx.iter().enumerate() {
-                    for (s, &m) in mu.iter().enumerate() {
-                        let e = C::from_polar(1.0, m * tau[col]);
-                        for i in 0..nb {
-                            let base = (i * ns + s) * 4;
-                            let av = C::new(vals[(base, col)], vals[(base + 1, col)]);
-                            let dv = C::new(vals[(base + 2, col)], vals[(base + 3, col)]);
-                            q[oi][bl.idx[i]] += (av * e).re;
-                            if h > 0.0 {
-                                qd[oi][bl.idx[i]] += ((dv + C::new(0.0, m) * av) * e).re / h;
-                            }
+                    for (i, &gi) in bl.idx.iter().enumerate() {
+                        q[oi][gi] += qb[(i, col)];
+                        if h > 0.0 {
+                            qd[oi][gi] += qdb[(i, col)] / h;
                         }
                     }
                 }

@@ -13,7 +13,10 @@
 //! with `Φ` the mass-normalised modes of `(K0, M)` and `Ω` the diagonal of their circular
 //! frequencies: the size of `K(t)` relative to each mode's own stiffness (for the Mathieu
 //! equation `q̈ + ω²(1 + ε cos Ωt) q = f` it is exactly ε). The maximum is taken over the
-//! nodes where `K(t)` is sampled.
+//! nodes where `K(t)` is sampled. The Chebyshev scheme computes it exactly where a block's
+//! `K(t)` is one time-varying factor times a constant matrix (the 3-RPR chains, the Mathieu
+//! equation); where it is a combination `Σ_a c_a(t) K_a` of several, it reports the upper
+//! bound `Σ_a |c_a(t)| ‖Ω⁻¹ Φᵀ K_a Φ Ω⁻¹‖₂`.
 //!
 //! **Each order, exactly.** In the modal basis every order is a set of undamped oscillators
 //! `η̈_i + ω_i² η_i = g_i(t)`. Two schemes ([`Scheme`]) integrate them:

@@ -1,0 +1,79 @@
+//! Not a criterion bench: the default run (RKF45 at rtol 1e-8, 1001 outputs) a given number of
+//! times, through the product's path or the hand-written yardstick, for instruction counts
+//! under valgrind, which are repeatable where wall-clock times on a loaded machine are not:
+//!
+//! ```sh
+//! cargo bench --bench callgrind --no-run
+//! valgrind --tool=callgrind --toggle-collect='*run_product*' target/release/deps/callgrind-* product 5
+//! valgrind --tool=callgrind --toggle-collect='*run_yardstick*' target/release/deps/callgrind-* yardstick 5
+//! ```
+//!
+//! Each run is checked (the yardstick against the generated model, as in `simulation`'s
+//! `per_evaluation` group) before counting starts; the evaluation count is printed, so the
+//! counts divide into instructions per evaluation.
+
+mod common;
+
+use std::hint::black_box;
+
+use common::yardstick::{self, Yardstick};
+use flexdyn_runtime::nalgebra::SVector;
+use flexdyn_runtime::ode::{Method, Tolerances, simulate};
+use flexdyn_runtime::trajectory::{DrivePrescription, Paper54};
+
+#[inline(never)]
+fn run_product(
+    model: &flexdyn::models::compliant_3rpr::Model,
+    pr: &DrivePrescription<'_, Paper54, 9>,
+    times: &[f64],
+) -> usize {
+    let z = SVector::<f64, 9>::zeros();
+    let sol = simulate(
+        model,
+        pr,
+        &z,
+        &z,
+        times,
+        Method::Rkf45,
+        Tolerances::new(1e-8, 1e-14),
+    )
+    .expect("default run");
+    black_box(&sol.q);
+    sol.stats.evaluations
+}
+
+#[inline(never)]
+fn run_yardstick(yard: &Yardstick, times: &[f64]) -> usize {
+    let (states, evals) = yard.simulate(times, 1e-8, 1e-14);
+    black_box(&states);
+    evals
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1).filter(|a| a != "--bench");
+    let which = args.next().unwrap_or_else(|| "product".into());
+    let runs: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let cfg = common::config();
+    let model = common::generated(&cfg);
+    let drive = common::drive(&cfg);
+    let pr = common::prescription(&drive);
+    let params = cfg.model_params().expect("model parameters");
+    let hand = common::Hand::<3, 9>::new(&params, &common::basis(&cfg, 3));
+    let yard = Yardstick::new(&hand, &drive);
+    let n = cfg.samples();
+    let t_end = cfg.t_end();
+    let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
+    let found = yardstick::check(&yard, &model, &pr, &times, 1e-8);
+    let mut evals = 0;
+    for _ in 0..runs {
+        evals += match which.as_str() {
+            "product" => run_product(&model, &pr, &times),
+            "yardstick" => run_yardstick(&yard, &times),
+            other => panic!("unknown run {other}: product or yardstick"),
+        };
+    }
+    println!(
+        "{which}: {runs} runs, {evals} evaluations ({} per run); check: {found:?}",
+        evals / runs.max(1)
+    );
+}
