@@ -102,6 +102,17 @@ struct Lowerer<'a> {
     depth: usize,
 }
 
+/// The documentation string of one instance of an indexed declaration: each `{name}` of one
+/// of its indices is replaced by that instance's value (`"force on u_{i}"` documents `F[2]`
+/// as `"force on u_2"`). Any other brace is left as written: doc strings are free text.
+fn fill_indices(doc: &str, dims: &[(String, IndexRange)], values: &[i64]) -> String {
+    let mut out = doc.to_string();
+    for ((name, _), v) in dims.iter().zip(values) {
+        out = out.replace(&format!("{{{name}}}"), &v.to_string());
+    }
+    out
+}
+
 fn product(dims: &[(String, IndexRange)]) -> Vec<Vec<i64>> {
     let mut out: Vec<Vec<i64>> = vec![Vec::new()];
     for (_, r) in dims {
@@ -190,9 +201,9 @@ fn declare<'a>(
                 list.push(TableEntry {
                     name: name.flat.clone(),
                     base: d.name.name.clone(),
-                    indices: ix,
                     unit: d.unit.as_ref().map(|u| u.text.clone()),
-                    doc: d.doc.clone(),
+                    doc: d.doc.as_deref().map(|t| fill_indices(t, &dims, &ix)),
+                    indices: ix,
                 });
                 let names = &mut lw.ctx.names;
                 match kind {

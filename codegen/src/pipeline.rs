@@ -249,6 +249,29 @@ mod tests {
     }
 
     #[test]
+    fn an_indexed_declarations_doc_names_each_instance() {
+        let model = "model m\nindex i in 1..2\nindex j in 1..2\nparam k [N/m], m [kg]\n\
+                     coord q[i, j] [m] \"mode {j} of link {i}, not {k} or {i \"\n\
+                     kinetic = sum(i, sum(j, 1/2 * m * der(q[i, j])^2))\n\
+                     potential = sum(i, sum(j, 1/2 * k * q[i, j]^2))\n";
+        let d = derive("m.lag", model, &GenerateOptions::default()).expect("the model derives");
+        let docs: Vec<_> = d.coords.iter().map(|c| c.doc.as_deref()).collect();
+        assert_eq!(
+            docs,
+            [
+                Some("mode 1 of link 1, not {k} or {i "),
+                Some("mode 2 of link 1, not {k} or {i "),
+                Some("mode 1 of link 2, not {k} or {i "),
+                Some("mode 2 of link 2, not {k} or {i "),
+            ]
+        );
+        // A declaration without indices keeps its text whole, braces and all.
+        let plain = MODEL.replace("param k [N/m]", "param k [N/m] \"stiffness {i}\"");
+        let d = derive("m.lag", &plain, &GenerateOptions::default()).expect("derives");
+        assert_eq!(d.params[0].doc.as_deref(), Some("stiffness {i}"));
+    }
+
+    #[test]
     fn the_header_names_the_file_and_the_variant() {
         let opts = GenerateOptions::default().with_const("n", 3);
         let g = generate("/somewhere/else/m.lag", MODEL, &opts).expect("generates");
