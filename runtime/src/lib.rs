@@ -15,6 +15,7 @@
 //! | [`kinematics`] | inverse kinematics of the 3-RPR stage, analytic first and second derivatives |
 //! | [`trajectory`] | platform trajectories, the paper's (5.4) among them |
 //! | [`linearize`] | the state-space model `A, B, C, D` about one point of the motion, and the modes of `A` |
+//! | [`linearize_constrained`] | the same for a closed chain, on its constraint manifold (coordinate partitioning, the independent coordinates as states) |
 //! | [`ode`] | RKF45 with error control, and adapters to `ode_solvers` |
 //! | [`perturbation`] | the perturbation series solver for `M q̈ + K0 q = F(t) − ε K(t) q` |
 #![warn(missing_docs)]
@@ -26,6 +27,7 @@ pub mod dynamics;
 pub mod hinge;
 pub mod kinematics;
 pub mod linearize;
+pub mod linearize_constrained;
 pub mod model;
 pub mod ode;
 pub mod perturbation;
