@@ -332,10 +332,11 @@ fn bad_controller_settings_and_unsupported_commands_are_clear_errors() {
         !ok && err.contains("`control.kp`") && err.contains("no run-time inputs"),
         "{err}"
     );
-    let (ok, _, err) = flexdyn(&["linearize", "--model", "compliant_3rpr_free"]);
+    // linearize accepts the same controller options (tests/linearize_closed.rs)
+    let (ok, _, err) = flexdyn(&["linearize", "--model", "compliant_3rpr_free", "--kp", "-1"]);
     let err = flat(&err);
     assert!(
-        !ok && err.contains("closed chain") && err.contains("linearize"),
+        !ok && err.contains("`control.kp` = -1 N/m is out of range"),
         "{err}"
     );
     // --set control.kp works like any key

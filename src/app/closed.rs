@@ -157,17 +157,31 @@ fn index<const N: usize, const P: usize, M: GeneratedModel<N, P>>(
         })
 }
 
-/// The assembled state at the trajectory's start: the platform pose and rate of (5.4) at
-/// `t = 0`, link modes at rest; `u_i`, `β_i` solved from the constraints.
-fn start<const N: usize, const P: usize, const C: usize, M>(
+/// The independent coordinates of the 3-RPR closed chain: the platform pose and the link
+/// modes (everything but `u_i`, `β_i`, which the constraints then determine). `simulate`
+/// assembles its initial state from them and `linearize` keeps them as its states.
+pub fn independent<const N: usize, const P: usize, M: GeneratedModel<N, P>>() -> Vec<usize> {
+    (0..N)
+        .filter(|&k| {
+            let c = M::COORDINATES[k];
+            !(c.starts_with("u_") || c.starts_with("beta_"))
+        })
+        .collect()
+}
+
+/// The assembled state on the trajectory at time `t`: the platform pose and rate of (5.4)
+/// at `t`, link modes at rest; `u_i`, `β_i` and their rates solved from the constraints
+/// (Newton's iteration from the home configuration).
+fn assembled_at<const N: usize, const P: usize, const C: usize, M>(
     kind: ModelKind,
     model: &M,
     drive: &Drive<Paper54>,
+    t: f64,
 ) -> Result<(SVector<f64, N>, SVector<f64, N>), AppError>
 where
     M: GeneratedModel<N, P> + Constraints<N, P, C>,
 {
-    let motion = drive.trajectory().motion(0.0);
+    let motion = drive.trajectory().motion(t);
     let (mut q, mut qd) = (SVector::<f64, N>::zeros(), SVector::<f64, N>::zeros());
     for (name, x, v) in [
         ("xp", motion.pose.x, motion.rate.x),
@@ -178,14 +192,9 @@ where
         q[k] = x;
         qd[k] = v;
     }
-    let free: Vec<usize> = (0..N)
-        .filter(|&k| {
-            let c = M::COORDINATES[k];
-            !(c.starts_with("u_") || c.starts_with("beta_"))
-        })
-        .collect();
+    let free = independent::<N, P, M>();
     let p = flexdyn_runtime::Prescribed::<P>::zero();
-    constrained::assemble(model, 0.0, &q, &qd, &p, &free, PROJECTION_TOL).map_err(|e| {
+    constrained::assemble(model, t, &q, &qd, &p, &free, PROJECTION_TOL).map_err(|e| {
         AppError::Model {
             model: kind,
             error: ModelError::Constrained(e.into()),
@@ -218,7 +227,7 @@ where
     let drive = sim::drive(cfg)?;
     let times = settings.times();
     let law_kind = cfg.control.unwrap_or(ControlLaw::Pd);
-    let (q0, qd0) = start::<N, P, C, M>(kind, &model, &drive)?;
+    let (q0, qd0) = assembled_at::<N, P, C, M>(kind, &model, &drive, 0.0)?;
     let options = Rkf45Options::with_tolerances(settings.rtol, settings.atol);
     let none = |_t: f64, _q: &SVector<f64, N>, _qd: &SVector<f64, N>| [0.0; NI];
     let zero = |_t: f64| flexdyn_runtime::Prescribed::<P>::zero();
@@ -358,4 +367,148 @@ where
         options,
         PROJECTION_TOL,
     )
+}
+
+/// A closed chain's linearisation, beyond the state-space model: the controller folded into
+/// it, the dependent coordinates and the multipliers at the operating point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedLinearization {
+    /// The controller: with `pd` its feedback is in `A` (closed loop) and the inputs are
+    /// forces added to the controller's; with `none` `A` is open loop and the inputs are the
+    /// actuator forces themselves.
+    pub control: ControlSettings,
+    /// The dependent coordinates (`u_i`, `β_i`), which follow the states through the
+    /// constraints.
+    pub dependent: Vec<String>,
+    /// `(constraint, λ)` at the operating point, N.
+    pub lambda: Vec<(String, f64)>,
+    /// `(input, value)` at the operating point: what the controller gives, N.
+    pub inputs: Vec<(String, f64)>,
+    /// The largest relative error Ridders' extrapolation estimated for the constraint
+    /// curvature, input and control-law derivatives.
+    pub derivative_error: f64,
+}
+
+/// The relative constraint violation a closed chain's operating point may have: it is
+/// assembled to [`PROJECTION_TOL`].
+const CONSISTENCY_TOL: f64 = 1e-10;
+
+/// `flexdyn linearize` of a closed chain (the dispatch of [`super::linearize::linearize`]
+/// calls it for the models marked `: closed`): the runtime's
+/// [`linearize_on_manifold`](flexdyn_runtime::linearize_constrained::linearize_on_manifold)
+/// about the state assembled on (5.4) at `request.t` (the platform's pose and rate there,
+/// the links undeformed and at rest), with the independent coordinates of `simulate` as the
+/// states and the configuration's controller folded in.
+pub fn linearize<const N: usize, const P: usize, const C: usize, const NI: usize, M>(
+    cfg: &Config,
+    request: &super::linearize::Request,
+) -> Result<super::linearize::Linearization, AppError>
+where
+    M: GeneratedModel<N, P> + Constraints<N, P, C> + Actuated<NI> + Clone + Sync,
+{
+    use flexdyn_runtime::linearize::modes;
+    use flexdyn_runtime::linearize_constrained::{Point, Setup, linearize_on_manifold};
+
+    super::linearize::check_time(request.t)?;
+    let kind = sim::kind_of::<N, P, M>()?;
+    if let Some(o) = request.overrides.first() {
+        return Err(AppError::ClosedChain {
+            model: kind,
+            what: format!(
+                "`{}` is not a prescribed coordinate: its rigid motion is free (linearize takes the operating point from the trajectory at --t)",
+                o.coordinate
+            ),
+        });
+    }
+    let err = AppError::in_model::<ModelError>(kind);
+    let (model, shapes) = sim::build_model::<N, P, M>(cfg, &BTreeMap::new())?;
+    let drive = sim::drive(cfg)?;
+    let t = request.t;
+    let (q, qd) = assembled_at::<N, P, C, M>(kind, &model, &drive, t)?;
+    let rows = super::linearize::deflection_rows(&M::COORDINATES, &shapes, cfg.get("link.L"));
+    let free = independent::<N, P, M>();
+    let setup = Setup {
+        independent: &free,
+        input_names: &M::INPUTS,
+        inputs: request.inputs,
+        extra: &rows,
+        tolerance: CONSISTENCY_TOL,
+    };
+    let point = Point {
+        t,
+        q,
+        qd,
+        p: flexdyn_runtime::Prescribed::<P>::zero(),
+    };
+    let law_kind = cfg.control.unwrap_or(ControlLaw::Pd);
+    let (lin, control) = match law_kind {
+        ControlLaw::Pd => {
+            let g = gains::<N, P, M>(cfg, &model)?;
+            if NI != 3 {
+                return Err(AppError::ClosedChain {
+                    model: kind,
+                    what: format!(
+                        "the pd controller sets three actuator forces (on u_1, u_2, u_3), but the model has {NI} inputs; use control.law = \"none\""
+                    ),
+                });
+            }
+            let law = ThreeInputs(
+                PdTracking::new(&drive, &M::COORDINATES, g)
+                    .map_err(|e| err(ModelError::Control(e)))?,
+            );
+            let control = Control {
+                slot: slot::<M, NI>,
+                law: &law,
+            };
+            (
+                linearize_on_manifold(&model, control, &point, &setup),
+                ControlSettings {
+                    law: law_kind,
+                    gains: Some(g),
+                },
+            )
+        }
+        ControlLaw::None => {
+            let none = |_t: f64, _q: &SVector<f64, N>, _qd: &SVector<f64, N>| [0.0; NI];
+            let control = Control {
+                slot: slot::<M, NI>,
+                law: &none,
+            };
+            (
+                linearize_on_manifold(&model, control, &point, &setup),
+                ControlSettings {
+                    law: law_kind,
+                    gains: None,
+                },
+            )
+        }
+    };
+    let lin = lin.map_err(|e| err(ModelError::Manifold(e)))?;
+    let modes = modes(&lin.ss.a).map_err(|e| err(e.into()))?;
+    let closed = ClosedLinearization {
+        control,
+        dependent: lin
+            .dependent
+            .iter()
+            .map(|&k| M::COORDINATES[k].to_string())
+            .collect(),
+        lambda: M::CONSTRAINTS
+            .iter()
+            .zip(&lin.lambda)
+            .map(|(c, l)| (c.to_string(), *l))
+            .collect(),
+        inputs: M::INPUTS
+            .iter()
+            .zip(&lin.inputs)
+            .map(|(c, u)| (c.to_string(), *u))
+            .collect(),
+        derivative_error: lin.derivative_error,
+    };
+    Ok(super::linearize::Linearization {
+        model: kind,
+        ss: lin.ss,
+        modes,
+        prescribed: Vec::new(),
+        closed: Some(closed),
+    })
 }

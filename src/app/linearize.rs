@@ -73,6 +73,9 @@ pub struct Linearization {
     /// The prescribed coordinates' names and their value, rate and acceleration at the
     /// operating point (after the overrides).
     pub prescribed: Vec<(String, [f64; 3])>,
+    /// For a closed chain: the controller folded in, the dependent coordinates, λ and the
+    /// inputs at the operating point (`None` for the other models).
+    pub closed: Option<super::closed::ClosedLinearization>,
 }
 
 /// `linearize_model` of one model type, as a function pointer (see [`LINEARIZE`]).
@@ -80,7 +83,20 @@ type LinearizeFn = fn(&Config, &Request) -> Result<Linearization, AppError>;
 
 macro_rules! linearize_table {
     ($($m:ident => $toml:literal $(: $kind:ident)?),* $(,)?) => {
-        &[$(linearize_model::<{ crate::models::$m::N }, { crate::models::$m::P }, crate::models::$m::Model> as LinearizeFn),*]
+        &[$(linearize_table!(@ $m $($kind)?)),*]
+    };
+    (@ $m:ident) => {
+        linearize_model::<{ crate::models::$m::N }, { crate::models::$m::P }, crate::models::$m::Model> as LinearizeFn
+    };
+    // a closed chain: on its constraint manifold, with its controller (`app::closed`)
+    (@ $m:ident closed) => {
+        super::closed::linearize::<
+            { crate::models::$m::N },
+            { crate::models::$m::P },
+            { crate::models::$m::C },
+            { crate::models::$m::NI },
+            crate::models::$m::Model,
+        > as LinearizeFn
     };
 }
 
@@ -221,12 +237,6 @@ pub fn deflection_rows(coordinates: &[&str], shapes: &Basis, length: f64) -> Vec
 
 /// Linearises a configuration's model as `request` says.
 pub fn linearize(cfg: &Config, request: &Request) -> Result<Linearization, AppError> {
-    if cfg.model.is_closed() {
-        return Err(AppError::ClosedChain {
-            model: cfg.model,
-            what: "linearize does not solve constraints (a linearisation on the constraint manifold is not implemented); simulate and sweep run it".into(),
-        });
-    }
     // Both tables are expanded from the same list as `ModelKind::all`, so the index is in range.
     LINEARIZE[cfg.model.index()](cfg, request)
 }
@@ -273,6 +283,7 @@ pub fn linearize_model<const N: usize, const P: usize, M: GeneratedModel<N, P>>(
         ss,
         modes,
         prescribed,
+        closed: None,
     })
 }
 
@@ -351,6 +362,19 @@ impl Linearization {
                 )
             })
             .collect();
+        let closed = self.closed.as_ref().map(|c| {
+            serde_json::json!({
+                "control_law": c.control.law.name(),
+                "kp_n_per_m": c.control.gains.map(|g| g.kp),
+                "kd_n_s_per_m": c.control.gains.map(|g| g.kd),
+                "loop": if c.control.gains.is_some() { "closed" } else { "open" },
+                "inputs_are": self.inputs_meaning(),
+                "dependent": c.dependent,
+                "lambda": c.lambda.iter().map(|(n, l)| (n.clone(), serde_json::json!(l))).collect::<serde_json::Map<_, _>>(),
+                "inputs_at_point": c.inputs.iter().map(|(n, u)| (n.clone(), serde_json::json!(u))).collect::<serde_json::Map<_, _>>(),
+                "derivative_error": c.derivative_error,
+            })
+        });
         serde_json::json!({
             "model": self.model.name(),
             "t": self.ss.t,
@@ -363,7 +387,21 @@ impl Linearization {
             "D": rows(&self.ss.d),
             "modes": modes,
             "prescribed": prescribed,
+            "closed_chain": closed,
         })
+    }
+
+    /// What the inputs `u` are, in words: the prescribed accelerations (and values and
+    /// rates) of an open model; for a closed chain the actuator forces (no control) or forces
+    /// added to the PD controller's, whose feedback is then in `A`.
+    pub fn inputs_meaning(&self) -> &'static str {
+        match &self.closed {
+            None => "the prescribed motion's quantities named in `inputs`",
+            Some(c) if c.control.gains.is_some() => {
+                "actuator forces added to the pd controller's (its feedback on u_i, u_i_dot is folded into A: closed loop)"
+            }
+            Some(_) => "the actuator forces (no controller: A is open loop)",
+        }
     }
 
     /// A MATLAB/Octave script defining `A`, `B`, `C`, `D`, the names `state`, `inputs`,
@@ -373,13 +411,29 @@ impl Linearization {
     pub fn to_matlab(&self) -> String {
         use std::fmt::Write as _;
         let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "% flexdyn linearize: {} about its motion at t = {} s, undeformed links.\n\
-             % x' = A x + B u, y = C x + D u; x = [q; q_dot], u = the inputs below.",
-            self.model.name(),
-            self.ss.t
-        );
+        match &self.closed {
+            None => {
+                let _ = writeln!(
+                    s,
+                    "% flexdyn linearize: {} about its motion at t = {} s, undeformed links.\n\
+                     % x' = A x + B u, y = C x + D u; x = [q; q_dot], u = the inputs below.",
+                    self.model.name(),
+                    self.ss.t
+                );
+            }
+            Some(c) => {
+                let _ = writeln!(
+                    s,
+                    "% flexdyn linearize: {} (a closed chain) on its constraint manifold about the motion at t = {} s, undeformed links.\n\
+                     % x' = A x + B u, y = C x + D u; x = [q_i; q_i_dot], the independent coordinates below\n\
+                     % (the dependent {} follow through the constraints); u = {}.",
+                    self.model.name(),
+                    self.ss.t,
+                    c.dependent.join(", "),
+                    self.inputs_meaning()
+                );
+            }
+        }
         let _ = writeln!(s, "model = '{}';", self.model.name());
         let _ = writeln!(s, "t = {:e};", self.ss.t);
         for (name, list) in [
@@ -458,12 +512,8 @@ impl Linearization {
         use std::fmt::Write as _;
         let ss = &self.ss;
         let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "{} linearised at t = {} s about the undeformed links\n\
-             x = [q; q_dot]: {} states; u: {} inputs ({} … {}); y: {} outputs ({} … {})\n",
-            self.model.name(),
-            readable(ss.t),
+        let sizes = format!(
+            "{} states; u: {} inputs ({} … {}); y: {} outputs ({} … {})",
             ss.state.len(),
             ss.inputs.len(),
             ss.inputs.first().map_or("", String::as_str),
@@ -472,16 +522,55 @@ impl Linearization {
             ss.outputs.first().map_or("", String::as_str),
             ss.outputs.last().map_or("", String::as_str),
         );
-        let _ = writeln!(s, "prescribed motion at the operating point:");
-        let _ = writeln!(
-            s,
-            "{:>8}  {:>14}  {:>14}  {:>14}",
-            "", "value", "rate (/s)", "accel (/s²)"
-        );
-        for (n, [v, r, a]) in &self.prescribed {
-            // `+ 0.0` prints a negative zero as 0.
-            let (v, r, a) = (v + 0.0, r + 0.0, a + 0.0);
-            let _ = writeln!(s, "{n:>8}  {v:>14.6e}  {r:>14.6e}  {a:>14.6e}");
+        match &self.closed {
+            None => {
+                let _ = writeln!(
+                    s,
+                    "{} linearised at t = {} s about the undeformed links\n\
+                     x = [q; q_dot]: {sizes}\n",
+                    self.model.name(),
+                    readable(ss.t),
+                );
+                let _ = writeln!(s, "prescribed motion at the operating point:");
+                let _ = writeln!(
+                    s,
+                    "{:>8}  {:>14}  {:>14}  {:>14}",
+                    "", "value", "rate (/s)", "accel (/s²)"
+                );
+                for (n, [v, r, a]) in &self.prescribed {
+                    // `+ 0.0` prints a negative zero as 0.
+                    let (v, r, a) = (v + 0.0, r + 0.0, a + 0.0);
+                    let _ = writeln!(s, "{n:>8}  {v:>14.6e}  {r:>14.6e}  {a:>14.6e}");
+                }
+            }
+            Some(c) => {
+                let control = match c.control.gains {
+                    Some(g) => format!(
+                        "pd (kp = {} N/m, kd = {} N s/m), folded into A: closed loop",
+                        readable(g.kp),
+                        readable(g.kd)
+                    ),
+                    None => "none: open loop".to_string(),
+                };
+                let _ = writeln!(
+                    s,
+                    "{} (a closed chain) linearised on its constraint manifold at t = {} s, \
+                     the platform on the trajectory, the links undeformed\n\
+                     x = [q_i; q_i_dot], the independent coordinates: {sizes}\n\
+                     dependent coordinates (through the constraints): {}\n\
+                     control: {control}\n\
+                     u: {}\n",
+                    self.model.name(),
+                    readable(ss.t),
+                    c.dependent.join(", "),
+                    self.inputs_meaning(),
+                );
+                let _ = writeln!(s, "at the operating point:");
+                for (n, v) in c.inputs.iter().chain(&c.lambda) {
+                    let v = v + 0.0;
+                    let _ = writeln!(s, "{n:>10}  {v:>14.6e}");
+                }
+            }
         }
         let _ = writeln!(s, "\nmodes (eigenvalues of A, by frequency):");
         let _ = writeln!(

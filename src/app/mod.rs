@@ -261,6 +261,9 @@ pub enum ModelError {
     /// The constrained solver (an evaluation, the projection, the assembly, the integrator).
     #[error("closed chain: {0}")]
     Constrained(#[from] flexdyn_runtime::constrained::RunError),
+    /// A closed chain's linearisation on its constraint manifold.
+    #[error("linearize on the constraint manifold: {0}")]
+    Manifold(#[from] flexdyn_runtime::linearize_constrained::ManifoldError),
     /// The controller's settings.
     #[error("controller: {0}")]
     Control(#[from] flexdyn_runtime::control::ControlError),

@@ -1,5 +1,6 @@
 //! `flexdyn linearize`: the state-space model of a compliant 3-RPR model about its motion at
-//! one time, and its modes. See `docs/cli/linearize.md`.
+//! one time (a closed chain on its constraint manifold), and its modes. See
+//! `docs/cli/linearize.md`.
 
 use std::path::PathBuf;
 
@@ -32,7 +33,9 @@ pub enum Format {
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The model: compliant_3rpr (Timoshenko, (3.17)), compliant_3rpr_eb (Euler–Bernoulli,
-    /// (3.20)) or compliant_3rpr_full ((3.17) with the complete rotary inertia).
+    /// (3.20)), compliant_3rpr_full ((3.17) with the complete rotary inertia) or
+    /// compliant_3rpr_free (the closed chain, linearised on its constraint manifold with its
+    /// controller).
     #[arg(long)]
     model: Option<String>,
     /// A TOML file with any subset of the keys of models/compliant_3rpr.toml.
@@ -47,9 +50,12 @@ pub struct Args {
     /// Time of the operating point on the configured motion, s, in [0, 1000].
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     t: f64,
-    /// The inputs u: the prescribed accelerations, or all of values, rates and accelerations.
+    /// The inputs u: the prescribed accelerations, or all of values, rates and accelerations
+    /// (a closed chain: its actuator forces, added to the controller's with pd).
     #[arg(long, value_enum, default_value_t = InputsArg::Accel)]
     inputs: InputsArg,
+    #[command(flatten)]
+    control: super::simulate::ControlArgs,
     /// Print the whole model as JSON (names, A, B, C, D as rows, modes).
     #[arg(long)]
     json: bool,
@@ -69,6 +75,7 @@ pub fn run(args: Args) -> miette::Result<()> {
         None => Config::defaults(kind.unwrap_or_default())?,
     };
     let overrides = linearize::apply_sets(&mut cfg, &args.set)?;
+    args.control.apply(&mut cfg)?;
     let request = Request {
         t: args.t,
         inputs: match args.inputs {

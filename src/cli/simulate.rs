@@ -40,6 +40,36 @@ impl ConfigArgs {
     }
 }
 
+/// A closed chain's controller, shared by `simulate` and `linearize`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ControlArgs {
+    /// A closed chain's controller: pd (PD + feed-forward tracking of (5.4)) or none (no
+    /// inputs) (default: control.law).
+    #[arg(long)]
+    pub control: Option<String>,
+    /// Proportional gain of the pd controller, N/m, in [0, 1e12] (default: control.kp).
+    #[arg(long, allow_hyphen_values = true)]
+    pub kp: Option<f64>,
+    /// Derivative gain of the pd controller, N s/m, in [0, 1e8] (default: control.kd).
+    #[arg(long, allow_hyphen_values = true)]
+    pub kd: Option<f64>,
+}
+
+impl ControlArgs {
+    /// Sets `control.law`, `control.kp`, `control.kd` in `cfg` from the options given.
+    pub fn apply(&self, cfg: &mut Config) -> Result<(), flexdyn::app::AppError> {
+        if let Some(law) = &self.control {
+            cfg.set(&format!("control.law={law}"))?;
+        }
+        for (key, v) in [("control.kp", self.kp), ("control.kd", self.kd)] {
+            if let Some(v) = v {
+                cfg.set_value(key, v)?;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Options of `flexdyn simulate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -65,16 +95,8 @@ pub struct Args {
     /// Number of uniformly spaced output times (default: solver.samples, 1001).
     #[arg(long, allow_hyphen_values = true)]
     samples: Option<f64>,
-    /// A closed chain's controller: pd (PD + feed-forward tracking of (5.4)) or none (no
-    /// inputs) (default: control.law).
-    #[arg(long)]
-    control: Option<String>,
-    /// Proportional gain of the pd controller, N/m, in [0, 1e12] (default: control.kp).
-    #[arg(long, allow_hyphen_values = true)]
-    kp: Option<f64>,
-    /// Derivative gain of the pd controller, N s/m, in [0, 1e8] (default: control.kd).
-    #[arg(long, allow_hyphen_values = true)]
-    kd: Option<f64>,
+    #[command(flatten)]
+    control: ControlArgs,
     /// Write the time series to this CSV file (default: print it on standard output).
     #[arg(long, value_name = "FILE.csv")]
     out: Option<PathBuf>,
@@ -90,17 +112,13 @@ pub fn run(args: Args) -> miette::Result<()> {
     if let Some(s) = &args.solver {
         cfg.method = SolverKind::parse(s)?;
     }
-    if let Some(law) = &args.control {
-        cfg.set(&format!("control.law={law}"))?;
-    }
+    args.control.apply(&mut cfg)?;
     for (key, v) in [
         ("solver.rtol", args.rtol),
         ("solver.atol", args.atol),
         ("solver.t_end", args.t_end),
         ("solver.samples", args.samples),
         ("solver.rho_inf", args.rho_inf),
-        ("control.kp", args.kp),
-        ("control.kd", args.kd),
     ] {
         if let Some(v) = v {
             cfg.set_value(key, v)?;
