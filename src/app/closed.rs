@@ -11,6 +11,10 @@
 //! name, the inputs and their work against the change of `T + V` (the energy balance: the
 //! models have no damping), the constraint drift one output interval builds up before its
 //! projection, and the platform's tracking error along (5.4).
+//!
+//! [`linearize`] takes the same chain, controller and independent coordinates to the
+//! runtime's linearisation on the constraint manifold (`linearize_constrained`), about the
+//! state assembled on the trajectory at the requested time.
 
 use std::collections::BTreeMap;
 use std::time::Instant;

@@ -41,7 +41,7 @@ enum Command {
     EmitC(emit_c::Args),
     /// Natural frequencies and mode-shape roots of a clamped–clamped link.
     Modes(modes::Args),
-    /// Linearise a compliant 3-RPR model about its motion: A, B, C, D and the modes.
+    /// Linearise a compliant 3-RPR model about its motion (a closed chain on its constraint manifold): A, B, C, D and the modes.
     Linearize(linearize::Args),
     /// Flexure-hinge stiffness by each formula.
     Hinge(hinge::Args),
