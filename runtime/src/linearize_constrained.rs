@@ -316,7 +316,7 @@ where
         let svd = gd.clone().svd(true, true);
         let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
         let ratio = if smax > 0.0 { smin / smax } else { 0.0 };
-        if !(ratio > 1e-10) {
+        if ratio.is_nan() || ratio <= 1e-10 {
             let k = svd.singular_values.imin();
             let pick = |v: Vec<f64>, names: Vec<String>| -> Vec<String> {
                 let big = v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
