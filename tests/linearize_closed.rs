@@ -8,6 +8,8 @@
 //! - a known limit: under stiffer PD gains the actuated coordinates are held to their targets
 //!   and the link modes approach those of the prescribed-motion model `compliant_3rpr` at the
 //!   same time (for the modes the actuators can hold; see the test for the ones they cannot);
+//! - an exact reference away from rest: the generated slider-crank against its hand-written
+//!   minimal-coordinate equation;
 //! - the refusal is gone, and bad operating points and partitions are typed errors.
 
 mod support;
@@ -449,4 +451,107 @@ fn bad_operating_points_and_partitions_are_typed_errors() {
     // the application: an operating time outside the motion
     let (ok, _, err) = flexdyn(&["linearize", "--model", "compliant_3rpr_free", "--t", "-1"]);
     assert!(!ok && err.contains("`--t`"), "{err}");
+}
+
+/// The slider-crank (`models/slider_crank.lag`, θ, ψ, x with two pin constraints) with θ
+/// independent, away from rest and from equilibrium (gravity, spring, damping and a torque),
+/// against the same mechanism in its one minimal coordinate: the closed-form kinematics
+/// ψ = asin(r sin θ / l), x = r cos θ + l cos ψ and Lagrange's equation in θ written out by
+/// hand (the reference of `tests/slider_crank.rs`, repeated here), differentiated by a
+/// five-point stencil. This exercises the generated model's exact tangents with the
+/// constraint curvature and the velocity terms.
+#[test]
+fn the_slider_crank_matches_its_minimal_coordinate_equation() {
+    use flexdyn::models::slider_crank as sc;
+    let (r, l, m1, m2, m3, g, k, x0, c) = (0.1, 0.35, 0.8, 1.3, 0.6, 9.81, 120.0, 0.38, 0.7);
+    let params = sc::Params::from_lookup(|n| {
+        Some(match n {
+            "r" => r,
+            "l" => l,
+            "m1" => m1,
+            "m2" => m2,
+            "m3" => m3,
+            "g" => g,
+            "k" => k,
+            "x0" => x0,
+            "c" => c,
+            _ => return None,
+        })
+    })
+    .unwrap();
+    let model = sc::Model::with_params(params).unwrap();
+    // the minimal model: m(θ) θ̈ + ½ m'(θ) θ̇² + V'(θ) = τ − c x'² θ̇
+    let kin = |th: f64| {
+        let psi = (r * th.sin() / l).asin();
+        let (sp, cp) = psi.sin_cos();
+        let psi1 = r * th.cos() / (l * cp);
+        let psi2 = (-r * th.sin() + l * sp * psi1 * psi1) / (l * cp);
+        let x = r * th.cos() + l * cp;
+        let x1 = -r * th.sin() - l * sp * psi1;
+        let x2 = -r * th.cos() - l * (cp * psi1 * psi1 + sp * psi2);
+        let cx1 = -r * th.sin() - l / 2.0 * sp * psi1;
+        let cx2 = -r * th.cos() - l / 2.0 * (cp * psi1 * psi1 + sp * psi2);
+        let cy1 = r * th.cos() - l / 2.0 * cp * psi1;
+        let cy2 = -r * th.sin() - l / 2.0 * (-sp * psi1 * psi1 + cp * psi2);
+        (psi, x, psi1, psi2, x1, x2, cx1, cx2, cy1, cy2)
+    };
+    let theta_dd = |th: f64, thd: f64, tau: f64| {
+        let (_, x, psi1, psi2, x1, x2, cx1, cx2, cy1, cy2) = kin(th);
+        let (j1, jc) = (m1 * r * r / 3.0, m2 * l * l / 12.0);
+        let meff = j1 + m2 * (cx1 * cx1 + cy1 * cy1) + jc * psi1 * psi1 + m3 * x1 * x1;
+        let half_dm = m2 * (cx1 * cx2 + cy1 * cy2) + jc * psi1 * psi2 + m3 * x1 * x2;
+        let dv = m1 * g * r / 2.0 * th.cos() + m2 * g * cy1 + k * (x - x0) * x1;
+        (tau - c * x1 * x1 * thd - half_dm * thd * thd - dv) / meff
+    };
+    let d5 = |f: &dyn Fn(f64) -> f64, h: f64| {
+        (f(-2.0 * h) - 8.0 * f(-h) + 8.0 * f(h) - f(2.0 * h)) / (12.0 * h)
+    };
+    let mut worst = 0.0_f64;
+    for (th, thd, tau) in [(0.7, 2.5, 1.3), (-1.9, -4.0, -0.4), (2.8, 1.0, 0.0)] {
+        let (psi, x, psi1, _, x1, ..) = kin(th);
+        let q = SVector::<f64, 3>::new(th, psi, x);
+        let qd = SVector::<f64, 3>::new(thd, psi1 * thd, x1 * thd);
+        let law = move |_: f64, _: &SVector<f64, 3>, _: &SVector<f64, 3>| [tau];
+        let lin = linearize_on_manifold(
+            &model,
+            Control {
+                slot: |m: &mut sc::Model| &mut m.inputs,
+                law: &law,
+            },
+            &Point {
+                t: 0.0,
+                q,
+                qd,
+                p: Prescribed::zero(),
+            },
+            &Setup {
+                independent: &[0],
+                input_names: &sc::INPUTS,
+                inputs: Inputs::Accelerations,
+                extra: &[],
+                tolerance: 1e-12,
+            },
+        )
+        .unwrap();
+        let want = [
+            d5(&|e| theta_dd(th + e, thd, tau), 1e-3),
+            d5(&|e| theta_dd(th, thd + e, tau), 1e-2),
+            d5(&|e| theta_dd(th, thd, tau + e), 1e-2),
+        ];
+        let got = [lin.ss.a[(1, 0)], lin.ss.a[(1, 1)], lin.ss.b[(1, 0)]];
+        let scale = want[0].abs().max(want[1].abs());
+        let errs: Vec<f64> = got
+            .iter()
+            .zip(&want)
+            .enumerate()
+            .map(|(i, (a, b))| (a - b).abs() / if i < 2 { scale } else { b.abs() })
+            .collect();
+        println!(
+            "slider-crank at θ = {th}, θ̇ = {thd}, τ = {tau}: A, B {got:?}, minimal {want:?}, errors {errs:?}"
+        );
+        worst = errs.iter().fold(worst, |w, e| w.max(*e));
+        // ψ and x follow θ: the rows of C are the kinematics' first derivatives
+        assert!((lin.ss.c[(1, 0)] - psi1).abs() < 1e-12 && (lin.ss.c[(2, 0)] - x1).abs() < 1e-12);
+    }
+    assert!(worst < 1e-9, "{worst:e}");
 }
