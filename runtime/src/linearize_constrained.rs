@@ -46,7 +46,8 @@
 //! 1e-11 or less (the 3-RPR stage; 1e-14 for the pendulum of the tests). The result is
 //! checked in `runtime/tests/linearize_constrained.rs` against exact frequencies (a pendulum
 //! in Cartesian coordinates, `ω² = g/L`) and the analytic projected form
-//! `(Tᵀ M T, Tᵀ (K_t + Σ λ_k ∇²φ_k) T)` at an equilibrium, and in `tests/linearize_closed.rs` against differences of the constrained simulation's
+//! `(Tᵀ M T, Tᵀ (K_t + Σ λ_k ∇²φ_k) T)` at an equilibrium, and in
+//! `tests/linearize_closed.rs` against differences of the constrained simulation's
 //! accelerations and a minimal-coordinate reference.
 //!
 //! Inputs. The model's run-time inputs (`INPUTS`, e.g. actuator forces), and, when the model
