@@ -4,7 +4,7 @@ mod support;
 
 use support::flexdyn;
 
-use flexdyn::app::reproduce::{Plan, reproduce};
+use flexdyn::app::reproduce::{Plan, reproduce, reproduce_with_control};
 use flexdyn::app::table::Table;
 use flexdyn::app::{Config, ModelKind};
 
@@ -135,6 +135,59 @@ fn sweep_of_the_height_scales_the_first_frequency() {
     // Timoshenko: shear and rotary inertia soften the deeper section more, so less than 2.
     let tb = freq1_ratio("compliant_3rpr");
     assert!(tb > 1.0 && tb < 2.0 - 1e-3, "{tb}");
+}
+
+/// The closed chain's figures under the configuration's gains and under stiffer ones: the
+/// stiffer controller holds the platform closer to (5.4) at every hinge stiffness (the
+/// tracking error is first order in 1/k_p, tests/compliant_3rpr_free.rs), and the report
+/// names the gains it ran.
+#[test]
+fn reproduce_runs_the_closed_chain_under_the_gains_given() {
+    let cfg = Config::defaults(ModelKind::TIMOSHENKO).unwrap();
+    let plan = Plan {
+        samples: 21,
+        sweep_points: 3,
+        frequency_points: 3,
+        free_points: 3,
+    };
+    let tracking = |control: &Config| {
+        let dir = tempfile::tempdir().unwrap();
+        let reports = reproduce_with_control(&cfg, control, dir.path(), plan).unwrap();
+        let csv = std::fs::read_to_string(dir.path().join("fig10b.csv")).unwrap();
+        let table = Table::from_csv(&csv).unwrap();
+        let text = reports
+            .iter()
+            .find(|r| r.id == "fig10b")
+            .map(|r| r.measured.join(" "))
+            .unwrap();
+        (table.column("max_tracking_error_m").unwrap().to_vec(), text)
+    };
+    let base = cfg.for_model(ModelKind::FREE).unwrap();
+    let kp = base.get("control.kp");
+    let mut stiff = base.clone();
+    stiff.set_value("control.kp", 10.0 * kp).unwrap();
+    let (soft_err, soft_text) = tracking(&base);
+    let (stiff_err, stiff_text) = tracking(&stiff);
+    assert!(
+        soft_text.contains(&format!("k_p = {kp:.3e}")),
+        "{soft_text}"
+    );
+    assert!(
+        stiff_text.contains(&format!("k_p = {:.3e}", 10.0 * kp)),
+        "{stiff_text}"
+    );
+    eprintln!("largest tracking error: {soft_err:?} m at k_p, {stiff_err:?} m at 10 k_p");
+    assert_eq!(soft_err.len(), stiff_err.len());
+    for (s, k) in soft_err.iter().zip(&stiff_err) {
+        assert!(
+            *k < 0.5 * s,
+            "stiffer gains track worse: {k:e} against {s:e} m"
+        );
+    }
+    // The same call with the open model's configuration as the control is refused.
+    let dir = tempfile::tempdir().unwrap();
+    let e = reproduce_with_control(&cfg, &cfg, dir.path(), plan).unwrap_err();
+    assert!(e.to_string().contains("compliant_3rpr_free"), "{e}");
 }
 
 #[test]

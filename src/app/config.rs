@@ -401,7 +401,7 @@ impl ControlLaw {
 }
 
 /// The numeric keys of `[control]`: only a closed chain's configuration has them.
-const CONTROL_KEYS: [&str; 2] = ["control.kp", "control.kd"];
+pub const CONTROL_KEYS: [&str; 2] = ["control.kp", "control.kd"];
 
 /// Generalized-α's spectral radius at infinity when `solver.rho_inf` is not set: it damps
 /// the modes a step does not resolve a little, and keeps second order.

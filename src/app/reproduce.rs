@@ -8,7 +8,7 @@ use std::path::Path;
 use indicatif::ProgressBar;
 use rayon::prelude::*;
 
-use super::config::{Config, ModelKind, SolverKind};
+use super::config::{CONTROL_KEYS, Config, ModelKind, SolverKind};
 use super::linearize;
 use super::plot::{Mark, Plot, Series};
 use super::points::linspace;
@@ -123,6 +123,9 @@ fn trend(y: &[f64]) -> &'static str {
 /// the progress bar.
 struct Figures<'a> {
     base: &'a Config,
+    /// The closed chain's configuration (Figure 10b, the tracking figure): the base's values
+    /// with the free model's control law and gains.
+    free: &'a Config,
     plan: Plan,
     bar: &'a ProgressBar,
 }
@@ -782,12 +785,13 @@ fn closed(r: &Run) -> Result<&super::closed::ClosedChain, AppError> {
 /// k_θ ∝ about t^2.5 spans a factor of 15.
 const FREE_THICKNESS: (f64, f64) = (0.25e-3, 0.75e-3);
 
-/// Figure 10b and the tracking figure: the free model (`compliant_3rpr_free`) under the
-/// default tracking control, its peak |W_1(L/2)| as the hinge stiffness varies through the
-/// notch thickness t (A.1–A.4 depend on t and R, not on the hinge length), against the
-/// prescribed model's; and the platform's tracking error along (5.4) at the defaults.
+/// Figure 10b and the tracking figure: the free model (`compliant_3rpr_free`) under its
+/// tracking control (the gains of `Figures::free`), its peak |W_1(L/2)| as the hinge
+/// stiffness varies through the notch thickness t (A.1–A.4 depend on t and R, not on the
+/// hinge length), against the prescribed model's; and the platform's tracking error along
+/// (5.4) at Table 2's hinges.
 fn fig10b(cx: &Figures) -> Result<[Figure; 2], AppError> {
-    let free = cx.base.for_model(ModelKind::FREE)?;
+    let free = cx.free;
     let t0 = free.get("hinge.t");
     let ts = linspace(
         FREE_THICKNESS.0,
@@ -804,7 +808,7 @@ fn fig10b(cx: &Figures) -> Result<[Figure; 2], AppError> {
         .par_iter()
         .map(|t| {
             let cfg = match t {
-                Some(t) => with_value(&free, "hinge.t", *t)?,
+                Some(t) => with_value(free, "hinge.t", *t)?,
                 None => free.clone(),
             };
             cx.run(&cfg, SolverKind::Rkf45)
@@ -815,7 +819,7 @@ fn fig10b(cx: &Figures) -> Result<[Figure; 2], AppError> {
     let n = ts.len();
     let stiff: Vec<(f64, f64, f64)> = ts
         .iter()
-        .map(|&t| with_value(&free, "hinge.t", t)?.hinge_stiffness())
+        .map(|&t| with_value(free, "hinge.t", t)?.hinge_stiffness())
         .collect::<Result<_, AppError>>()?;
     let kx: Vec<f64> = stiff.iter().map(|s| s.0).collect();
     let kth: Vec<f64> = stiff.iter().map(|s| s.1).collect();
@@ -851,7 +855,7 @@ fn fig10b(cx: &Figures) -> Result<[Figure; 2], AppError> {
     let change = (peaks[n - 1] / peaks[0] - 1.0).abs();
     let measured = vec![
         format!(
-            "With the rigid motion free and the default tracking control ({gain_text}), as the notch thickness t grows from {:.2} to {:.2} mm, Lobontiu's k_θ grows from {:.4} to {:.4} N m/rad and k_x from {:.4e} to {:.4e} N/m, and the peak midpoint deflection of link 1 {} with the stiffness: {:.4e} to {:.4e} m ({:+.3} %).",
+            "With the rigid motion free and the tracking control ({gain_text}), as the notch thickness t grows from {:.2} to {:.2} mm, Lobontiu's k_θ grows from {:.4} to {:.4} N m/rad and k_x from {:.4e} to {:.4e} N/m, and the peak midpoint deflection of link 1 {} with the stiffness: {:.4e} to {:.4e} m ({:+.3} %).",
             ts[0] * 1e3,
             ts[n - 1] * 1e3,
             kth[0],
@@ -900,7 +904,7 @@ fn fig10b(cx: &Figures) -> Result<[Figure; 2], AppError> {
         report: FigureReport {
             id: "fig10b".into(),
             title: "Deflection versus hinge stiffness, rigid motion free (closed chain)".into(),
-            caption: "Peak |W_1(L/2, t)| of compliant_3rpr_free (the closed chain: u_i, β_i and the platform pose free, six loop-closure constraints, actuator forces from PD + feed-forward tracking of (5.4) at the defaults of models/compliant_3rpr_free.toml), RKF45 with projection, as the notch thickness t varies the hinge stiffness (Lobontiu A.1, A.2); dashed: the prescribed-motion model compliant_3rpr.".into(),
+            caption: "Peak |W_1(L/2, t)| of compliant_3rpr_free (the closed chain: u_i, β_i and the platform pose free, six loop-closure constraints, actuator forces from PD + feed-forward tracking of (5.4), with the gains the text names: the defaults of models/compliant_3rpr_free.toml unless --kp, --kd change them), RKF45 with projection, as the notch thickness t varies the hinge stiffness (Lobontiu A.1, A.2); dashed: the prescribed-motion model compliant_3rpr.".into(),
             claim: "When the hinge stiffness decreases, the deflection of the link increases.".into(),
             measured,
             verdict,
@@ -935,7 +939,7 @@ fn fig10b(cx: &Figures) -> Result<[Figure; 2], AppError> {
     let nm = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| x * 1e9).collect() };
     let measured = vec![
         format!(
-            "Under the default tracking control ({gain_text}) the platform's largest position error along (5.4) is {err:.3e} m, {:.3e} of the travel x_f = {xf:e} m; the largest orientation error is {:.3e} rad.",
+            "Under the tracking control ({gain_text}) the platform's largest position error along (5.4) is {err:.3e} m, {:.3e} of the travel x_f = {xf:e} m; the largest orientation error is {:.3e} rad.",
             err / xf.abs(),
             c.max_rotation_error()
         ),
@@ -954,7 +958,7 @@ fn fig10b(cx: &Figures) -> Result<[Figure; 2], AppError> {
         report: FigureReport {
             id: "figtrack".into(),
             title: "Platform tracking error along (5.4), rigid motion free".into(),
-            caption: "x_p − x*(t) and y_p − y*(t) of compliant_3rpr_free at the defaults (Table 2's hinges), under PD + feed-forward tracking of the inverse kinematics of (5.4); the CSV also has θ_p − θ*, W_1(L/2), the inputs' work and the change of T + V.".into(),
+            caption: "x_p − x*(t) and y_p − y*(t) of compliant_3rpr_free at Table 2's hinges, under PD + feed-forward tracking (the gains the text names) of the inverse kinematics of (5.4); the CSV also has θ_p − θ*, W_1(L/2), the inputs' work and the change of T + V.".into(),
             claim: "The paper prescribes the rigid motion: the platform moves along (5.4) exactly.".into(),
             measured,
             verdict: if follows { Verdict::Confirmed } else { Verdict::Qualified },
@@ -1122,11 +1126,18 @@ fn fig_spin(cx: &Figures) -> Result<Figure, AppError> {
 
 /// Computes every figure from a base configuration (its model is ignored: each figure picks
 /// the models it compares).
-pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figure>, AppError> {
+pub fn figures(
+    base: &Config,
+    free: &Config,
+    plan: Plan,
+    bar: &ProgressBar,
+) -> Result<Vec<Figure>, AppError> {
     let mut base = base.clone();
     base.model = ModelKind::TIMOSHENKO;
+    let free = closed_chain_config(&base, free)?;
     let cx = Figures {
         base: &base,
+        free: &free,
         plan,
         bar,
     };
@@ -1173,12 +1184,52 @@ pub fn figures(base: &Config, plan: Plan, bar: &ProgressBar) -> Result<Vec<Figur
 
 /// Runs the whole reproduction and writes `DIR/fig*.csv`, `DIR/fig*.svg` and `DIR/index.html`.
 pub fn reproduce(base: &Config, dir: &Path, plan: Plan) -> Result<Vec<FigureReport>, AppError> {
+    reproduce_with_control(base, &base.for_model(ModelKind::FREE)?, dir, plan)
+}
+
+/// The closed chain's configuration for Figure 10b and the tracking figure: every value of
+/// `base`, with the control law and gains of `control` (a configuration of
+/// `compliant_3rpr_free`, e.g. `base.for_model(ModelKind::FREE)` with its `control.*` set).
+fn closed_chain_config(base: &Config, control: &Config) -> Result<Config, AppError> {
+    if control.model != ModelKind::FREE {
+        return Err(AppError::BadValue {
+            key: "model".into(),
+            value: control.model.name().into(),
+            expected: format!(
+                "{} (the closed chain whose control the figures take)",
+                ModelKind::FREE.name()
+            ),
+        });
+    }
+    let mut free = base.for_model(ModelKind::FREE)?;
+    free.control = control.control;
+    for key in CONTROL_KEYS {
+        if let Some(v) = control.get_opt(key) {
+            free.set_value(key, v)?;
+        }
+    }
+    free.validate()?;
+    Ok(free)
+}
+
+/// [`reproduce`] with the closed chain (Figure 10b, the tracking figure) under the control
+/// law and gains of `control`, a configuration of `compliant_3rpr_free` (only its
+/// `control.*` values are taken; every physical value is `base`'s).
+///
+/// # Errors
+/// As [`reproduce`]; `control` of another model is a [`AppError::BadValue`].
+pub fn reproduce_with_control(
+    base: &Config,
+    control: &Config,
+    dir: &Path,
+    plan: Plan,
+) -> Result<Vec<FigureReport>, AppError> {
     std::fs::create_dir_all(dir).map_err(|cause| AppError::Io {
         path: dir.to_path_buf(),
         cause,
     })?;
     let bar = progress(plan.jobs(), "reproduce");
-    let figs = figures(base, plan, &bar)?;
+    let figs = figures(base, control, plan, &bar)?;
     bar.finish_and_clear();
     for f in &figs {
         f.table

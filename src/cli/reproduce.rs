@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use flexdyn::app::ModelKind;
-use flexdyn::app::reproduce::{Plan, reproduce};
+use flexdyn::app::reproduce::{Plan, reproduce_with_control};
 
-use super::simulate::ConfigArgs;
+use super::simulate::{ConfigArgs, ControlArgs};
 
 /// Options of `flexdyn reproduce`.
 #[derive(Debug, clap::Args)]
@@ -20,6 +20,10 @@ pub struct Args {
     /// Override one value, e.g. `--set G=2.67e10` or `--set link.h=0.002` (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
+    /// The closed chain's controller in Figure 10b and the tracking figure (the defaults of
+    /// models/compliant_3rpr_free.toml otherwise).
+    #[command(flatten)]
+    control: ControlArgs,
     /// Refused: each figure picks the models it compares (kept only to say so).
     #[arg(long, hide = true)]
     model: Option<String>,
@@ -41,7 +45,9 @@ pub fn run(args: Args) -> miette::Result<()> {
              compliant_3rpr_eb in Figures 4 and 9, compliant_3rpr_free in Figure 10b)"
         ));
     }
-    let reports = reproduce(&cfg, &args.out, Plan::default())?;
+    let mut free = cfg.for_model(ModelKind::FREE)?;
+    args.control.apply(&mut free)?;
+    let reports = reproduce_with_control(&cfg, &free, &args.out, Plan::default())?;
     let mut text = String::new();
     for r in &reports {
         text += &format!("{}: {} — {}\n", r.id, r.title, r.verdict.word());

@@ -40,7 +40,7 @@ impl ConfigArgs {
     }
 }
 
-/// A closed chain's controller, shared by `simulate` and `linearize`.
+/// A closed chain's controller, shared by `simulate`, `linearize` and `reproduce`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ControlArgs {
     /// A closed chain's controller: pd (PD + feed-forward tracking of (5.4)) or none (no
