@@ -77,6 +77,22 @@ fn numeric_faults_are_typed_errors_that_say_where() {
         &["simulate", "--set", "link.G=1e-300", "--samples", "11"],
         &["mode shapes", "found only 0 of 3 roots", "check L, I, A, G"],
     );
+    // A notch radius in range but 1e-310 m: Lobontiu's k_x overflows; the hinge springs of the
+    // closed chain are refused, naming the key, rather than reaching the controller as inf.
+    // (At 1e-33 m, where the printed (A.2) cancelled to k_x = inf, the stiffness is now
+    // finite, runtime/tests/hinge.rs; the run then fails as a typed step-size error.)
+    check(
+        &[
+            "simulate",
+            "--model",
+            "compliant_3rpr_free",
+            "--set",
+            "hinge.R=1e-310",
+            "--samples",
+            "11",
+        ],
+        &["hinge.kx", "overflow", "hinge.R = 1e-310 m"],
+    );
     // An absurd number of modes is refused before the root finder runs.
     check(
         &["modes", "--count", "100000"],
@@ -347,7 +363,7 @@ fn no_nonsense_with_exit_zero() {
     );
     // In range, but the stiffness overflows: an error naming it, not `inf` with exit 0.
     check(
-        &["hinge", "--set", "R=1e-300"],
+        &["hinge", "--set", "R=1e-310"],
         &["by Lobontiu's formula is inf: the parameters overflow it"],
     );
     // Valid but extreme values: what overflows or underflows is named, not printed as inf, 0

@@ -240,6 +240,12 @@ impl CircularHinge {
     /// ```
     ///
     /// They are exact for the full notch (they equal the exact integrals).
+    ///
+    /// The bracket of `1/k_x` is evaluated as `(π/2) (u²/4) / ((1 + u/2 + s) s)
+    /// + 2 (1 + u/2)/s · atan(u / (s + 1)²)` with `u = 4R/t`, `s = √(1 + u)`: the same value
+    /// (`atan s = π/4 + atan((s − 1)/(s + 1))`, `s − 1 = u/(s + 1)`), without the cancellation
+    /// of its two terms as `R/t → 0`, where the bracket is `u/2 + O(u²)` and the printed form
+    /// lost every digit (`1/k_x = 0`, `k_x = inf`, at `R/t ≈ 1e-17`).
     pub fn lobontiu(&self) -> Result<Stiffness, HingeError> {
         self.validate()?;
         let (t, r, b, e) = (self.t, self.radius, self.width, self.modulus);
@@ -248,7 +254,12 @@ impl CircularHinge {
         let rot = 24.0 * r / (e * b * t.powi(3) * (2.0 * r + t) * (4.0 * r + t).powi(3))
             * (t * (4.0 * r + t) * (6.0 * r * r + 4.0 * r * t + t * t)
                 + 6.0 * r * (2.0 * r + t).powi(2) * root * atan);
-        let axial = (2.0 * (2.0 * r + t) / root * atan - PI / 2.0) / (e * b);
+        let u = 4.0 * r / t;
+        let s = (1.0 + u).sqrt();
+        let half = 1.0 + 0.5 * u;
+        let bracket = PI / 2.0 * (0.25 * u * u) / ((half + s) * s)
+            + 2.0 * half / s * (u / ((s + 1.0) * (s + 1.0))).atan();
+        let axial = bracket / (e * b);
         Ok(Stiffness {
             k_theta: 1.0 / rot,
             k_x: 1.0 / axial,

@@ -245,3 +245,38 @@ fn invalid_block_height_is_named() {
         "{message}"
     );
 }
+
+/// A notch whose radius is far below its thickness: Lobontiu's axial compliance tends to
+/// `(1/Eb) (u/2 + (π/16 − 1/4) u² + O(u³))`, `u = 4R/t` (the bracket's expansion, worked by
+/// hand), and stays finite and positive however small R is. Its printed form subtracts π/2
+/// from a number that tends to π/2: it lost every digit and gave `k_x = inf` at R/t ≈ 1e-17.
+/// Where the exact integral still resolves the notch (R/t down to 1e-5), it agrees too.
+#[test]
+fn lobontiu_axial_stiffness_of_a_vanishing_notch() {
+    let (t, b, e) = (5e-4, 3e-3, 7.1e10);
+    for r_over_t in [1e-5, 1e-8, 1e-12, 1e-17, 1e-25, 1e-33, 1e-100] {
+        let h = CircularHinge::new(t, r_over_t * t, b, e).expect("valid hinge");
+        let k = h.lobontiu().unwrap();
+        assert!(
+            k.k_x.is_finite() && k.k_x > 0.0,
+            "R/t = {r_over_t:e}: k_x = {}",
+            k.k_x
+        );
+        assert!(
+            k.k_theta.is_finite() && k.k_theta > 0.0,
+            "R/t = {r_over_t:e}"
+        );
+        let u = 4.0 * r_over_t;
+        let series = (u / 2.0 + (std::f64::consts::PI / 16.0 - 0.25) * u * u) / (e * b);
+        let d = rel(1.0 / k.k_x, series);
+        println!("R/t = {r_over_t:<7.0e} 1/k_x against its expansion: {d:.1e}");
+        assert!(d < 1e-14 + 4.0 * u * u, "R/t = {r_over_t:e}: {d:e}");
+        if r_over_t >= 1e-5 {
+            let exact = h.exact(Notch::Full).unwrap();
+            assert!(
+                rel(k.k_x, exact.k_x) < 1e-10,
+                "R/t = {r_over_t:e}: against the integral"
+            );
+        }
+    }
+}

@@ -709,7 +709,8 @@ impl Config {
     /// (A.1, and A.2 corrected; the runtime's [`CircularHinge::lobontiu`]).
     ///
     /// # Errors
-    /// A hinge geometry the formulas reject (not reachable through a validated configuration).
+    /// A hinge geometry the formulas reject (not reachable through a validated configuration),
+    /// or a stiffness that overflows or underflows at extreme (each in range) values.
     pub fn hinge_stiffness(&self) -> Result<(f64, f64, f64), AppError> {
         let hinge = CircularHinge {
             t: self.get("hinge.t"),
@@ -718,11 +719,35 @@ impl Config {
             modulus: self.get("link.E"),
         };
         let k = hinge.lobontiu().map_err(AppError::in_model(self.model))?;
-        Ok((
+        let stiffness = (
             self.get_opt("hinge.kx").unwrap_or(k.k_x),
             self.get_opt("hinge.kth1").unwrap_or(k.k_theta),
             self.get_opt("hinge.kth2").unwrap_or(k.k_theta),
-        ))
+        );
+        // Each value is in range, but (A.1), (A.2) can still overflow (a notch radius of
+        // 1e-300 m) or underflow: an error naming the inputs, not an infinite spring.
+        for (key, v) in [
+            ("hinge.kx", stiffness.0),
+            ("hinge.kth1", stiffness.1),
+            ("hinge.kth2", stiffness.2),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(AppError::BadValue {
+                    key: key.into(),
+                    value: crate::output::readable(v),
+                    expected: format!(
+                        "a finite, positive stiffness: Lobontiu's (A.1), (A.2) {} for hinge.t = \
+                         {:e} m, hinge.R = {:e} m, hinge.b = {:e} m, link.E = {:e} Pa",
+                        if v == 0.0 { "underflow" } else { "overflow" },
+                        hinge.t,
+                        hinge.radius,
+                        hinge.width,
+                        hinge.modulus
+                    ),
+                });
+            }
+        }
+        Ok(stiffness)
     }
 
     /// The model parameters by name: ρ0, ρ1 = ρA, ρI, EI, KAG, L, Lf, mp, Ip, kx, kth1, kth2,
