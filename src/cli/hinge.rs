@@ -451,7 +451,7 @@ mod tests {
         check(&["--set", "b=NaN"], "not a finite number", "");
         // Valid ranges, but the stiffness overflows: an error, not `inf` with exit 0.
         check(
-            &["--set", "R=1e-300"],
+            &["--set", "R=1e-310"],
             "formula is inf: the parameters overflow",
             "",
         );
