@@ -60,8 +60,9 @@ fn simulate_json_summarises_the_run() {
     assert_eq!(v["solver"], "perturbation");
     assert_eq!(v["max_abs_w_mid_m"].as_array().unwrap().len(), 3);
     assert!(v["perturbation"]["epsilon"].is_number(), "{v}");
-    // The error estimates: one size per order (the last is the truncation estimate), and the
-    // interpolation bound, both within the default tolerance of the solution.
+    // The error estimates: one size per order, the truncation estimate (the bound on the next
+    // order when that stopped the series, else the last order's size), and the interpolation
+    // bound, all within the default tolerance of the solution.
     let pert = &v["perturbation"];
     let terms = pert["order_terms_m"].as_array().unwrap();
     assert_eq!(
@@ -69,8 +70,13 @@ fn simulate_json_summarises_the_run() {
         pert["orders"].as_u64().unwrap() as usize + 1,
         "{v}"
     );
-    assert_eq!(terms.last().unwrap(), &pert["truncation_estimate_m"], "{v}");
+    let truncation = &pert["truncation_estimate_m"];
+    assert!(
+        truncation == terms.last().unwrap() || truncation == &pert["next_order_bound_m"],
+        "{v}"
+    );
     let peak = terms[0].as_f64().unwrap();
+    assert!(truncation.as_f64().unwrap() <= 1e-8 * peak, "{v}");
     assert!(
         pert["interpolation_estimate_m"].as_f64().unwrap() <= 1e-8 * peak,
         "{v}"

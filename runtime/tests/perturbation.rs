@@ -55,7 +55,13 @@ fn oscillator_error(
     )
     .unwrap();
     assert_eq!(sol.epsilon, 0.0);
-    assert_eq!(sol.order, 1);
+    // Without K(t) order 1 is zero: the grid scheme computes it to see that, the Chebyshev
+    // scheme's bound on it is zero, so it stops at order 0.
+    let (order, bound) = match o.scheme {
+        Scheme::Grid => (1, None),
+        Scheme::Chebyshev => (0, Some(0.0)),
+    };
+    assert_eq!((sol.order, sol.next_order_bound), (order, bound));
     assert_eq!(sol.truncation, 0.0);
     assert!((sol.frequencies[0] - omega).abs() < 1e-12 * omega);
     times
@@ -875,6 +881,61 @@ fn constant_parametric_stiffness_each_order_is_the_exact_frequency_shift_term() 
         sol.order, sol.terms
     );
     assert!(err < 1e-9 && err_v < 1e-9 * shifted, "{err:e} {err_v:e}");
+}
+
+/// The bound on the next order (Duhamel's integral) against that order, computed: it must
+/// bound it, and where the forcing is resonant (a constant `K`, whose order 1 is the secular
+/// `−κ t sin ωt / 2ω`) it is within a small factor of it. And when the bound stops the series
+/// at order 0, the answer is still within the tolerance of the exact one.
+#[test]
+fn the_next_order_bound_bounds_the_next_order() {
+    let (w, kappa) = (3.0_f64, 0.3_f64);
+    let times = linspace(0.0, 20.0, 81);
+    let solve_k = |kappa: f64, fixed: Option<usize>, tol: f64| {
+        solve_matrices(
+            &m1(1.0),
+            &m1(w * w),
+            &|_| m1(kappa),
+            &|_| v1(0.0),
+            &v1(1.0),
+            &v1(0.0),
+            &times,
+            &PerturbationOptions {
+                fixed_order: fixed,
+                tol,
+                ..PerturbationOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    for k in 0..4 {
+        let this = solve_k(kappa, Some(k), 1e-8);
+        let next = solve_k(kappa, Some(k + 1), 1e-8);
+        let bound = this.next_order_bound.unwrap();
+        let size = next.terms[k + 1];
+        println!("order {}: bound {bound:.3e}, size {size:.3e}", k + 1);
+        assert!(size <= bound, "order {}: {size:e} > {bound:e}", k + 1);
+    }
+    // Order 1 exactly: max |κ t sin ωt / 2ω| ≈ κ T / 2ω = 1.0; the bound is κ T / ω = 2.0.
+    let b1 = solve_k(kappa, Some(0), 1e-8).next_order_bound.unwrap();
+    assert!((b1 - kappa * 20.0 / w).abs() < 1e-9 * b1, "{b1}");
+    // A weak perturbation: the bound (κ T / ω = 6.7e-9) is below tol, so order 0 alone is
+    // summed and its error, against cos(√(ω² + κ) t), is within the tolerance.
+    let weak = 1e-9;
+    let sol = solve_k(weak, None, 1e-8);
+    assert_eq!(sol.order, 0);
+    assert_eq!(sol.truncation, sol.next_order_bound.unwrap());
+    let shifted = (w * w + weak).sqrt();
+    let err = times
+        .iter()
+        .zip(&sol.q)
+        .map(|(&t, q)| (q[0] - (shifted * t).cos()).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "weak: error {err:.2e}, truncation estimate {:.2e}",
+        sol.truncation
+    );
+    assert!(err <= sol.truncation && err <= 1e-8, "{err:e}");
 }
 
 /// Three independent chains of 4 modes (500, 1000, 1500 rad/s and `top`), a slow forcing

@@ -386,7 +386,7 @@ fn fig6(cx: &Figures, rk: &Run, pt: &Run) -> Result<Figure, AppError> {
     }
     if let Some(s) = &pt.series {
         measured.push(format!(
-            "The perturbation series: ε = {:.4e}, {} orders summed, last correction {:.3e} m.",
+            "The perturbation series: ε = {:.4e}, orders 0 to {} summed, truncation estimate {:.3e} m.",
             s.epsilon, s.orders, s.truncation
         ));
     }

@@ -162,8 +162,11 @@ pub struct SeriesInfo {
     pub epsilon: f64,
     /// Orders summed.
     pub orders: usize,
-    /// Size of the last correction (the truncation estimate), m.
+    /// The truncation estimate, m: the bound on the first order left out when that bound
+    /// stopped the series, else the size of the last correction.
     pub truncation: f64,
+    /// The bound on the first order left out (Duhamel's integral), m.
+    pub next_order_bound: Option<f64>,
     /// Size of every order's term, the estimate per order, m.
     pub terms: Vec<f64>,
     /// Bound on the error from interpolating the forcing and K(t), summed over the orders, m.
@@ -276,6 +279,7 @@ impl Run {
                 "epsilon": s.epsilon,
                 "orders": s.orders,
                 "truncation_estimate_m": s.truncation,
+                "next_order_bound_m": s.next_order_bound,
                 "order_terms_m": s.terms,
                 "interpolation_estimate_m": s.interpolation,
             })
@@ -508,6 +512,7 @@ fn perturbation<const N: usize, const P: usize, M: Dynamics<N, P>>(
         epsilon: sol.epsilon,
         orders: sol.order,
         truncation: sol.truncation,
+        next_order_bound: sol.next_order_bound,
         terms: sol.terms,
         interpolation: sol.interpolation,
     };

@@ -568,24 +568,35 @@ struct Run<'a> {
 /// One order on one panel and block: `amp[(l·S + s)·(D+1) + k]`, Chebyshev coefficients.
 type Amp = Vec<C>;
 
+/// The summed orders of one panel and block, and which (mode, slot) pairs are not zero.
+struct Total {
+    amp: Amp,
+    live: Vec<bool>,
+}
+
+/// Some (mode, slot) pairs of one panel and block as real rows: row `2q` (real part) and
+/// `2q + 1` (imaginary part) belong to pair `pairs[q] = l·S + s`, ascending; the columns are
+/// nodes or coefficients. Only the pairs that are not zero are kept, so an order whose
+/// amplitudes are few (order 0: a slow and an own slot per mode, 64 of 1 056 pairs for a
+/// 32-mode block) costs what they do.
+struct Rows {
+    pairs: Vec<usize>,
+    values: DMatrix<f64>,
+}
+
 /// One order of one block on one panel at the nodes, for the next order's forcing.
 struct Nodes {
-    /// Row `2(l·S + s)` (real part) and `2(l·S + s) + 1` (imaginary part): the amplitude of mode
-    /// `l` in slot `s`; column `j`: node `j`. A node's column, read as a `2S × n_b` matrix, is
-    /// what the forcing product multiplies.
-    values: DMatrix<f64>,
-    /// `[slot]` → the modes whose amplitude in it is not zero.
-    live: Vec<Vec<usize>>,
+    /// The live amplitudes at the nodes.
+    rows: Rows,
     /// The largest `‖η‖₂` over the nodes.
     eta_norm: f64,
 }
 
-/// The amplitudes as real rows (`2(l·S + s)`, `+ 1`) by coefficients, for transforms by one
-/// matrix product.
-fn rows_of(amp: &[C], nd: usize) -> DMatrix<f64> {
-    let pairs = amp.len() / nd;
-    DMatrix::from_fn(2 * pairs, nd, |r, k| {
-        let a = amp[(r / 2) * nd + k];
+/// The amplitudes of `pairs` as real rows by coefficients, for transforms by one matrix
+/// product.
+fn rows_of(amp: &[C], pairs: &[usize], nd: usize) -> DMatrix<f64> {
+    DMatrix::from_fn(2 * pairs.len(), nd, |r, k| {
+        let a = amp[pairs[r / 2] * nd + k];
         if r % 2 == 0 { a.re } else { a.im }
     })
 }
@@ -644,21 +655,26 @@ impl Run<'_> {
     }
 
     /// The forcing of the next order, `−h² Φᵀ K Φ η`, at the nodes of panel `p` from the
-    /// previous order's node values, in their layout. One matrix product per node while most
-    /// slots are live; otherwise only the live amplitudes are multiplied (order 1, whose
-    /// source, order 0, lives in slot 0 and each mode's own slot).
-    fn forcing(&self, prev: &Nodes, p: usize, bi: usize, nb: usize, ns: usize) -> DMatrix<f64> {
+    /// previous order's live amplitudes at the nodes. One matrix product per node while most
+    /// pairs are live; otherwise only the live amplitudes are multiplied (order 1, whose
+    /// source, order 0, lives in slot 0 and each mode's own slot). The result keeps the pairs
+    /// that are not zero.
+    fn forcing(&self, prev: &Nodes, p: usize, bi: usize, nb: usize, ns: usize) -> Rows {
         let nd = self.cheb.d + 1;
         let rows = 2 * nb * ns;
-        let mut g = DMatrix::<f64>::zeros(rows, nd);
         let par = &self.sampled.k[bi];
         let rank = par.modal.len();
-        if rank == 0 {
-            return g;
+        let empty = Rows {
+            pairs: Vec::new(),
+            values: DMatrix::zeros(0, nd),
+        };
+        if rank == 0 || prev.rows.pairs.is_empty() {
+            return empty;
         }
+        let mut g = DMatrix::<f64>::zeros(rows, nd);
         let f = &par.factors[p];
         let h2 = self.h * self.h;
-        let live: usize = prev.live.iter().map(Vec::len).sum();
+        let live = prev.rows.pairs.len();
         let dense = 4 * live >= nb * ns;
         let pick = |a: usize| {
             if dense {
@@ -668,7 +684,8 @@ impl Run<'_> {
             }
         };
         let mut bj = DMatrix::<f64>::zeros(nb, nb);
-        let pv = prev.values.as_slice();
+        let mut full = if dense { vec![0.0; rows] } else { Vec::new() };
+        let pv = &prev.rows.values;
         let gs = g.as_mut_slice();
         for j in 0..nd {
             let (b, alpha) = if rank == 1 {
@@ -683,31 +700,37 @@ impl Run<'_> {
             if alpha == 0.0 {
                 continue;
             }
-            let col_in = &pv[j * rows..(j + 1) * rows];
             let col_out = &mut gs[j * rows..(j + 1) * rows];
             if dense {
-                let x = DMatrixView::from_slice(col_in, 2 * ns, nb);
+                for (q, &pair) in prev.rows.pairs.iter().enumerate() {
+                    full[2 * pair] = pv[(2 * q, j)];
+                    full[2 * pair + 1] = pv[(2 * q + 1, j)];
+                }
+                let x = DMatrixView::from_slice(&full, 2 * ns, nb);
                 let mut y = DMatrixViewMut::from_slice(col_out, 2 * ns, nb);
                 y.gemm(alpha, &x, b, 0.0);
             } else {
                 let bs = b.as_slice();
-                for (s, modes) in prev.live.iter().enumerate() {
-                    for &i in modes {
-                        let column = &bs[i * nb..(i + 1) * nb];
-                        for c in 0..2 {
-                            let x = alpha * col_in[2 * (i * ns + s) + c];
-                            if x == 0.0 {
-                                continue;
-                            }
-                            for (l, bli) in column.iter().enumerate() {
-                                col_out[2 * (l * ns + s) + c] += x * bli;
-                            }
+                for (q, &pair) in prev.rows.pairs.iter().enumerate() {
+                    let (i, s) = (pair / ns, pair % ns);
+                    let column = &bs[i * nb..(i + 1) * nb];
+                    for c in 0..2 {
+                        let x = alpha * pv[(2 * q + c, j)];
+                        if x == 0.0 {
+                            continue;
+                        }
+                        for (l, bli) in column.iter().enumerate() {
+                            col_out[2 * (l * ns + s) + c] += x * bli;
                         }
                     }
                 }
             }
         }
-        g
+        let pairs: Vec<usize> = (0..nb * ns)
+            .filter(|&pr| (0..nd).any(|j| g[(2 * pr, j)] != 0.0 || g[(2 * pr + 1, j)] != 0.0))
+            .collect();
+        let values = DMatrix::from_fn(2 * pairs.len(), nd, |r, j| g[(2 * pairs[r / 2] + r % 2, j)]);
+        Rows { pairs, values }
     }
 
     /// The orders on these panels; `None` when `refine` is allowed and the interpolation bound
@@ -738,10 +761,23 @@ impl Run<'_> {
                     .collect()
             })
             .collect();
-        let zero_amp =
-            |bi: usize| vec![C::new(0.0, 0.0); self.blocks[bi].idx.len() * slots[bi].0.len() * nd];
-        let mut total: Vec<Vec<Amp>> = (0..self.panels)
-            .map(|_| (0..self.blocks.len()).map(zero_amp).collect())
+        let pairs_of = |bi: usize| self.blocks[bi].idx.len() * slots[bi].0.len();
+        let zero_amp = |bi: usize| vec![C::new(0.0, 0.0); pairs_of(bi) * nd];
+        let mut total: Vec<Vec<Total>> = (0..self.panels)
+            .map(|_| {
+                (0..self.blocks.len())
+                    .map(|bi| Total {
+                        amp: zero_amp(bi),
+                        live: vec![false; pairs_of(bi)],
+                    })
+                    .collect()
+            })
+            .collect();
+        // One order's amplitudes of a block while they are built, and which pairs were
+        // written; cleared after each use.
+        let mut amp_buf: Vec<Amp> = (0..self.blocks.len()).map(zero_amp).collect();
+        let mut touched_buf: Vec<Vec<bool>> = (0..self.blocks.len())
+            .map(|bi| vec![false; pairs_of(bi)])
             .collect();
         // The previous order at the nodes, [panel][block].
         let mut prev: Vec<Vec<Nodes>> = Vec::new();
@@ -785,58 +821,66 @@ impl Run<'_> {
             let mut ftail: Vec<Vec<f64>> =
                 self.blocks.iter().map(|b| vec![0.0; b.idx.len()]).collect();
             let mut direct: Vec<Vec<f64>> = ftail.clone();
+            // Per block and mode: the largest |η_l| of this order over all nodes.
+            let mut eta_max: Vec<Vec<f64>> = ftail.clone();
             for p in 0..self.panels {
                 let mut cur_p = Vec::with_capacity(self.blocks.len());
                 for (bi, bl) in self.blocks.iter().enumerate() {
                     let nb = bl.idx.len();
                     let (mu, slot_of) = &slots[bi];
                     let ns = mu.len();
-                    // The forcing of every (mode, slot) at the nodes, τ units (h² g), and its
-                    // coefficients, in the rows of `Nodes::values`.
-                    let (gv, rank_err) = if k == 0 {
+                    // The forcing of every live (mode, slot) pair at the nodes, τ units (h² g),
+                    // as rows (real, imaginary) by nodes, and their coefficients.
+                    let (forced, rank_err) = if k == 0 {
                         let g = &self.sampled.g[p][bi];
-                        let gv = DMatrix::from_fn(2 * nb * ns, nd, |r, j| {
-                            if r % (2 * ns) == 0 {
-                                h * h * g[(r / (2 * ns), j)]
+                        let pairs: Vec<usize> = (0..nb)
+                            .filter(|&l| g.row(l).iter().any(|&v| v != 0.0))
+                            .map(|l| l * ns)
+                            .collect();
+                        let values = DMatrix::from_fn(2 * pairs.len(), nd, |r, j| {
+                            if r % 2 == 0 {
+                                h * h * g[(pairs[r / 2] / ns, j)]
                             } else {
                                 0.0
                             }
                         });
-                        (gv, 0.0)
+                        (Rows { pairs, values }, 0.0)
                     } else {
                         let pn = &prev[p][bi];
                         let err = h * h * self.sampled.k[bi].dropped * pn.eta_norm;
                         (self.forcing(pn, p, bi, nb, ns), err)
                     };
-                    let gc = &gv * &self.cheb.v2c_t;
-                    let mut amp = zero_amp(bi);
-                    for l in 0..nb {
-                        let w = bl.omega[l] * h;
-                        let mut ft: f64 = 0.0;
-                        for (s, &m) in mu.iter().enumerate() {
-                            let r = 2 * (l * ns + s);
-                            let mut any = false;
-                            for kk in 0..nd {
-                                pc[kk] = C::new(gc[(r, kk)], gc[(r + 1, kk)]);
-                                vals[kk] = C::new(gv[(r, kk)], gv[(r + 1, kk)]);
-                                any |= vals[kk] != C::new(0.0, 0.0);
-                            }
-                            if !any {
-                                continue;
-                            }
-                            ft = ft.max(tail(&pc));
-                            let dir =
-                                self.respond(&pc, &vals, w, m, s, slot_of[l], &mut amp, l, ns);
-                            direct[bi][l] += dir;
+                    let gc = &forced.values * &self.cheb.v2c_t;
+                    let amp = &mut amp_buf[bi];
+                    let touched = &mut touched_buf[bi];
+                    let mut ft = vec![0.0_f64; nb];
+                    for (q, &pair) in forced.pairs.iter().enumerate() {
+                        let (l, s) = (pair / ns, pair % ns);
+                        for kk in 0..nd {
+                            pc[kk] = C::new(gc[(2 * q, kk)], gc[(2 * q + 1, kk)]);
+                            vals[kk] =
+                                C::new(forced.values[(2 * q, kk)], forced.values[(2 * q + 1, kk)]);
                         }
-                        ftail[bi][l] = ftail[bi][l].max(ft + rank_err);
+                        ft[l] = ft[l].max(tail(&pc));
+                        let w = bl.omega[l] * h;
+                        let dir = self.respond(&pc, &vals, w, mu[s], s, slot_of[l], amp, l, ns);
+                        direct[bi][l] += dir;
+                        touched[pair] = true;
+                        touched[l * ns + slot_of[l].unwrap_or(0)] = true;
+                    }
+                    for l in 0..nb {
+                        ftail[bi][l] = ftail[bi][l].max(ft[l] + rank_err);
                     }
                     // Homogeneous parts: match value and rate at τ = −1.
                     for l in 0..nb {
                         let w = bl.omega[l] * h;
                         let (y0, v0) = carry[bi][l];
+                        let own = l * ns + slot_of[l].unwrap_or(0);
                         let (mut yp, mut vp) = (0.0, 0.0);
                         for (s, &m) in mu.iter().enumerate() {
+                            if !touched[l * ns + s] {
+                                continue;
+                            }
                             let a = &amp[(l * ns + s) * nd..(l * ns + s + 1) * nd];
                             let (av, ad) = ends(a, false);
                             let e = C::from_polar(1.0, -m);
@@ -845,10 +889,13 @@ impl Run<'_> {
                         }
                         let yy = y0 - yp;
                         let vv = v0 * h - vp;
+                        if yy != 0.0 || vv != 0.0 {
+                            touched[own] = true;
+                        }
                         match slot_of[l] {
-                            Some(sl) => {
+                            Some(_) => {
                                 let cst = C::new(yy, -vv / w) * C::from_polar(1.0, w);
-                                amp[(l * ns + sl) * nd] += cst;
+                                amp[own * nd] += cst;
                             }
                             None => {
                                 let vals: Vec<C> = self
@@ -863,13 +910,16 @@ impl Run<'_> {
                                     .collect();
                                 let c = self.cheb.coeffs(&vals);
                                 for (kk, ck) in c.iter().enumerate() {
-                                    amp[(l * ns) * nd + kk] += ck;
+                                    amp[own * nd + kk] += ck;
                                 }
                             }
                         }
                         // End value and rate, carried to the next panel.
                         let (mut ye, mut ve) = (0.0, 0.0);
                         for (s, &m) in mu.iter().enumerate() {
+                            if !touched[l * ns + s] {
+                                continue;
+                            }
                             let a = &amp[(l * ns + s) * nd..(l * ns + s + 1) * nd];
                             let (av, ad) = ends(a, true);
                             let e = C::from_polar(1.0, m);
@@ -878,36 +928,49 @@ impl Run<'_> {
                         }
                         carry[bi][l] = (ye, ve / h);
                     }
-                    // Node values (one product for all amplitudes) for the next order and the
-                    // running physical sum.
-                    let coeffs = rows_of(&amp, nd);
+                    // The live amplitudes' node values (one product) for the next order and
+                    // the running physical sum; the buffer is cleared for the next use.
+                    let pairs: Vec<usize> = (0..nb * ns)
+                        .filter(|&pr| {
+                            touched[pr]
+                                && amp[pr * nd..(pr + 1) * nd]
+                                    .iter()
+                                    .any(|c| *c != C::new(0.0, 0.0))
+                        })
+                        .collect();
+                    let coeffs = rows_of(amp, &pairs, nd);
                     let values = &coeffs * &self.cheb.c2v_t;
                     let mut eta = DMatrix::<f64>::zeros(nb, nd);
-                    let mut live = vec![Vec::new(); ns];
-                    for l in 0..nb {
-                        for (s, ph) in phase[bi].iter().enumerate() {
-                            let r = 2 * (l * ns + s);
-                            if coeffs.row(r).iter().all(|&v| v == 0.0)
-                                && coeffs.row(r + 1).iter().all(|&v| v == 0.0)
-                            {
-                                continue;
-                            }
-                            live[s].push(l);
-                            for (j, e) in ph.iter().enumerate() {
-                                eta[(l, j)] += values[(r, j)] * e.re - values[(r + 1, j)] * e.im;
-                            }
+                    for (q, &pair) in pairs.iter().enumerate() {
+                        let (l, s) = (pair / ns, pair % ns);
+                        for (j, e) in phase[bi][s].iter().enumerate() {
+                            eta[(l, j)] +=
+                                values[(2 * q, j)] * e.re - values[(2 * q + 1, j)] * e.im;
                         }
                     }
                     let eta_norm = eta.column_iter().map(|c| c.norm()).fold(0.0, f64::max);
+                    for (l, em) in eta_max[bi].iter_mut().enumerate() {
+                        *em = eta.row(l).iter().fold(*em, |m, v| m.max(v.abs()));
+                    }
                     let phys = &bl.phi * eta;
                     size = size.max(phys.amax());
                     node_total[p][bi] += phys;
-                    for (t, a) in total[p][bi].iter_mut().zip(&amp) {
-                        *t += a;
+                    let tot = &mut total[p][bi];
+                    for &pair in &pairs {
+                        let r = pair * nd..(pair + 1) * nd;
+                        for (t, a) in tot.amp[r.clone()].iter_mut().zip(&amp[r]) {
+                            *t += a;
+                        }
+                        tot.live[pair] = true;
+                    }
+                    for (pr, t) in touched.iter_mut().enumerate() {
+                        if *t {
+                            amp[pr * nd..(pr + 1) * nd].fill(C::new(0.0, 0.0));
+                            *t = false;
+                        }
                     }
                     cur_p.push(Nodes {
-                        values,
-                        live,
+                        rows: Rows { pairs, values },
                         eta_norm,
                     });
                 }
@@ -928,6 +991,7 @@ impl Run<'_> {
                     interp = interp.max(b);
                 }
             }
+            let next_bound = self.next_order_bound(&eta_max, &cur, span_tau * h);
             prev = cur;
             let scale = node_total
                 .iter()
@@ -948,9 +1012,12 @@ impl Run<'_> {
                     reason: "the term overflowed",
                 });
             }
-            let done = match options.fixed_order {
-                Some(kf) => k >= kf,
-                None => k >= 1 && size <= options.tol * scale,
+            // Stop when the next order is bounded below the tolerance, or (the estimate when
+            // that bound is loose) when this order already is.
+            let (done, truncation) = match options.fixed_order {
+                Some(kf) => (k >= kf, size),
+                None if next_bound <= options.tol * scale => (true, next_bound),
+                None => (k >= 1 && size <= options.tol * scale, size),
             };
             if done {
                 return Ok(Some(self.output(
@@ -961,6 +1028,7 @@ impl Run<'_> {
                     interp_terms,
                     scale,
                     k,
+                    (truncation, next_bound),
                 )));
             }
             let reason = if options.fixed_order.is_some() {
@@ -984,6 +1052,51 @@ impl Run<'_> {
             }
             k += 1;
         }
+    }
+
+    /// A bound on the size (max norm of `q`) of the order after the one whose node values are
+    /// `cur`, from Duhamel's integral: that order's mode `l` starts from rest under the forcing
+    /// `g_l = −Σ_a c_a(t) Σ_i (Φᵀ K_a Φ)_{li} η_i`, so `|η_l| ≤ min(T/ω_l, T²/2) max|g_l|` over a
+    /// span `T`, and `max|g_l| ≤ Σ_a max|c_a| Σ_i |(Φᵀ K_a Φ)_{li}| max|η_i|` (plus the part of
+    /// `K(t)` Gram–Schmidt dropped). The maxima are taken over the nodes. It lets the series
+    /// stop before computing a term that cannot matter, which a test on the last term's size
+    /// cannot do.
+    fn next_order_bound(&self, eta_max: &[Vec<f64>], cur: &[Vec<Nodes>], span: f64) -> f64 {
+        let mut bound: f64 = 0.0;
+        for (bi, bl) in self.blocks.iter().enumerate() {
+            let nb = bl.idx.len();
+            let par = &self.sampled.k[bi];
+            let cmax: Vec<f64> = (0..par.modal.len())
+                .map(|a| {
+                    par.factors
+                        .iter()
+                        .flat_map(|f| f.row(a).iter().map(|c| c.abs()).collect::<Vec<_>>())
+                        .fold(0.0, f64::max)
+                })
+                .collect();
+            let norm = cur.iter().map(|p| p[bi].eta_norm).fold(0.0, f64::max);
+            let modal_bound: Vec<f64> = (0..nb)
+                .map(|l| {
+                    let g: f64 = par
+                        .modal
+                        .iter()
+                        .zip(&cmax)
+                        .map(|(k, c)| {
+                            c * (0..nb)
+                                .map(|i| k[(l, i)].abs() * eta_max[bi][i])
+                                .sum::<f64>()
+                        })
+                        .sum::<f64>()
+                        + par.dropped * norm;
+                    g * (span / bl.omega[l]).min(0.5 * span * span)
+                })
+                .collect();
+            for i in 0..nb {
+                let b: f64 = (0..nb).map(|l| bl.phi[(i, l)].abs() * modal_bound[l]).sum();
+                bound = bound.max(b);
+            }
+        }
+        bound
     }
 
     /// Adds the particular response of mode `l` (`w = ω_l h`) to the forcing `P e^{iμτ}` (`pc`
@@ -1072,12 +1185,13 @@ impl Run<'_> {
     fn output(
         &self,
         times: &[f64],
-        total: &[Vec<Amp>],
+        total: &[Vec<Total>],
         slots: &[(Vec<f64>, Vec<Option<usize>>)],
         terms: Vec<f64>,
         interp_terms: Vec<f64>,
         node_scale: f64,
         order: usize,
+        (truncation, next_order_bound): (f64, f64),
     ) -> PerturbationSolution<DVector<f64>> {
         let d = self.cheb.d;
         let nd = d + 1;
@@ -1131,21 +1245,30 @@ impl Run<'_> {
                 let nb = bl.idx.len();
                 let (mu, _) = &slots[bi];
                 let ns = mu.len();
-                let coeffs = rows_of(&total[p][bi], nd);
+                let tot = &total[p][bi];
+                let pairs: Vec<usize> = (0..nb * ns).filter(|&pr| tot.live[pr]).collect();
+                let coeffs = rows_of(&tot.amp, &pairs, nd);
                 let vals = &coeffs * &tm;
                 let dvals = &coeffs * &dtm;
                 let mut eta = DMatrix::<f64>::zeros(nb, nt);
                 let mut etad = DMatrix::<f64>::zeros(nb, nt);
+                let mut slot_live = vec![false; ns];
+                for &pair in &pairs {
+                    slot_live[pair % ns] = true;
+                }
+                let mut e = vec![C::new(0.0, 0.0); ns];
                 for (col, &x) in tau.iter().enumerate() {
                     for (s, &m) in mu.iter().enumerate() {
-                        let e = C::from_polar(1.0, m * x);
-                        for l in 0..nb {
-                            let r = 2 * (l * ns + s);
-                            let av = C::new(vals[(r, col)], vals[(r + 1, col)]);
-                            let dv = C::new(dvals[(r, col)], dvals[(r + 1, col)]);
-                            eta[(l, col)] += (av * e).re;
-                            etad[(l, col)] += ((dv + C::new(0.0, m) * av) * e).re;
+                        if slot_live[s] {
+                            e[s] = C::from_polar(1.0, m * x);
                         }
+                    }
+                    for (q, &pair) in pairs.iter().enumerate() {
+                        let (l, s) = (pair / ns, pair % ns);
+                        let av = C::new(vals[(2 * q, col)], vals[(2 * q + 1, col)]);
+                        let dv = C::new(dvals[(2 * q, col)], dvals[(2 * q + 1, col)]);
+                        eta[(l, col)] += (av * e[s]).re;
+                        etad[(l, col)] += ((dv + C::new(0.0, mu[s]) * av) * e[s]).re;
                     }
                 }
                 let qb = &bl.phi * eta;
@@ -1169,7 +1292,8 @@ impl Run<'_> {
             qd,
             epsilon: self.sampled.epsilon,
             order,
-            truncation: terms[order],
+            truncation,
+            next_order_bound: Some(next_order_bound),
             interpolation: interp_terms.iter().sum(),
             interpolation_terms: interp_terms,
             terms,

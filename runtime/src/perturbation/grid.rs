@@ -341,6 +341,7 @@ fn run(
                 epsilon,
                 order: k,
                 truncation: size,
+                next_order_bound: None,
                 terms,
                 interpolation: 0.0,
                 interpolation_terms: Vec::new(),

@@ -38,6 +38,11 @@
 //! **Stopping and error estimates.** Orders are added until the last one's size is at most
 //! `tol` times the size of the sum; the last term's size is the reported truncation estimate
 //! and every order's size is reported ([`PerturbationSolution::terms`]). The Chebyshev scheme
+//! also bounds the next order before computing it, by Duhamel's integral
+//! ([`PerturbationSolution::next_order_bound`]), and stops as soon as that bound is below
+//! `tol` times the solution — then the bound is the truncation estimate, and a weakly
+//! perturbed model needs no order it cannot feel (order 0 alone when `30 ε` is below `tol`
+//! for the 3-RPR stage, whose span is 30 periods of its first mode). The Chebyshev scheme
 //! also bounds the error of its interpolation ([`PerturbationSolution::interpolation`]) and
 //! doubles the panels until that bound is below `tol` as well. If `max_order` is reached
 //! first, or a term grows beyond a thousand times the solution (the sum would then be ruined
@@ -153,9 +158,15 @@ pub struct PerturbationSolution<V> {
     pub epsilon: f64,
     /// The highest order included in the sum.
     pub order: usize,
-    /// Size of the last term included: the truncation estimate (an upper bound of its max
-    /// norm over the span for the Chebyshev scheme, its max over the grid for the grid one).
+    /// The truncation estimate: for the Chebyshev scheme, when the series stopped because the
+    /// next order is bounded below the tolerance, that bound (`next_order_bound`); otherwise
+    /// the size of the last term included (its max norm over the nodes and output times for
+    /// the Chebyshev scheme, over the grid for the grid one).
     pub truncation: f64,
+    /// Chebyshev scheme: a bound on the size of the first order left out, from Duhamel's
+    /// integral (`|η_l| ≤ min(T/ω_l, T²/2) max|g_l|`, the maxima over the nodes); `None` for
+    /// the grid scheme.
+    pub next_order_bound: Option<f64>,
     /// Size of each term `εᵏ q_k`, `k = 0 ..= order`, measured as `truncation` is: the
     /// estimate per order.
     pub terms: Vec<f64>,
@@ -509,6 +520,7 @@ pub fn solve<const N: usize, const P: usize>(
         epsilon: sol.epsilon,
         order: sol.order,
         truncation: sol.truncation,
+        next_order_bound: sol.next_order_bound,
         terms: sol.terms,
         interpolation: sol.interpolation,
         interpolation_terms: sol.interpolation_terms,
