@@ -1010,6 +1010,53 @@ impl Dynamics<12, 0> for Chains {
     }
 }
 
+/// Pruning leaves out forcing pairs whose effect is bounded below a share of the tolerance:
+/// the answer with it and without it differ by no more than the bound it reports, which is
+/// within a fifth of the tolerance, and it does leave some out.
+#[test]
+fn pruning_small_forcing_pairs_costs_no_more_than_its_bound() {
+    let times = linspace(0.0, 0.1, 51);
+    let to_d = |m: SMatrix<f64, 12, 12>| DMatrix::from_column_slice(12, 12, m.as_slice());
+    let sys = Chains::new(1.0e5);
+    let run = |prune: bool, tol: f64| {
+        solve_matrices(
+            &to_d(sys.m),
+            &to_d(sys.k0),
+            &|t| to_d(sys.kt(t)),
+            &|t| DVector::from_column_slice(Chains::f(t).as_slice()),
+            &DVector::zeros(12),
+            &DVector::zeros(12),
+            &times,
+            &PerturbationOptions {
+                tol,
+                prune,
+                ..PerturbationOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    for tol in [1e-4, 1e-6, 1e-9] {
+        let (on, off) = (run(true, tol), run(false, tol));
+        assert_eq!(off.pruned, 0.0);
+        assert_eq!((on.order, on.grid_points), (off.order, off.grid_points));
+        let diff =
+            on.q.iter()
+                .zip(&off.q)
+                .map(|(a, b)| (a - b).amax())
+                .fold(0.0, f64::max);
+        println!(
+            "tol {tol:e}: order {}, pruned bound {:.2e}, |q(pruned) − q| = {diff:.2e} \
+             ({:.2e} of the solution)",
+            on.order,
+            on.pruned,
+            diff / on.scale
+        );
+        assert!(on.pruned > 0.0, "nothing pruned at tol {tol:e}");
+        assert!(diff <= on.pruned, "{diff:e} > {:e}", on.pruned);
+        assert!(on.pruned <= 0.2 * tol * on.scale, "{:e}", on.pruned);
+    }
+}
+
 #[test]
 fn chains_match_dop853_and_their_panels_do_not_grow_with_the_highest_frequency() {
     let times = linspace(0.0, 0.1, 51);

@@ -304,6 +304,10 @@ fn add_scaled(y: &mut DMatrix<f64>, a: f64, x: &DMatrix<f64>) {
     }
 }
 
+/// The share of the tolerance (times the solution) that leaving out small forcing pairs may
+/// cost, over all orders (see `Run::prune`).
+const PRUNE_SHARE: f64 = 0.2;
+
 /// Relative size (Frobenius) below which the part of a node's `K(t)` outside the span of the
 /// matrices found so far is dropped; the dropped part enters the interpolation bound.
 const RANK_TOL: f64 = 1e-13;
@@ -793,11 +797,25 @@ impl Run<'_> {
         let span_tau = 2.0 * self.panels as f64;
         let mut terms = Vec::new();
         let mut interp_terms = Vec::new();
+        let mut pruned_total: f64 = 0.0;
         let mut pc = vec![C::new(0.0, 0.0); nd];
         let mut vals = vec![C::new(0.0, 0.0); nd];
         let mut k = 0usize;
         loop {
             let mut size: f64 = 0.0;
+            // What leaving out small forcing pairs may cost this order (see `prune`): a
+            // share of the tolerance that halves with each order, so all orders together
+            // take at most `PRUNE_SHARE` of it.
+            let budget = if options.prune && k >= 1 {
+                let scale_now = node_total
+                    .iter()
+                    .flat_map(|p| p.iter().map(|m| m.amax()))
+                    .fold(0.0_f64, f64::max);
+                PRUNE_SHARE * 0.5f64.powi(k as i32) * options.tol * scale_now / self.panels as f64
+            } else {
+                0.0
+            };
+            let mut pruned: Vec<f64> = vec![0.0; self.blocks.len()];
             let mut interp: f64 = 0.0;
             let mut cur: Vec<Vec<Nodes>> = Vec::with_capacity(self.panels);
             // Per block: end value and τ-rate of every mode, carried from panel to panel.
@@ -848,7 +866,10 @@ impl Run<'_> {
                     } else {
                         let pn = &prev[p][bi];
                         let err = h * h * self.sampled.k[bi].dropped * pn.eta_norm;
-                        (self.forcing(pn, p, bi, nb, ns), err)
+                        let (rows, dropped) =
+                            self.prune(self.forcing(pn, p, bi, nb, ns), bl, ns, budget);
+                        pruned[bi] += dropped;
+                        (rows, err)
                     };
                     let gc = &forced.values * &self.cheb.v2c_t;
                     let amp = &mut amp_buf[bi];
@@ -988,10 +1009,11 @@ impl Run<'_> {
                     .collect();
                 for i in 0..nb {
                     let b: f64 = (0..nb).map(|l| bl.phi[(i, l)].abs() * e[l]).sum();
-                    interp = interp.max(b);
+                    interp = interp.max(b + pruned[bi]);
                 }
             }
             let next_bound = self.next_order_bound(&eta_max, &cur, span_tau * h);
+            pruned_total += pruned.iter().copied().fold(0.0, f64::max);
             prev = cur;
             let scale = node_total
                 .iter()
@@ -1028,7 +1050,7 @@ impl Run<'_> {
                     interp_terms,
                     scale,
                     k,
-                    (truncation, next_bound),
+                    (truncation, next_bound, pruned_total),
                 )));
             }
             let reason = if options.fixed_order.is_some() {
@@ -1052,6 +1074,59 @@ impl Run<'_> {
             }
             k += 1;
         }
+    }
+
+    /// Leaves out of an order's forcing the (mode, slot) pairs whose whole effect on `q` is
+    /// bounded, together, by `budget`, smallest first, and returns that bound. A pair's
+    /// response from rest is at most `min(2P/w, 2P²) max|g|` in `η_l` (Duhamel's integral
+    /// over the span of `2P` in τ units, `w = ω_l h`), and at most `max_i |Φ_il|` times that
+    /// in `q`. At r = 32 most of order 1's 1 056 pairs per block are cross terms `K̃_li η_i`
+    /// of a high mode `i` barely excited by a slow forcing, far below any tolerance: leaving
+    /// them out saves their solves, transforms and output. The bound returned is added to the
+    /// order's interpolation bound, so the error estimates still cover it.
+    fn prune(&self, rows: Rows, bl: &Block, ns: usize, budget: f64) -> (Rows, f64) {
+        if budget <= 0.0 || rows.pairs.is_empty() {
+            return (rows, 0.0);
+        }
+        let span_tau = 2.0 * self.panels as f64;
+        let nb = bl.idx.len();
+        let phimax: Vec<f64> = (0..nb).map(|l| bl.phi.column(l).amax()).collect();
+        let nd = rows.values.ncols();
+        let mut effect: Vec<(f64, usize)> = rows
+            .pairs
+            .iter()
+            .enumerate()
+            .map(|(q, &pair)| {
+                let l = pair / ns;
+                let w = bl.omega[l] * self.h;
+                let g = (0..nd)
+                    .map(|j| rows.values[(2 * q, j)].hypot(rows.values[(2 * q + 1, j)]))
+                    .fold(0.0, f64::max);
+                (
+                    phimax[l] * g * (span_tau / w).min(0.5 * span_tau * span_tau),
+                    q,
+                )
+            })
+            .collect();
+        effect.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut dropped = 0.0;
+        let mut drop = vec![false; rows.pairs.len()];
+        for &(e, q) in &effect {
+            if dropped + e > budget {
+                break;
+            }
+            dropped += e;
+            drop[q] = true;
+        }
+        if dropped == 0.0 {
+            return (rows, 0.0);
+        }
+        let keep: Vec<usize> = (0..rows.pairs.len()).filter(|&q| !drop[q]).collect();
+        let values = DMatrix::from_fn(2 * keep.len(), nd, |r, j| {
+            rows.values[(2 * keep[r / 2] + r % 2, j)]
+        });
+        let pairs = keep.iter().map(|&q| rows.pairs[q]).collect();
+        (Rows { pairs, values }, dropped)
     }
 
     /// A bound on the size (max norm of `q`) of the order after the one whose node values are
@@ -1191,7 +1266,7 @@ impl Run<'_> {
         interp_terms: Vec<f64>,
         node_scale: f64,
         order: usize,
-        (truncation, next_order_bound): (f64, f64),
+        (truncation, next_order_bound, pruned): (f64, f64, f64),
     ) -> PerturbationSolution<DVector<f64>> {
         let d = self.cheb.d;
         let nd = d + 1;
@@ -1295,6 +1370,7 @@ impl Run<'_> {
             truncation,
             next_order_bound: Some(next_order_bound),
             interpolation: interp_terms.iter().sum(),
+            pruned,
             interpolation_terms: interp_terms,
             terms,
             scale,

@@ -342,6 +342,7 @@ fn run(
                 order: k,
                 truncation: size,
                 next_order_bound: None,
+                pruned: 0.0,
                 terms,
                 interpolation: 0.0,
                 interpolation_terms: Vec::new(),

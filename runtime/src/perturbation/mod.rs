@@ -107,6 +107,10 @@ pub struct PerturbationOptions {
     pub degree: usize,
     /// Chebyshev scheme: the most panels tried (they are doubled from one).
     pub max_panels: usize,
+    /// Chebyshev scheme: leave out of each order's forcing the smallest (mode, slot) pairs
+    /// whose effect on `q` is bounded, together, by a fifth of `tol` times the solution (the
+    /// bound is added to the interpolation bound). `false` keeps every pair.
+    pub prune: bool,
     /// Grid scheme: sub-steps per period of the highest modal frequency.
     pub steps_per_period: usize,
     /// Grid scheme: an upper bound on the step, in seconds, if the forcing varies faster
@@ -136,6 +140,7 @@ impl Default for PerturbationOptions {
             scheme: Scheme::Chebyshev,
             degree: 16,
             max_panels: 4096,
+            prune: true,
             steps_per_period: 1000,
             max_step: None,
             max_grid_points: 10_000_000,
@@ -174,6 +179,9 @@ pub struct PerturbationSolution<V> {
     /// forcing, `K(t)` and the products by polynomials, summed over the orders; 0 for the
     /// grid scheme (see `grid_error`).
     pub interpolation: f64,
+    /// Chebyshev scheme: the part of `interpolation` that bounds what pruning left out
+    /// ([`PerturbationOptions::prune`]); 0 for the grid scheme.
+    pub pruned: f64,
     /// Chebyshev scheme: the interpolation bound of each order.
     pub interpolation_terms: Vec<f64>,
     /// Max norm of the solution (over the grid, or over the Chebyshev nodes and the output
@@ -521,6 +529,7 @@ pub fn solve<const N: usize, const P: usize>(
         order: sol.order,
         truncation: sol.truncation,
         next_order_bound: sol.next_order_bound,
+        pruned: sol.pruned,
         terms: sol.terms,
         interpolation: sol.interpolation,
         interpolation_terms: sol.interpolation_terms,
