@@ -145,6 +145,28 @@ fn gains<const N: usize, const P: usize, M: GeneratedModel<N, P>>(
     Ok(gains)
 }
 
+/// The PD tracking law of the configuration's gains (see [`gains`]) on `drive`, for a model
+/// with the three actuator forces it sets; `simulate` and `linearize` share it.
+fn pd_law<'d, const N: usize, const P: usize, const NI: usize, M: GeneratedModel<N, P>>(
+    cfg: &Config,
+    model: &M,
+    drive: &'d Drive<Paper54>,
+    kind: ModelKind,
+) -> Result<(ThreeInputs<PdTracking<'d, Paper54>>, PdGains), AppError> {
+    let g = gains::<N, P, M>(cfg, model)?;
+    if NI != 3 {
+        return Err(AppError::ClosedChain {
+            model: kind,
+            what: format!(
+                "the pd controller sets three actuator forces (on u_1, u_2, u_3), but the model has {NI} inputs; use control.law = \"none\""
+            ),
+        });
+    }
+    let law = PdTracking::new(drive, &M::COORDINATES, g)
+        .map_err(|e| AppError::in_model::<ModelError>(kind)(ModelError::Control(e)))?;
+    Ok((ThreeInputs(law), g))
+}
+
 /// The index of coordinate `name` of `M`.
 fn index<const N: usize, const P: usize, M: GeneratedModel<N, P>>(
     kind: ModelKind,
@@ -238,19 +260,7 @@ where
     let started = Instant::now();
     let (run, control) = match law_kind {
         ControlLaw::Pd => {
-            let g = gains::<N, P, M>(cfg, &model)?;
-            if NI != 3 {
-                return Err(AppError::ClosedChain {
-                    model: kind,
-                    what: format!(
-                        "the pd controller sets three actuator forces (on u_1, u_2, u_3), but the model has {NI} inputs; use control.law = \"none\""
-                    ),
-                });
-            }
-            let law = ThreeInputs(
-                PdTracking::new(&drive, &M::COORDINATES, g)
-                    .map_err(|e| err(ModelError::Control(e)))?,
-            );
+            let (law, g) = pd_law::<N, P, NI, M>(cfg, &model, &drive, kind)?;
             (
                 run::<N, P, C, NI, M, _>(&model, &law, (&q0, &qd0), &times, &options, &zero),
                 ControlSettings {
@@ -447,19 +457,7 @@ where
     let law_kind = cfg.control.unwrap_or(ControlLaw::Pd);
     let (lin, control) = match law_kind {
         ControlLaw::Pd => {
-            let g = gains::<N, P, M>(cfg, &model)?;
-            if NI != 3 {
-                return Err(AppError::ClosedChain {
-                    model: kind,
-                    what: format!(
-                        "the pd controller sets three actuator forces (on u_1, u_2, u_3), but the model has {NI} inputs; use control.law = \"none\""
-                    ),
-                });
-            }
-            let law = ThreeInputs(
-                PdTracking::new(&drive, &M::COORDINATES, g)
-                    .map_err(|e| err(ModelError::Control(e)))?,
-            );
+            let (law, g) = pd_law::<N, P, NI, M>(cfg, &model, &drive, kind)?;
             let control = Control {
                 slot: slot::<M, NI>,
                 law: &law,

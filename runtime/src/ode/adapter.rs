@@ -331,7 +331,7 @@ where
 /// Whether every value is finite, without branching per value (the common case is a clean
 /// scan of the whole slice; the caller looks for the culprit only when this says no).
 #[inline]
-fn all_finite(v: &[f64]) -> bool {
+pub(crate) fn all_finite(v: &[f64]) -> bool {
     v.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 

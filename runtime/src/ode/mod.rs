@@ -39,6 +39,7 @@ mod generalized_alpha;
 mod rkf45;
 mod tangent;
 
+pub(crate) use adapter::all_finite;
 pub use adapter::{FirstOrder, Method, Solution, simulate, simulate_with};
 #[cfg(feature = "diffsol")]
 pub use diffsol_adapter::{

@@ -179,6 +179,8 @@ struct Block {
     /// Mass-normalised modes, columns (`q_block = Φ η`).
     phi: DMatrix<f64>,
     omega: Vec<f64>,
+    /// The eigenvalues `ω²` as computed (negative or NaN ones are refused after all blocks).
+    lambda: Vec<f64>,
     /// Modal initial values and rates.
     eta0: Vec<f64>,
     etad0: Vec<f64>,
@@ -227,12 +229,31 @@ fn blocks(
     q0: &DVector<f64>,
     qd0: &DVector<f64>,
 ) -> Result<Vec<Block>, PerturbationError> {
-    let mut out = Vec::new();
+    let mut out: Vec<Block> = Vec::new();
     let mut all: Vec<f64> = Vec::new();
+    // The blocks' (M, K0) and modes so far: identical chains (the 3-RPR stage's three) share
+    // their modes instead of solving the same eigenproblem again.
+    let mut seen: Vec<(DMatrix<f64>, DMatrix<f64>, usize)> = Vec::new();
     for idx in groups {
         let nb = idx.len();
         let mb = DMatrix::from_fn(nb, nb, |r, c| m[(idx[r], idx[c])]);
         let kb = DMatrix::from_fn(nb, nb, |r, c| k0[(idx[r], idx[c])]);
+        let qb = DVector::from_fn(nb, |r, _| q0[idx[r]]);
+        let vb = DVector::from_fn(nb, |r, _| qd0[idx[r]]);
+        if let Some((_, _, b)) = seen.iter().find(|(ms, ks, _)| *ms == mb && *ks == kb) {
+            let twin = &out[*b];
+            let pm = twin.phi.transpose() * &mb;
+            all.extend_from_slice(&twin.lambda);
+            out.push(Block {
+                idx: idx.clone(),
+                eta0: (&pm * qb).iter().copied().collect(),
+                etad0: (&pm * vb).iter().copied().collect(),
+                phi: twin.phi.clone(),
+                omega: twin.omega.clone(),
+                lambda: twin.lambda.clone(),
+            });
+            continue;
+        }
         let chol = mb
             .clone()
             .cholesky()
@@ -255,15 +276,15 @@ fn blocks(
             .transpose()
             .solve_upper_triangular(&v)
             .ok_or(PerturbationError::MassNotPositiveDefinite)?;
-        let qb = DVector::from_fn(nb, |r, _| q0[idx[r]]);
-        let vb = DVector::from_fn(nb, |r, _| qd0[idx[r]]);
         let pm = phi.transpose() * &mb;
+        seen.push((mb, kb, out.len()));
         out.push(Block {
             idx: idx.clone(),
             eta0: (&pm * qb).iter().copied().collect(),
             etad0: (&pm * vb).iter().copied().collect(),
             phi,
             omega: lambda.iter().map(|l| l.max(0.0).sqrt()).collect(),
+            lambda,
         });
     }
     all.sort_by(f64::total_cmp);
@@ -421,6 +442,17 @@ fn sample(
     let nd = d + 1;
     let mut gs = Vec::with_capacity(panels);
     let mut spans: Vec<Span> = blocks.iter().map(|_| Span::default()).collect();
+    let ranges: Option<Vec<(usize, usize)>> = blocks
+        .iter()
+        .map(|bl| {
+            let a = bl.idx[0];
+            bl.idx
+                .iter()
+                .enumerate()
+                .all(|(k, &i)| i == a + k)
+                .then_some((a, a + bl.idx.len()))
+        })
+        .collect();
     for p in 0..panels {
         let c = t0 + h * (2 * p + 1) as f64;
         let mut gp: Vec<DMatrix<f64>> = blocks
@@ -445,10 +477,21 @@ fn sample(
                 return Err(PerturbationError::NonFiniteForcing { t, coordinate: i });
             }
             let kt = eval_parametric(parametric, t, n)?;
-            for s in 0..n {
-                for r in 0..n {
-                    if block_of[r] != block_of[s] && kt[(r, s)] != 0.0 {
-                        extra.push((r, s));
+            // Coupling outside the blocks: for blocks of consecutive coordinates (the 3-RPR
+            // chains) a scan of each column above and below its block, else entry by entry.
+            let outside_zero = ranges.as_ref().is_some_and(|ranges| {
+                (0..n).all(|s| {
+                    let (a, b) = ranges[block_of[s]];
+                    let col = &kt.as_slice()[s * n..(s + 1) * n];
+                    col[..a].iter().chain(&col[b..]).all(|&v| v == 0.0)
+                })
+            });
+            if !outside_zero {
+                for s in 0..n {
+                    for r in 0..n {
+                        if block_of[r] != block_of[s] && kt[(r, s)] != 0.0 {
+                            extra.push((r, s));
+                        }
                     }
                 }
             }
@@ -569,13 +612,71 @@ struct Run<'a> {
     n: usize,
 }
 
-/// One order on one panel and block: `amp[(l·S + s)·(D+1) + k]`, Chebyshev coefficients.
-type Amp = Vec<C>;
+/// The Chebyshev coefficients of some (mode, slot) pairs `l·S + s` of one block, stored
+/// only for the pairs written: an order's amplitudes while they are built, and the orders'
+/// sum. Order 0 writes a slow and an own slot per mode, 64 of 1 056 pairs for a 32-mode block,
+/// so a dense store would be mostly zeros to clear and to scan.
+struct PairRows {
+    nd: usize,
+    /// `pair` → its row in `data`, `u32::MAX` when not written.
+    pos: Vec<u32>,
+    /// The pairs written, in the order they were first written.
+    pairs: Vec<usize>,
+    data: Vec<C>,
+}
 
-/// The summed orders of one panel and block, and which (mode, slot) pairs are not zero.
-struct Total {
-    amp: Amp,
-    live: Vec<bool>,
+impl PairRows {
+    fn new(npairs: usize, nd: usize) -> Self {
+        PairRows {
+            nd,
+            pos: vec![u32::MAX; npairs],
+            pairs: Vec::new(),
+            data: Vec::new(),
+        }
+    }
+
+    /// The row of `pair`, zero when first asked for.
+    fn row_mut(&mut self, pair: usize) -> &mut [C] {
+        let nd = self.nd;
+        let mut at = self.pos[pair];
+        if at == u32::MAX {
+            at = self.pairs.len() as u32;
+            self.pos[pair] = at;
+            self.pairs.push(pair);
+            self.data.resize(self.data.len() + nd, C::new(0.0, 0.0));
+        }
+        let a = at as usize * nd;
+        &mut self.data[a..a + nd]
+    }
+
+    fn row(&self, pair: usize) -> Option<&[C]> {
+        let at = self.pos[pair];
+        (at != u32::MAX).then(|| &self.data[at as usize * self.nd..(at as usize + 1) * self.nd])
+    }
+
+    /// The written pairs that are not zero, ascending.
+    fn live(&self) -> Vec<usize> {
+        let mut out: Vec<usize> = self
+            .pairs
+            .iter()
+            .copied()
+            .filter(|&pr| {
+                self.row(pr)
+                    .is_some_and(|r| r.iter().any(|c| *c != C::new(0.0, 0.0)))
+            })
+            .collect();
+        out.sort_unstable();
+        out
+    }
+
+    /// Forgets every row, keeping the storage.
+    fn clear(&mut self) {
+        for &pr in &self.pairs {
+            self.pos[pr] = u32::MAX;
+        }
+        self.pairs.clear();
+        self.data.clear();
+    }
 }
 
 /// Some (mode, slot) pairs of one panel and block as real rows: row `2q` (real part) and
@@ -596,13 +697,19 @@ struct Nodes {
     eta_norm: f64,
 }
 
-/// The amplitudes of `pairs` as real rows by coefficients, for transforms by one matrix
-/// product.
-fn rows_of(amp: &[C], pairs: &[usize], nd: usize) -> DMatrix<f64> {
-    DMatrix::from_fn(2 * pairs.len(), nd, |r, k| {
-        let a = amp[pairs[r / 2] * nd + k];
-        if r % 2 == 0 { a.re } else { a.im }
-    })
+/// The amplitudes of `pairs` (all written) as real rows by coefficients, for transforms by
+/// one matrix product.
+fn rows_of(amp: &PairRows, pairs: &[usize], nd: usize) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(2 * pairs.len(), nd);
+    for (q, &pr) in pairs.iter().enumerate() {
+        if let Some(row) = amp.row(pr) {
+            for (k, a) in row.iter().enumerate() {
+                out[(2 * q, k)] = a.re;
+                out[(2 * q + 1, k)] = a.im;
+            }
+        }
+    }
+    out
 }
 
 impl Run<'_> {
@@ -766,22 +873,16 @@ impl Run<'_> {
             })
             .collect();
         let pairs_of = |bi: usize| self.blocks[bi].idx.len() * slots[bi].0.len();
-        let zero_amp = |bi: usize| vec![C::new(0.0, 0.0); pairs_of(bi) * nd];
-        let mut total: Vec<Vec<Total>> = (0..self.panels)
+        let mut total: Vec<Vec<PairRows>> = (0..self.panels)
             .map(|_| {
                 (0..self.blocks.len())
-                    .map(|bi| Total {
-                        amp: zero_amp(bi),
-                        live: vec![false; pairs_of(bi)],
-                    })
+                    .map(|bi| PairRows::new(pairs_of(bi), nd))
                     .collect()
             })
             .collect();
-        // One order's amplitudes of a block while they are built, and which pairs were
-        // written; cleared after each use.
-        let mut amp_buf: Vec<Amp> = (0..self.blocks.len()).map(zero_amp).collect();
-        let mut touched_buf: Vec<Vec<bool>> = (0..self.blocks.len())
-            .map(|bi| vec![false; pairs_of(bi)])
+        // One order's amplitudes of a block while they are built; cleared after each use.
+        let mut amp_buf: Vec<PairRows> = (0..self.blocks.len())
+            .map(|bi| PairRows::new(pairs_of(bi), nd))
             .collect();
         // The previous order at the nodes, [panel][block].
         let mut prev: Vec<Vec<Nodes>> = Vec::new();
@@ -873,7 +974,6 @@ impl Run<'_> {
                     };
                     let gc = &forced.values * &self.cheb.v2c_t;
                     let amp = &mut amp_buf[bi];
-                    let touched = &mut touched_buf[bi];
                     let mut ft = vec![0.0_f64; nb];
                     for (q, &pair) in forced.pairs.iter().enumerate() {
                         let (l, s) = (pair / ns, pair % ns);
@@ -886,8 +986,6 @@ impl Run<'_> {
                         let w = bl.omega[l] * h;
                         let dir = self.respond(&pc, &vals, w, mu[s], s, slot_of[l], amp, l, ns);
                         direct[bi][l] += dir;
-                        touched[pair] = true;
-                        touched[l * ns + slot_of[l].unwrap_or(0)] = true;
                     }
                     for l in 0..nb {
                         ftail[bi][l] = ftail[bi][l].max(ft[l] + rank_err);
@@ -899,10 +997,9 @@ impl Run<'_> {
                         let own = l * ns + slot_of[l].unwrap_or(0);
                         let (mut yp, mut vp) = (0.0, 0.0);
                         for (s, &m) in mu.iter().enumerate() {
-                            if !touched[l * ns + s] {
+                            let Some(a) = amp.row(l * ns + s) else {
                                 continue;
-                            }
-                            let a = &amp[(l * ns + s) * nd..(l * ns + s + 1) * nd];
+                            };
                             let (av, ad) = ends(a, false);
                             let e = C::from_polar(1.0, -m);
                             yp += (av * e).re;
@@ -910,13 +1007,11 @@ impl Run<'_> {
                         }
                         let yy = y0 - yp;
                         let vv = v0 * h - vp;
-                        if yy != 0.0 || vv != 0.0 {
-                            touched[own] = true;
-                        }
                         match slot_of[l] {
+                            _ if yy == 0.0 && vv == 0.0 => {}
                             Some(_) => {
                                 let cst = C::new(yy, -vv / w) * C::from_polar(1.0, w);
-                                amp[own * nd] += cst;
+                                amp.row_mut(own)[0] += cst;
                             }
                             None => {
                                 let vals: Vec<C> = self
@@ -930,18 +1025,17 @@ impl Run<'_> {
                                     })
                                     .collect();
                                 let c = self.cheb.coeffs(&vals);
-                                for (kk, ck) in c.iter().enumerate() {
-                                    amp[own * nd + kk] += ck;
+                                for (a, ck) in amp.row_mut(own).iter_mut().zip(&c) {
+                                    *a += ck;
                                 }
                             }
                         }
                         // End value and rate, carried to the next panel.
                         let (mut ye, mut ve) = (0.0, 0.0);
                         for (s, &m) in mu.iter().enumerate() {
-                            if !touched[l * ns + s] {
+                            let Some(a) = amp.row(l * ns + s) else {
                                 continue;
-                            }
-                            let a = &amp[(l * ns + s) * nd..(l * ns + s + 1) * nd];
+                            };
                             let (av, ad) = ends(a, true);
                             let e = C::from_polar(1.0, m);
                             ye += (av * e).re;
@@ -951,14 +1045,7 @@ impl Run<'_> {
                     }
                     // The live amplitudes' node values (one product) for the next order and
                     // the running physical sum; the buffer is cleared for the next use.
-                    let pairs: Vec<usize> = (0..nb * ns)
-                        .filter(|&pr| {
-                            touched[pr]
-                                && amp[pr * nd..(pr + 1) * nd]
-                                    .iter()
-                                    .any(|c| *c != C::new(0.0, 0.0))
-                        })
-                        .collect();
+                    let pairs = amp.live();
                     let coeffs = rows_of(amp, &pairs, nd);
                     let values = &coeffs * &self.cheb.c2v_t;
                     let mut eta = DMatrix::<f64>::zeros(nb, nd);
@@ -978,18 +1065,13 @@ impl Run<'_> {
                     node_total[p][bi] += phys;
                     let tot = &mut total[p][bi];
                     for &pair in &pairs {
-                        let r = pair * nd..(pair + 1) * nd;
-                        for (t, a) in tot.amp[r.clone()].iter_mut().zip(&amp[r]) {
-                            *t += a;
-                        }
-                        tot.live[pair] = true;
-                    }
-                    for (pr, t) in touched.iter_mut().enumerate() {
-                        if *t {
-                            amp[pr * nd..(pr + 1) * nd].fill(C::new(0.0, 0.0));
-                            *t = false;
+                        if let Some(a) = amp.row(pair) {
+                            for (t, a) in tot.row_mut(pair).iter_mut().zip(a) {
+                                *t += a;
+                            }
                         }
                     }
+                    amp.clear();
                     cur_p.push(Nodes {
                         rows: Rows { pairs, values },
                         eta_norm,
@@ -1100,15 +1182,17 @@ impl Run<'_> {
                 let l = pair / ns;
                 let w = bl.omega[l] * self.h;
                 let g = (0..nd)
-                    .map(|j| rows.values[(2 * q, j)].hypot(rows.values[(2 * q + 1, j)]))
-                    .fold(0.0, f64::max);
+                    .map(|j| rows.values[(2 * q, j)].powi(2) + rows.values[(2 * q + 1, j)].powi(2))
+                    .fold(0.0, f64::max)
+                    .sqrt();
                 (
                     phimax[l] * g * (span_tau / w).min(0.5 * span_tau * span_tau),
                     q,
                 )
             })
             .collect();
-        effect.sort_by(|a, b| a.0.total_cmp(&b.0));
+        effect.retain(|e| e.0 <= budget);
+        effect.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let mut dropped = 0.0;
         let mut drop = vec![false; rows.pairs.len()];
         for &(e, q) in &effect {
@@ -1186,7 +1270,7 @@ impl Run<'_> {
         mu: f64,
         s: usize,
         own: Option<usize>,
-        amp: &mut [C],
+        amp: &mut PairRows,
         l: usize,
         ns: usize,
     ) -> f64 {
@@ -1194,8 +1278,7 @@ impl Run<'_> {
         let nu1 = mu - w;
         let nu2 = mu + w;
         let mut add = |slot: usize, c: &[C], factor: C| {
-            let r = (l * ns + slot) * nd;
-            for (a, ck) in amp[r..r + nd].iter_mut().zip(c) {
+            for (a, ck) in amp.row_mut(l * ns + slot).iter_mut().zip(&c[..nd]) {
                 *a += ck * factor;
             }
         };
@@ -1260,7 +1343,7 @@ impl Run<'_> {
     fn output(
         &self,
         times: &[f64],
-        total: &[Vec<Total>],
+        total: &[Vec<PairRows>],
         slots: &[(Vec<f64>, Vec<Option<usize>>)],
         terms: Vec<f64>,
         interp_terms: Vec<f64>,
@@ -1321,8 +1404,8 @@ impl Run<'_> {
                 let (mu, _) = &slots[bi];
                 let ns = mu.len();
                 let tot = &total[p][bi];
-                let pairs: Vec<usize> = (0..nb * ns).filter(|&pr| tot.live[pr]).collect();
-                let coeffs = rows_of(&tot.amp, &pairs, nd);
+                let pairs = tot.live();
+                let coeffs = rows_of(tot, &pairs, nd);
                 let vals = &coeffs * &tm;
                 let dvals = &coeffs * &dtm;
                 let mut eta = DMatrix::<f64>::zeros(nb, nt);

@@ -421,13 +421,19 @@ pub(crate) fn symmetric(
     a: &DMatrix<f64>,
     which: &'static str,
 ) -> Result<DMatrix<f64>, PerturbationError> {
-    if a.iter().any(|v| !v.is_finite()) {
+    if !crate::ode::all_finite(a.as_slice()) {
         return Err(PerturbationError::NonFiniteInput {
             what: format!("the {which} matrix"),
         });
     }
     let scale = a.amax();
-    let asym = (a - a.transpose()).amax();
+    let n = a.nrows();
+    let mut asym: f64 = 0.0;
+    for c in 0..n {
+        for r in 0..c {
+            asym = asym.max((a[(r, c)] - a[(c, r)]).abs());
+        }
+    }
     if scale > 0.0 && asym > 1e-9 * scale {
         return Err(PerturbationError::NotSymmetric {
             which,
@@ -488,7 +494,7 @@ pub(crate) fn eval_parametric(
 ) -> Result<DMatrix<f64>, PerturbationError> {
     let kt = parametric(t);
     check_dim("the parametric stiffness K(t)", kt.shape(), (n, n))?;
-    if kt.iter().any(|v| !v.is_finite()) {
+    if !crate::ode::all_finite(kt.as_slice()) {
         return Err(PerturbationError::NonFiniteStiffness { t });
     }
     Ok(kt)
