@@ -37,19 +37,7 @@ fn run_product(
     pr: &DrivePrescription<'_, Paper54, 9>,
     times: &[f64],
 ) -> usize {
-    let z = SVector::<f64, 9>::zeros();
-    let sol = simulate(
-        model,
-        pr,
-        &z,
-        &z,
-        times,
-        Method::Rkf45,
-        Tolerances::new(1e-8, 1e-14),
-    )
-    .expect("default run");
-    black_box(&sol.q);
-    sol.stats.evaluations
+    run_rkf45(model, pr, times, Tolerances::new(1e-8, 1e-14))
 }
 
 #[inline(never)]
@@ -81,19 +69,10 @@ fn run_rkf45<M: Dynamics<N, 9>, const N: usize>(
     model: &M,
     pr: &DrivePrescription<'_, Paper54, 9>,
     times: &[f64],
-    rtol: f64,
+    tolerances: Tolerances,
 ) -> usize {
     let z = SVector::<f64, N>::zeros();
-    let sol = simulate(
-        model,
-        pr,
-        &z,
-        &z,
-        times,
-        Method::Rkf45,
-        Tolerances::new(rtol, rtol * 1e-6),
-    )
-    .expect("RKF45");
+    let sol = simulate(model, pr, &z, &z, times, Method::Rkf45, tolerances).expect("RKF45");
     black_box(&sol.q);
     sol.stats.evaluations
 }
@@ -119,7 +98,8 @@ fn perturbation(runs: usize, r: usize, tol: f64, rkf45: bool) {
                 let model = m::Model::new(p, i).expect("model");
                 for _ in 0..runs {
                     if rkf45 {
-                        let evals = run_rkf45(&model, &pr, &times, tol);
+                        let tolerances = Tolerances::new(tol, tol * 1e-6);
+                        let evals = run_rkf45(&model, &pr, &times, tolerances);
                         println!("r = {r}, RKF45 at rtol {tol:e}: {evals} evaluations");
                     } else {
                         let (order, pruned) = run_perturbation(&model, &pr, &times, tol);

@@ -804,6 +804,26 @@ fn a_model_not_in_linear_parametric_form_is_refused() {
 // ---------------------------------------------------------------------------------------------
 // The Chebyshev scheme: each order exact, panels independent of the highest frequency.
 
+/// `q̈ + ω² q = −κ q` from `q = 1` at rest (exactly `cos(√(ω² + κ) t)`), by the series.
+fn shifted_oscillator(
+    w: f64,
+    kappa: f64,
+    times: &[f64],
+    options: &PerturbationOptions,
+) -> flexdyn_runtime::perturbation::PerturbationSolution<DVector<f64>> {
+    solve_matrices(
+        &m1(1.0),
+        &m1(w * w),
+        &|_| m1(kappa),
+        &|_| v1(0.0),
+        &v1(1.0),
+        &v1(0.0),
+        times,
+        options,
+    )
+    .unwrap()
+}
+
 #[test]
 fn constant_parametric_stiffness_each_order_is_the_exact_frequency_shift_term() {
     // q̈ + ω² q = −κ q, q(0) = 1: q = cos(√(ω² + κ) t). Its expansion in κ gives each term
@@ -821,20 +841,11 @@ fn constant_parametric_stiffness_each_order_is_the_exact_frequency_shift_term() 
         }
     };
     let at_order = |k: usize| {
-        solve_matrices(
-            &m1(1.0),
-            &m1(w * w),
-            &|_| m1(kappa),
-            &|_| v1(0.0),
-            &v1(1.0),
-            &v1(0.0),
-            &times,
-            &PerturbationOptions {
-                fixed_order: Some(k),
-                ..PerturbationOptions::default()
-            },
-        )
-        .unwrap()
+        let options = PerturbationOptions {
+            fixed_order: Some(k),
+            ..PerturbationOptions::default()
+        };
+        shifted_oscillator(w, kappa, &times, &options)
     };
     let sols: Vec<_> = (0..=2).map(at_order).collect();
     for k in 0..=2 {
@@ -851,20 +862,11 @@ fn constant_parametric_stiffness_each_order_is_the_exact_frequency_shift_term() 
         assert!(err < 1e-12 * size.max(1.0), "order {k}: {err:e}");
     }
     // The automatic series meets the exact solution to its tolerance.
-    let sol = solve_matrices(
-        &m1(1.0),
-        &m1(w * w),
-        &|_| m1(kappa),
-        &|_| v1(0.0),
-        &v1(1.0),
-        &v1(0.0),
-        &times,
-        &PerturbationOptions {
-            tol: 1e-10,
-            ..PerturbationOptions::default()
-        },
-    )
-    .unwrap();
+    let options = PerturbationOptions {
+        tol: 1e-10,
+        ..PerturbationOptions::default()
+    };
+    let sol = shifted_oscillator(w, kappa, &times, &options);
     let shifted = (w * w + kappa).sqrt();
     let err = times
         .iter()
@@ -892,21 +894,12 @@ fn the_next_order_bound_bounds_the_next_order() {
     let (w, kappa) = (3.0_f64, 0.3_f64);
     let times = linspace(0.0, 20.0, 81);
     let solve_k = |kappa: f64, fixed: Option<usize>, tol: f64| {
-        solve_matrices(
-            &m1(1.0),
-            &m1(w * w),
-            &|_| m1(kappa),
-            &|_| v1(0.0),
-            &v1(1.0),
-            &v1(0.0),
-            &times,
-            &PerturbationOptions {
-                fixed_order: fixed,
-                tol,
-                ..PerturbationOptions::default()
-            },
-        )
-        .unwrap()
+        let options = PerturbationOptions {
+            fixed_order: fixed,
+            tol,
+            ..PerturbationOptions::default()
+        };
+        shifted_oscillator(w, kappa, &times, &options)
     };
     for k in 0..4 {
         let this = solve_k(kappa, Some(k), 1e-8);
@@ -982,6 +975,25 @@ impl Chains {
             (1.0 + i as f64).recip() * (1.0 - (2.0 * std::f64::consts::PI * t / 0.1).cos())
         })
     }
+    /// The perturbation series from rest.
+    fn series(
+        &self,
+        times: &[f64],
+        options: &PerturbationOptions,
+    ) -> flexdyn_runtime::perturbation::PerturbationSolution<DVector<f64>> {
+        let to_d = |m: SMatrix<f64, 12, 12>| DMatrix::from_column_slice(12, 12, m.as_slice());
+        solve_matrices(
+            &to_d(self.m),
+            &to_d(self.k0),
+            &|t| to_d(self.kt(t)),
+            &|t| DVector::from_column_slice(Chains::f(t).as_slice()),
+            &DVector::zeros(12),
+            &DVector::zeros(12),
+            times,
+            options,
+        )
+        .unwrap()
+    }
 }
 
 impl Dynamics<12, 0> for Chains {
@@ -1016,24 +1028,14 @@ impl Dynamics<12, 0> for Chains {
 #[test]
 fn pruning_small_forcing_pairs_costs_no_more_than_its_bound() {
     let times = linspace(0.0, 0.1, 51);
-    let to_d = |m: SMatrix<f64, 12, 12>| DMatrix::from_column_slice(12, 12, m.as_slice());
     let sys = Chains::new(1.0e5);
     let run = |prune: bool, tol: f64| {
-        solve_matrices(
-            &to_d(sys.m),
-            &to_d(sys.k0),
-            &|t| to_d(sys.kt(t)),
-            &|t| DVector::from_column_slice(Chains::f(t).as_slice()),
-            &DVector::zeros(12),
-            &DVector::zeros(12),
-            &times,
-            &PerturbationOptions {
-                tol,
-                prune,
-                ..PerturbationOptions::default()
-            },
-        )
-        .unwrap()
+        let options = PerturbationOptions {
+            tol,
+            prune,
+            ..PerturbationOptions::default()
+        };
+        sys.series(&times, &options)
     };
     for tol in [1e-4, 1e-6, 1e-9] {
         let (on, off) = (run(true, tol), run(false, tol));
@@ -1060,24 +1062,14 @@ fn pruning_small_forcing_pairs_costs_no_more_than_its_bound() {
 #[test]
 fn chains_match_dop853_and_their_panels_do_not_grow_with_the_highest_frequency() {
     let times = linspace(0.0, 0.1, 51);
-    let to_d = |m: SMatrix<f64, 12, 12>| DMatrix::from_column_slice(12, 12, m.as_slice());
     let mut panels = Vec::new();
     for top in [2.0e3, 1.0e5] {
         let sys = Chains::new(top);
-        let sol = solve_matrices(
-            &to_d(sys.m),
-            &to_d(sys.k0),
-            &|t| to_d(sys.kt(t)),
-            &|t| DVector::from_column_slice(Chains::f(t).as_slice()),
-            &DVector::zeros(12),
-            &DVector::zeros(12),
-            &times,
-            &PerturbationOptions {
-                tol: 1e-9,
-                ..PerturbationOptions::default()
-            },
-        )
-        .unwrap();
+        let options = PerturbationOptions {
+            tol: 1e-9,
+            ..PerturbationOptions::default()
+        };
+        let sol = sys.series(&times, &options);
         let z = SVector::<f64, 12>::zeros();
         let still = |_t: f64| Prescribed::<0>::zero();
         let reference = simulate(

@@ -240,44 +240,42 @@ fn blocks(
         let kb = DMatrix::from_fn(nb, nb, |r, c| k0[(idx[r], idx[c])]);
         let qb = DVector::from_fn(nb, |r, _| q0[idx[r]]);
         let vb = DVector::from_fn(nb, |r, _| qd0[idx[r]]);
-        if let Some((_, _, b)) = seen.iter().find(|(ms, ks, _)| *ms == mb && *ks == kb) {
-            let twin = &out[*b];
-            let pm = twin.phi.transpose() * &mb;
-            all.extend_from_slice(&twin.lambda);
-            out.push(Block {
-                idx: idx.clone(),
-                eta0: (&pm * qb).iter().copied().collect(),
-                etad0: (&pm * vb).iter().copied().collect(),
-                phi: twin.phi.clone(),
-                omega: twin.omega.clone(),
-                lambda: twin.lambda.clone(),
-            });
-            continue;
-        }
-        let chol = mb
-            .clone()
-            .cholesky()
-            .ok_or(PerturbationError::MassNotPositiveDefinite)?;
-        let l = chol.l();
-        let linv_k = l
-            .solve_lower_triangular(&kb)
-            .ok_or(PerturbationError::MassNotPositiveDefinite)?;
-        let a = l
-            .solve_lower_triangular(&linv_k.transpose())
-            .ok_or(PerturbationError::MassNotPositiveDefinite)?;
-        let a = (&a + a.transpose()) * 0.5;
-        let eig = a.symmetric_eigen();
-        let mut order: Vec<usize> = (0..nb).collect();
-        order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-        let lambda: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+        let twin = seen
+            .iter()
+            .find(|(ms, ks, _)| *ms == mb && *ks == kb)
+            .map(|&(_, _, b)| b);
+        let (phi, lambda) = match twin {
+            Some(b) => (out[b].phi.clone(), out[b].lambda.clone()),
+            None => {
+                let chol = mb
+                    .clone()
+                    .cholesky()
+                    .ok_or(PerturbationError::MassNotPositiveDefinite)?;
+                let l = chol.l();
+                let linv_k = l
+                    .solve_lower_triangular(&kb)
+                    .ok_or(PerturbationError::MassNotPositiveDefinite)?;
+                let a = l
+                    .solve_lower_triangular(&linv_k.transpose())
+                    .ok_or(PerturbationError::MassNotPositiveDefinite)?;
+                let a = (&a + a.transpose()) * 0.5;
+                let eig = a.symmetric_eigen();
+                let mut order: Vec<usize> = (0..nb).collect();
+                order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+                let lambda: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+                let v = DMatrix::from_fn(nb, nb, |r, c| eig.eigenvectors[(r, order[c])]);
+                let phi = l
+                    .transpose()
+                    .solve_upper_triangular(&v)
+                    .ok_or(PerturbationError::MassNotPositiveDefinite)?;
+                (phi, lambda)
+            }
+        };
         all.extend_from_slice(&lambda);
-        let v = DMatrix::from_fn(nb, nb, |r, c| eig.eigenvectors[(r, order[c])]);
-        let phi = l
-            .transpose()
-            .solve_upper_triangular(&v)
-            .ok_or(PerturbationError::MassNotPositiveDefinite)?;
         let pm = phi.transpose() * &mb;
-        seen.push((mb, kb, out.len()));
+        if twin.is_none() {
+            seen.push((mb, kb, out.len()));
+        }
         out.push(Block {
             idx: idx.clone(),
             eta0: (&pm * qb).iter().copied().collect(),
@@ -323,6 +321,12 @@ fn add_scaled(y: &mut DMatrix<f64>, a: f64, x: &DMatrix<f64>) {
     for (yi, xi) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
         *yi += a * xi;
     }
+}
+
+/// Duhamel's bound on an undamped oscillator of frequency `w` driven from rest over a span
+/// `span` (the same units): `|η| ≤ min(span/w, span²/2) · max|g|`.
+fn duhamel(span: f64, w: f64) -> f64 {
+    (span / w).min(0.5 * span * span)
 }
 
 /// The share of the tolerance (times the solution) that leaving out small forcing pairs may
@@ -697,6 +701,13 @@ struct Nodes {
     eta_norm: f64,
 }
 
+/// Rows `2k` and `2k + 1` (a pair's real and imaginary parts) of `m` for each `k` of `at`.
+fn pair_rows(m: &DMatrix<f64>, at: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(2 * at.len(), m.ncols(), |r, j| {
+        m[(2 * at[r / 2] + r % 2, j)]
+    })
+}
+
 /// The amplitudes of `pairs` (all written) as real rows by coefficients, for transforms by
 /// one matrix product.
 fn rows_of(amp: &PairRows, pairs: &[usize], nd: usize) -> DMatrix<f64> {
@@ -840,8 +851,10 @@ impl Run<'_> {
         let pairs: Vec<usize> = (0..nb * ns)
             .filter(|&pr| (0..nd).any(|j| g[(2 * pr, j)] != 0.0 || g[(2 * pr + 1, j)] != 0.0))
             .collect();
-        let values = DMatrix::from_fn(2 * pairs.len(), nd, |r, j| g[(2 * pairs[r / 2] + r % 2, j)]);
-        Rows { pairs, values }
+        Rows {
+            values: pair_rows(&g, &pairs),
+            pairs,
+        }
     }
 
     /// The orders on these panels; `None` when `refine` is allowed and the interpolation bound
@@ -1085,8 +1098,7 @@ impl Run<'_> {
                 let e: Vec<f64> = (0..nb)
                     .map(|l| {
                         let w = bl.omega[l] * h;
-                        let kappa = (span_tau / w).min(0.5 * span_tau * span_tau);
-                        ftail[bi][l] * kappa + direct[bi][l]
+                        ftail[bi][l] * duhamel(span_tau, w) + direct[bi][l]
                     })
                     .collect();
                 for i in 0..nb {
@@ -1185,10 +1197,7 @@ impl Run<'_> {
                     .map(|j| rows.values[(2 * q, j)].powi(2) + rows.values[(2 * q + 1, j)].powi(2))
                     .fold(0.0, f64::max)
                     .sqrt();
-                (
-                    phimax[l] * g * (span_tau / w).min(0.5 * span_tau * span_tau),
-                    q,
-                )
+                (phimax[l] * g * duhamel(span_tau, w), q)
             })
             .collect();
         effect.retain(|e| e.0 <= budget);
@@ -1206,11 +1215,11 @@ impl Run<'_> {
             return (rows, 0.0);
         }
         let keep: Vec<usize> = (0..rows.pairs.len()).filter(|&q| !drop[q]).collect();
-        let values = DMatrix::from_fn(2 * keep.len(), nd, |r, j| {
-            rows.values[(2 * keep[r / 2] + r % 2, j)]
-        });
-        let pairs = keep.iter().map(|&q| rows.pairs[q]).collect();
-        (Rows { pairs, values }, dropped)
+        let kept = Rows {
+            values: pair_rows(&rows.values, &keep),
+            pairs: keep.iter().map(|&q| rows.pairs[q]).collect(),
+        };
+        (kept, dropped)
     }
 
     /// A bound on the size (max norm of `q`) of the order after the one whose node values are
@@ -1229,7 +1238,7 @@ impl Run<'_> {
                 .map(|a| {
                     par.factors
                         .iter()
-                        .flat_map(|f| f.row(a).iter().map(|c| c.abs()).collect::<Vec<_>>())
+                        .map(|f| f.row(a).amax())
                         .fold(0.0, f64::max)
                 })
                 .collect();
@@ -1247,7 +1256,7 @@ impl Run<'_> {
                         })
                         .sum::<f64>()
                         + par.dropped * norm;
-                    g * (span / bl.omega[l]).min(0.5 * span * span)
+                    g * duhamel(span, bl.omega[l])
                 })
                 .collect();
             for i in 0..nb {
